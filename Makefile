@@ -1,0 +1,44 @@
+# soft_wetting: the two commands are `make demo` and `make test`; both set up .venv on first use.
+SHELL := /bin/bash
+VENV  := .venv
+PY    := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+NP    ?= 2
+PYTEST_FLAGS ?=
+
+.PHONY: setup demo test test-serial test-mpi lint clean-venv
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml scripts/find_python.sh
+	@set -e; \
+	if [ ! -x $(PY) ]; then \
+	  base=$$(scripts/find_python.sh); \
+	  echo "setup: creating $(VENV) with $$base"; \
+	  "$$base" -m venv $(VENV); \
+	fi; \
+	$(PY) -m pip install -q --upgrade pip >/dev/null 2>&1 || true; \
+	echo "setup: installing soft_wetting[fenicsx,dev] (first time: a few minutes)"; \
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[fenicsx,dev]' 2>&1 \
+	  | grep -v "is ignored: it is neither a file nor a directory" || true; \
+	$(PY) -c "import soft_wetting._petsc, dolfinx; print('setup: dolfinx', dolfinx.__version__)"; \
+	touch $(STAMP)
+
+demo: setup
+	$(VENV)/bin/soft-wetting demo
+
+test: setup
+	@$(MAKE) --no-print-directory test-serial test-mpi
+
+test-serial: setup
+	$(PY) -m pytest $(PYTEST_FLAGS)
+
+test-mpi: setup
+	$(VENV)/bin/mpiexec -n $(NP) $(PY) -m mpi4py -m pytest -m "not serial and not slow" -p no:cacheprovider $(PYTEST_FLAGS)
+
+lint: setup
+	$(VENV)/bin/ruff check soft_wetting tests benchmarks demos
+	$(VENV)/bin/ruff format --check soft_wetting tests benchmarks demos
+
+clean-venv:
+	rm -rf $(VENV)

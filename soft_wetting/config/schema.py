@@ -1,0 +1,171 @@
+"""The scene: frozen dataclasses with the paper's defaults (MODEL.md §1, Table 1).
+
+Physical inputs are SI. Numerical controls carry their scale in the name (`*_over_ell` for mesh
+sizes in units of ℓ = γ_s/G0, `*_over_tau` for times in units of τ = η_s/G0). Each field's metadata
+holds its allowed range or choices, which `soft_wetting.config.loader` checks and reports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+INF = float("inf")
+
+
+def num(default: float, lo: float = -INF, hi: float = INF, *, lo_open=False, hi_open=False,
+        unit: str = "", doc: str = "") -> Any:
+    """A float field with an allowed interval, a unit and a one-line meaning."""
+    return field(default=default, metadata=dict(kind="float", lo=lo, hi=hi, lo_open=lo_open,
+                                                hi_open=hi_open, unit=unit, doc=doc))
+
+
+def opt_num(lo: float = -INF, hi: float = INF, *, lo_open=False, unit: str = "", doc: str = ""):
+    """An optional float (None means: not given, derive it)."""
+    return field(default=None, metadata=dict(kind="float?", lo=lo, hi=hi, lo_open=lo_open,
+                                             hi_open=False, unit=unit, doc=doc))
+
+
+def integer(default: int, lo: int = 0, hi: int = 2**31, doc: str = "") -> Any:
+    return field(default=default, metadata=dict(kind="int", lo=lo, hi=hi, doc=doc))
+
+
+def choice(default: str, choices: tuple[str, ...], doc: str = "") -> Any:
+    return field(default=default, metadata=dict(kind="choice", choices=choices, doc=doc))
+
+
+def flag(default: bool, doc: str = "") -> Any:
+    return field(default=default, metadata=dict(kind="bool", doc=doc))
+
+
+def text(default: str, doc: str = "") -> Any:
+    return field(default=default, metadata=dict(kind="str", doc=doc))
+
+
+@dataclass(frozen=True, slots=True)
+class Geometry:
+    kind: str = choice("axisymmetric", ("axisymmetric", "planar"),
+                       doc="axisymmetric tube (r, z) or planar channel (x, y)")
+    radius: float = num(1.0e-3, 0.0, lo_open=True, unit="m",
+                        doc="inner tube radius R (planar: channel half-width); not given in the paper")
+    wall_thickness: float = num(1.0e-3, 0.0, lo_open=True, unit="m", doc="soft wall thickness h_s")
+    length: float = num(8.0e-3, 0.0, lo_open=True, unit="m", doc="tube length L")
+    meniscus_position: float = num(0.5, 0.0, 1.0, lo_open=True, hi_open=True,
+                                   doc="initial meniscus position as a fraction of L from the inlet")
+
+
+@dataclass(frozen=True, slots=True)
+class Fluid:
+    model: str = choice("two_phase", ("two_phase", "single_phase", "none"),
+                        doc="phase-field two-phase flow, one fluid, or no fluid at all")
+    viscosity_liquid: float = num(1.0e-3, 0.0, lo_open=True, unit="Pa s", doc="η of the liquid")
+    viscosity_ambient: float = num(1.0e-3, 0.0, lo_open=True, unit="Pa s", doc="η of the ambient")
+    density_liquid: float = num(1.0e3, 0.0, lo_open=True, unit="kg/m^3",
+                                doc="used only with inertia")
+    density_ambient: float = num(1.0e3, 0.0, lo_open=True, unit="kg/m^3",
+                                 doc="used only with inertia")
+    surface_tension: float = num(0.038, 0.0, lo_open=True, unit="N/m", doc="γ liquid-ambient")
+    interface_width: float = num(4.75e-6, 0.0, lo_open=True, unit="m", doc="phase-field width ε")
+    mobility: float | None = opt_num(0.0, lo_open=True, unit="m^2/(Pa s)",
+                                     doc="Cahn-Hilliard mobility M; default: l_D = sqrt(M η) = ε")
+    contact_angle_deg: float = num(90.0, 0.0, 180.0, lo_open=True, hi_open=True, unit="deg",
+                                   doc="equilibrium contact angle θ_eq")
+    inertia: bool = flag(False, doc="Navier-Stokes instead of Stokes")
+    gravity: float = num(0.0, 0.0, unit="m/s^2", doc="gravity along -z (needs inertia)")
+
+
+@dataclass(frozen=True, slots=True)
+class Solid:
+    model: str = choice("kelvin_voigt", ("rigid", "elastic", "kelvin_voigt"),
+                        doc="rigid wall, elastic (η_s = 0) or Kelvin-Voigt soft wall")
+    shear_modulus: float = num(1.0e3, 0.0, lo_open=True, unit="Pa", doc="static shear modulus G0")
+    viscosity: float = num(3.0, 0.0, lo_open=True, unit="Pa s",
+                           doc="substrate viscosity η_s (also sets the scales for elastic)")
+    surface_tension: float = num(0.038, 0.0, unit="N/m", doc="solid surface tension γ_s")
+
+
+@dataclass(frozen=True, slots=True)
+class Forcing:
+    load: str = choice("fluid", ("fluid", "phase_field", "gaussian", "uniform", "none"),
+                       doc="what loads the solid: the fluid, or a prescribed traction moving at "
+                           "the forcing speed (phase_field T(x - vt) of MODEL §5.1, gaussian, "
+                           "uniform pressure)")
+    speed_ratio: float | None = opt_num(0.0, doc="mean contact-line speed V̄ = v̄/v_ℓ")
+    speed: float | None = opt_num(0.0, unit="m/s", doc="mean contact-line speed v̄")
+    flux: float | None = opt_num(0.0, unit="m^3/s", doc="imposed flux Φ (axisymmetric: πR²v̄)")
+    load_width: float = num(4.75e-6, 0.0, lo_open=True, unit="m",
+                            doc="gaussian load: standard deviation")
+    load_pressure: float = num(0.0, unit="Pa", doc="uniform load: pressure on the free surface")
+    load_start_time_over_tau: float = num(0.0, 0.0, doc="a prescribed load is switched on then")
+
+
+@dataclass(frozen=True, slots=True)
+class Mesh:
+    contact_line_size_over_ell: float = num(0.05, 0.0, lo_open=True,
+                                            doc="cell size at the contact line on the wall")
+    interface_size_over_ell: float = num(0.05, 0.0, lo_open=True,
+                                         doc="cell size along the meniscus")
+    wall_size_over_ell: float = num(0.2, 0.0, lo_open=True, doc="cell size along the soft wall")
+    bulk_size_over_ell: float = num(2.0, 0.0, lo_open=True, doc="cell size far from everything")
+    refine_radius_over_ell: float = num(3.0, 0.0, lo_open=True,
+                                        doc="distance from the contact line kept at the fine size")
+    conforming: bool = flag(True, doc="one mesh with fluid/solid submeshes (else two meshes)")
+
+
+@dataclass(frozen=True, slots=True)
+class Time:
+    end_time_over_tau: float = num(10.0, 0.0, lo_open=True, doc="simulated time")
+    stop_rule: str = choice("end_time", ("end_time", "steady"),
+                            doc="stop at the end time, or earlier once the observables are steady")
+    steady_tolerance: float = num(1e-4, 0.0, lo_open=True,
+                                  doc="steady: relative change of the observables per τ")
+    dt_over_tau: float = num(0.01, 0.0, lo_open=True, doc="initial (or fixed) time step")
+    dt_min_over_tau: float = num(1e-6, 0.0, lo_open=True, doc="smallest step before giving up")
+    dt_max_over_tau: float = num(0.05, 0.0, lo_open=True, doc="largest adaptive step")
+    adaptive: bool = flag(True, doc="adapt the step to the iteration count / error estimate")
+    scheme: str = choice("backward_euler", ("backward_euler", "bdf2"), doc="time integrator")
+    wall_time_limit: float = num(INF, 0.0, lo_open=True, unit="s",
+                                 doc="end cleanly with a checkpoint after this wall time")
+
+
+@dataclass(frozen=True, slots=True)
+class Coupling:
+    scheme: str = choice("iqn_ils", ("constant", "aitken", "iqn_ils"),
+                         doc="Dirichlet-Neumann acceleration")
+    relaxation: float = num(1.0, 0.0, 1.0, lo_open=True, doc="ω (initial ω for aitken/iqn_ils)")
+    abs_tolerance: float = num(1e-10, 0.0, lo_open=True, doc="interface residual, scaled units")
+    rel_tolerance: float = num(1e-6, 0.0, lo_open=True, doc="residual relative to the update")
+    max_iterations: int = integer(30, 1, 10_000, doc="fixed-point iterations per step")
+    reuse_steps: int = integer(8, 0, 1000, doc="IQN-ILS: earlier steps whose columns are reused")
+    predictor: str = choice("linear", ("none", "constant", "linear"),
+                            doc="interface-velocity predictor from earlier steps")
+
+
+@dataclass(frozen=True, slots=True)
+class Output:
+    directory: str = text("results", doc="parent folder of the run directory")
+    run_id: str = text("", doc="run directory name; default: a hash of the resolved scene")
+    fields_every: int = integer(10, 0, doc="write VTX fields every N steps (0: never)")
+    checkpoint_every: int = integer(50, 0, doc="checkpoint every N steps (0: never)")
+    figures: bool = flag(True, doc="draw the run's figures at the end")
+
+
+@dataclass(frozen=True, slots=True)
+class Scene:
+    name: str = text("soft_wetting", doc="a label for the run")
+    description: str = text("", doc="free text")
+    geometry: Geometry = field(default_factory=Geometry)
+    fluid: Fluid = field(default_factory=Fluid)
+    solid: Solid = field(default_factory=Solid)
+    forcing: Forcing = field(default_factory=Forcing)
+    mesh: Mesh = field(default_factory=Mesh)
+    time: Time = field(default_factory=Time)
+    coupling: Coupling = field(default_factory=Coupling)
+    output: Output = field(default_factory=Output)
+    # PETSc options per sub-problem, e.g. petsc.solid = {ksp_type = "preonly", pc_type = "lu"}.
+    # Keys are checked against the known sub-problems; the options themselves are PETSc's.
+    petsc: dict = field(default_factory=dict, metadata=dict(kind="petsc"))
+
+
+SECTIONS = ("geometry", "fluid", "solid", "forcing", "mesh", "time", "coupling", "output")
+PETSC_SUBPROBLEMS = ("fluid", "ch", "solid", "mesh")
