@@ -1,0 +1,274 @@
+"""Load a scene: defaults < scene file < sweep overrides < `--set section.key=value`.
+
+Every rejection is a `SceneError` whose message names the key, the value and the allowed range (or
+the closest valid key), so the CLI can print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import fields, is_dataclass
+from pathlib import Path
+from typing import Any
+
+from soft_wetting.config.schema import PETSC_SUBPROBLEMS, SECTIONS, Scene
+from soft_wetting.errors import SceneError
+
+TOP_LEVEL_SCALARS = ("name", "description")
+
+
+def load_scene(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = (),
+               extra: dict | None = None) -> Scene:
+    """Read a scene file (or the defaults if `path` is None), apply overrides, validate.
+
+    `extra` is a nested dict merged after the file (sweep parameters); `overrides` are
+    `section.key=value` strings (the CLI's `--set`), applied last.
+    """
+    data: dict[str, Any] = {}
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise SceneError(f"scene file '{path}' does not exist")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"scene file '{path}' is not valid TOML: {exc}") from None
+    if extra:
+        _merge(data, extra)
+    for item in overrides:
+        key, value = parse_override(item)
+        _merge(data, _nest(key, value))
+    scene = build_scene(data)
+    check_consistency(scene)
+    return scene
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """`fluid.viscosity_liquid=2e-3` -> ('fluid.viscosity_liquid', 0.002); values are TOML."""
+    if "=" not in item:
+        raise SceneError(f"--set '{item}': expected section.key=value")
+    key, raw = (s.strip() for s in item.split("=", 1))
+    if not key:
+        raise SceneError(f"--set '{item}': empty key")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # a bare word: a string such as kelvin_voigt
+    return key, value
+
+
+def _nest(dotted: str, value: Any) -> dict:
+    parts = dotted.split(".")
+    out: dict = {}
+    cur = out
+    for p in parts[:-1]:
+        cur = cur.setdefault(p, {})
+    cur[parts[-1]] = value
+    return out
+
+
+def _merge(base: dict, new: dict) -> None:
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            _merge(base[k], v)
+        else:
+            base[k] = v
+
+
+def _unknown(key: str, allowed: list[str], where: str) -> SceneError:
+    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else f"; allowed: {', '.join(allowed)}"
+    return SceneError(f"unknown key '{where}{key}'{hint}")
+
+
+def build_scene(data: dict) -> Scene:
+    """Turn a nested dict into a validated Scene (types and ranges; consistency comes after)."""
+    allowed_top = [*TOP_LEVEL_SCALARS, *SECTIONS, "petsc"]
+    for key in data:
+        if key not in allowed_top:
+            raise _unknown(key, allowed_top, "")
+    kwargs: dict[str, Any] = {}
+    top_fields = {f.name: f for f in fields(Scene)}
+    for key in TOP_LEVEL_SCALARS:
+        if key in data:
+            kwargs[key] = _check_value(key, data[key], top_fields[key].metadata)
+    for section in SECTIONS:
+        raw = data.get(section, {})
+        if not isinstance(raw, dict):
+            raise SceneError(f"'{section}' must be a table ([{section}]), got {raw!r}")
+        cls = top_fields[section].default_factory
+        kwargs[section] = _build_section(cls, raw, section)
+    kwargs["petsc"] = _check_petsc(data.get("petsc", {}))
+    return Scene(**kwargs)
+
+
+def _build_section(cls, raw: dict, section: str):
+    known = {f.name: f for f in fields(cls)}
+    values = {}
+    for key, value in raw.items():
+        if key not in known:
+            raise _unknown(key, list(known), f"{section}.")
+        values[key] = _check_value(f"{section}.{key}", value, known[key].metadata)
+    return cls(**values)
+
+
+def _interval(meta: dict) -> str:
+    lo, hi = meta["lo"], meta["hi"]
+    left = "(" if meta.get("lo_open") or lo == -math.inf else "["
+    right = ")" if meta.get("hi_open") or hi == math.inf else "]"
+    fmt = lambda x: "inf" if x == math.inf else "-inf" if x == -math.inf else f"{x:g}"  # noqa: E731
+    return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
+
+
+def _check_value(key: str, value: Any, meta: dict) -> Any:
+    kind = meta.get("kind")
+    unit = f" {meta['unit']}" if meta.get("unit") else ""
+    if kind in ("float", "float?"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(f"{key} = {value!r}: expected a number{unit}")
+        value = float(value)
+        if math.isnan(value):
+            raise SceneError(f"{key} = nan: expected a number in {_interval(meta)}{unit}")
+        lo, hi = meta["lo"], meta["hi"]
+        below = value <= lo if meta.get("lo_open") else value < lo
+        above = value >= hi if meta.get("hi_open") else value > hi
+        if below or above:
+            raise SceneError(f"{key} = {value:g}{unit} is out of range: allowed {_interval(meta)}"
+                             f"{unit}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(f"{key} = {value!r}: expected a whole number")
+        if not meta["lo"] <= value <= meta["hi"]:
+            raise SceneError(f"{key} = {value} is out of range: allowed [{meta['lo']}, "
+                             f"{meta['hi']}]")
+        return value
+    if kind == "choice":
+        choices = meta["choices"]
+        if value not in choices:
+            close = difflib.get_close_matches(str(value), choices, n=1, cutoff=0.5)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise SceneError(f"{key} = {value!r} is not allowed: choose one of "
+                             f"{', '.join(choices)}{hint}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise SceneError(f"{key} = {value!r}: expected true or false")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{key} = {value!r}: expected a string")
+        return value
+    raise AssertionError(f"schema field {key} has no kind")  # a schema bug, not user input
+
+
+def _check_petsc(raw: Any) -> dict:
+    if not isinstance(raw, dict):
+        raise SceneError(f"'petsc' must be a table of sub-problems, got {raw!r}")
+    out = {}
+    for sub, opts in raw.items():
+        if sub not in PETSC_SUBPROBLEMS:
+            raise _unknown(sub, list(PETSC_SUBPROBLEMS), "petsc.")
+        if not isinstance(opts, dict):
+            raise SceneError(f"petsc.{sub} must be a table of PETSc options, got {opts!r}")
+        for k, v in opts.items():
+            if isinstance(v, (dict, list)):
+                raise SceneError(f"petsc.{sub}.{k} = {v!r}: a PETSc option takes a scalar value")
+        out[sub] = dict(opts)
+    return out
+
+
+def check_consistency(scene: Scene) -> None:
+    """Cross-field rules: combinations that no physics or numerics can honour."""
+    f, s, g, fo, m, t = scene.fluid, scene.solid, scene.geometry, scene.forcing, scene.mesh, scene.time
+    ell = (s.surface_tension or f.surface_tension) / s.shear_modulus
+    given = [k for k in ("speed_ratio", "speed", "flux") if getattr(fo, k) is not None]
+    if len(given) > 1:
+        raise SceneError(f"forcing: give only one of speed_ratio, speed, flux (got {', '.join(given)})")
+    prescribed = fo.load in ("phase_field", "gaussian", "uniform")
+    if prescribed and f.model != "none":
+        raise SceneError(f"forcing.load = '{fo.load}' prescribes the traction on the solid, so no "
+                         f"fluid is simulated: set fluid.model = 'none' (got '{f.model}')")
+    if fo.load == "fluid" and f.model == "none":
+        raise SceneError("forcing.load = 'fluid' but fluid.model = 'none': a speed with no fluid to "
+                         "drive it; prescribe a load (phase_field, gaussian, uniform) or add a fluid")
+    if fo.load == "none" and f.model == "none" and given:
+        raise SceneError(f"forcing.{given[0]} is set but there is neither a fluid nor a prescribed "
+                         "load to move")
+    if prescribed and s.model == "rigid":
+        raise SceneError(f"forcing.load = '{fo.load}' on solid.model = 'rigid': a prescribed "
+                         "traction needs a deformable solid (elastic or kelvin_voigt)")
+    if f.model == "two_phase":
+        eps = f.interface_width
+        if eps >= ell:
+            raise SceneError(f"fluid.interface_width = {eps:g} m must be smaller than "
+                             f"ℓ = γ_s/G0 = {ell:g} m (allowed (0, {ell:g}) m)")
+        for key in ("interface_size_over_ell", "contact_line_size_over_ell"):
+            h = getattr(m, key) * ell
+            if h > eps:
+                raise SceneError(f"mesh.{key} = {getattr(m, key):g} (= {h:g} m) is coarser than "
+                                 f"ε = {eps:g} m: allowed (0, {eps / ell:g}]")
+    if f.gravity > 0 and not f.inertia:
+        raise SceneError(f"fluid.gravity = {f.gravity:g} m/s^2 needs fluid.inertia = true "
+                         "(in Stokes flow gravity only shifts the pressure of a uniform density)")
+    if f.model != "two_phase" and f.contact_angle_deg != 90.0:
+        raise SceneError(f"fluid.contact_angle_deg = {f.contact_angle_deg:g} needs "
+                         f"fluid.model = 'two_phase' (got '{f.model}')")
+    if f.model == "two_phase" and g.radius <= 4 * f.interface_width:
+        raise SceneError(f"geometry.radius = {g.radius:g} m is not larger than 4ε = "
+                         f"{4 * f.interface_width:g} m: the meniscus would not fit")
+    if not t.dt_min_over_tau <= t.dt_over_tau <= t.dt_max_over_tau:
+        raise SceneError(f"time.dt_over_tau = {t.dt_over_tau:g} must lie in [dt_min_over_tau, "
+                         f"dt_max_over_tau] = [{t.dt_min_over_tau:g}, {t.dt_max_over_tau:g}]")
+    if m.bulk_size_over_ell < m.interface_size_over_ell:
+        raise SceneError(f"mesh.bulk_size_over_ell = {m.bulk_size_over_ell:g} is finer than "
+                         f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "
+                         f"[{m.interface_size_over_ell:g}, inf)")
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The resolved scene as a nested dict (None values dropped: TOML has no null)."""
+    out: dict[str, Any] = {}
+    for f in fields(scene):
+        value = getattr(scene, f.name)
+        if is_dataclass(value):
+            out[f.name] = {k.name: getattr(value, k.name) for k in fields(value)
+                           if getattr(value, k.name) is not None}
+        elif value is not None:
+            out[f.name] = value
+    return out
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "inf" if v == math.inf else repr(v)
+    if isinstance(v, int):
+        return str(v)
+    return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def scene_to_toml(scene: Scene) -> str:
+    """Write the resolved scene as TOML that `load_scene` reads back to the same Scene."""
+    d = scene_to_dict(scene)
+    lines = [f"{k} = {_toml_value(d[k])}" for k in TOP_LEVEL_SCALARS if k in d]
+    for section in SECTIONS:
+        lines += ["", f"[{section}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in d[section].items()]
+    for sub, opts in d.get("petsc", {}).items():
+        lines += ["", f"[petsc.{sub}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in opts.items()]
+    return "\n".join(lines) + "\n"
+
+
+def with_overrides(scene: Scene, **sections: dict) -> Scene:
+    """A copy of `scene` with some section fields replaced (programmatic use, validated)."""
+    data = scene_to_dict(scene)
+    for section, values in sections.items():
+        data.setdefault(section, {}).update(values)
+    new = build_scene(data)
+    check_consistency(new)
+    return new

@@ -1,0 +1,220 @@
+"""The run directory: OUT/<run_id>/{scene.toml, versions.json, log.txt, metrics.csv, summary.json,
+fields/, checkpoint/, figures/, timings.json}.
+
+Rank 0 writes the text files; every file that a crash could leave half-written is written to a
+temporary name and renamed (atomic on POSIX), and metrics rows are flushed as they come, so a
+killed run keeps everything up to its last step.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import logging
+import math
+import os
+import platform
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from soft_wetting.config.loader import scene_to_dict, scene_to_toml
+from soft_wetting.config.schema import Scene
+
+LOG = logging.getLogger("soft_wetting")
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write `text` to `path` via a temporary file and a rename: never a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _json_default(obj: Any) -> Any:
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    if hasattr(obj, "item"):
+        return obj.item()
+    return str(obj)
+
+
+def _finite(obj: Any) -> Any:
+    """JSON has no inf/nan: write them as strings rather than produce invalid JSON."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def atomic_write_json(path: str | Path, data: Any) -> None:
+    atomic_write_text(path, json.dumps(_finite(data), indent=2, default=_json_default) + "\n")
+
+
+def run_id_for(scene: Scene) -> str:
+    """A short hash of the resolved scene (without the output section): same physics, same id."""
+    physics = {k: v for k, v in scene_to_dict(scene).items() if k != "output"}
+    body = json.dumps(physics, sort_keys=True, default=str)
+    return f"{scene.name}-{hashlib.sha1(body.encode()).hexdigest()[:8]}"
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the stack, for reproducibility; dolfinx/PETSc only if importable."""
+    out = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for dist in ("soft_wetting", "dolfinx-solver-real", "fenics-dolfinx", "fenics-basix",
+                 "fenics-ffcx", "fenics-ufl", "petsc4py", "mpi4py", "gmsh", "numpy", "scipy",
+                 "h5py", "meshio", "matplotlib"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    try:
+        import soft_wetting._petsc  # noqa: F401
+        import dolfinx
+        from petsc4py import PETSc
+
+        out["dolfinx"] = dolfinx.__version__
+        out["petsc"] = ".".join(map(str, PETSc.Sys.getVersion()))
+    except ImportError:
+        pass
+    try:
+        from mpi4py import MPI
+
+        out["mpi"] = MPI.Get_library_version().splitlines()[0].strip()
+    except ImportError:
+        pass
+    return out
+
+
+class MetricsWriter:
+    """Append one CSV row per step; the header is fixed by the first row; flushed every row."""
+
+    def __init__(self, path: Path, active: bool, resume: bool = False):
+        self.path = path
+        self.active = active
+        self._fh = None
+        self._writer: csv.DictWriter | None = None
+        self._columns: list[str] | None = None
+        if active and resume and path.exists():
+            with open(path) as fh:
+                header = fh.readline().strip()
+            if header:
+                self._columns = header.split(",")
+                self._fh = open(path, "a", newline="")
+                self._writer = csv.DictWriter(self._fh, self._columns, extrasaction="raise")
+
+    def append(self, row: dict[str, Any]) -> None:
+        if not self.active:
+            return
+        if self._writer is None:
+            self._columns = list(row)
+            self._fh = open(self.path, "w", newline="")
+            self._writer = csv.DictWriter(self._fh, self._columns, extrasaction="raise")
+            self._writer.writeheader()
+        missing = [c for c in self._columns if c not in row]
+        if missing:
+            raise KeyError(f"metrics row lacks columns {missing}")
+        self._writer.writerow({k: _fmt(v) for k, v in row.items()})
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def _fmt(v: Any) -> Any:
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+class _RankFilter(logging.Filter):
+    def __init__(self, rank: int):
+        super().__init__()
+        self.rank = rank
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return self.rank == 0
+
+
+class RunDirectory:
+    """Owns the folder of one run. Create it with `RunDirectory.create(scene, comm)`."""
+
+    def __init__(self, path: Path, scene: Scene, rank: int):
+        self.path = path
+        self.scene = scene
+        self.rank = rank
+        self.is_root = rank == 0
+        self.fields_dir = path / "fields"
+        self.checkpoint_dir = path / "checkpoint"
+        self.figures_dir = path / "figures"
+        self.started = time.perf_counter()
+        self._writers: list[MetricsWriter] = []
+        self._log_handler: logging.Handler | None = None
+
+    @classmethod
+    def create(cls, scene: Scene, comm=None, root: str | Path | None = None,
+               resume: bool = False) -> RunDirectory:
+        rank = comm.rank if comm is not None else 0
+        parent = Path(root) if root is not None else Path(scene.output.directory)
+        run_id = scene.output.run_id or run_id_for(scene)
+        rd = cls(parent / run_id, scene, rank)
+        if rd.is_root:
+            for d in (rd.path, rd.fields_dir, rd.checkpoint_dir, rd.figures_dir):
+                d.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(rd.path / "scene.toml", scene_to_toml(scene))
+            atomic_write_json(rd.path / "versions.json", library_versions())
+        if comm is not None:
+            comm.barrier()
+        rd._attach_log(resume)
+        return rd
+
+    def _attach_log(self, resume: bool) -> None:
+        if not self.is_root:
+            return
+        handler = logging.FileHandler(self.path / "log.txt", mode="a" if resume else "w")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        handler.addFilter(_RankFilter(self.rank))
+        LOG.addHandler(handler)
+        if LOG.level == logging.NOTSET or LOG.level > logging.INFO:
+            LOG.setLevel(logging.INFO)
+        self._log_handler = handler
+
+    def metrics(self, name: str = "metrics.csv", resume: bool = False) -> MetricsWriter:
+        writer = MetricsWriter(self.path / name, self.is_root, resume)
+        self._writers.append(writer)
+        return writer
+
+    def write_summary(self, summary: dict[str, Any], name: str = "summary.json") -> None:
+        if self.is_root:
+            data = dict(summary)
+            data.setdefault("wall_time_s", time.perf_counter() - self.started)
+            atomic_write_json(self.path / name, data)
+
+    def write_json(self, name: str, data: Any) -> None:
+        if self.is_root:
+            atomic_write_json(self.path / name, data)
+
+    def stop_requested(self) -> bool:
+        """A file named STOP in the run directory asks the run to end cleanly."""
+        return (self.path / "STOP").exists()
+
+    def close(self) -> None:
+        for w in self._writers:
+            w.close()
+        if self._log_handler is not None:
+            LOG.removeHandler(self._log_handler)
+            self._log_handler.close()
+            self._log_handler = None

@@ -1,0 +1,96 @@
+"""The physics plan: a pure function from a scene to the modules a run builds.
+
+"Simulate only the effects a scene calls for": a rigid wall builds no solid module, no coupler and
+no mesh motion; a prescribed traction builds no fluid; elastic and Kelvin-Voigt are one module with
+another constitutive law; inertia, gravity and solid surface tension are switches.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from soft_wetting.config.schema import Scene
+
+PRESCRIBED_LOADS = ("phase_field", "gaussian", "uniform")
+
+
+@dataclass(frozen=True, slots=True)
+class PhysicsPlan:
+    fluid: str  # none | single_phase | two_phase
+    inertia: bool
+    gravity: bool
+    solid: str  # none | rigid | elastic | kelvin_voigt  (rigid: a wall condition, no module)
+    solid_surface_tension: bool
+    load: str  # fluid | phase_field | gaussian | uniform | none
+    coupler: bool
+    mesh_motion: bool
+    geometry: str  # axisymmetric | planar
+    observables: tuple[str, ...]
+
+    @property
+    def builds_fluid(self) -> bool:
+        return self.fluid != "none"
+
+    @property
+    def builds_solid(self) -> bool:
+        return self.solid in ("elastic", "kelvin_voigt")
+
+    @property
+    def kind(self) -> str:
+        """Which driver runs the scene: coupled, fluid_only, solid_only or nothing."""
+        if self.coupler:
+            return "coupled"
+        if self.builds_fluid:
+            return "fluid_only"
+        if self.builds_solid:
+            return "solid_only"
+        return "nothing"
+
+    def describe(self) -> list[str]:
+        fluid = {"none": "none", "single_phase": "single-phase", "two_phase": "two-phase (CH)"}
+        flow = "Navier-Stokes" if self.inertia else "Stokes"
+        lines = [
+            f"driver        : {self.kind}",
+            f"geometry      : {self.geometry}",
+            "fluid module  : " + (f"{fluid[self.fluid]} {flow}"
+                                  + (" + gravity" if self.gravity else "")
+                                  if self.builds_fluid else "not built"),
+            "solid module  : " + (f"{self.solid}" + (" + surface tension"
+                                                     if self.solid_surface_tension else "")
+                                  if self.builds_solid else f"not built ({self.solid} wall)"),
+            f"solid load    : {self.load}",
+            f"coupler       : {'Dirichlet-Neumann' if self.coupler else 'not built'}",
+            f"mesh motion   : {'ALE harmonic extension' if self.mesh_motion else 'not built'}",
+            f"observables   : {', '.join(self.observables)}",
+        ]
+        return lines
+
+
+def physics_plan(scene: Scene) -> PhysicsPlan:
+    f, s, fo = scene.fluid, scene.solid, scene.forcing
+    fluid = f.model
+    deformable = s.model in ("elastic", "kelvin_voigt")
+    solid = s.model if (deformable or fluid != "none") else "none"
+    coupler = fluid != "none" and deformable and fo.load == "fluid"
+    obs: list[str] = []
+    if fluid == "two_phase":
+        obs += ["contact_line_position", "contact_line_velocity", "phi_isoline", "phi_force",
+                "meniscus_apex", "laplace_pressure", "max_spurious_velocity", "mass_drift"]
+    elif fluid == "single_phase":
+        obs += ["flux", "max_velocity"]
+    if deformable and (coupler or fo.load in PRESCRIBED_LOADS):
+        obs += ["ridge_height", "ridge_lag", "phi_ridge_tip", "surface_profile"]
+    if coupler:
+        obs += ["coupling_iterations", "coupling_residual"]
+    return PhysicsPlan(
+        fluid=fluid,
+        inertia=f.inertia and fluid != "none",
+        gravity=f.gravity > 0 and f.inertia and fluid != "none",
+        solid=solid,
+        solid_surface_tension=deformable and s.surface_tension > 0,
+        load=fo.load if deformable else "none",
+        coupler=coupler,
+        mesh_motion=coupler,
+        geometry=scene.geometry.kind,
+        observables=tuple(obs),
+    )
