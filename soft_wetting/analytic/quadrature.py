@@ -71,7 +71,7 @@ def panel_breaks(q_min: float, q_max: float, panels_per_decade: int,
 
 
 def composite_nodes(breaks: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes and weights of the n-point Gauss-Legendre rule on every panel [breaks[i], breaks[i+1]]."""
+    """Nodes and weights of the n-point Gauss-Legendre rule on every panel between breakpoints."""
     x, w = _gauss_legendre(n)
     a = breaks[:-1, None]
     half = 0.5 * (breaks[1:, None] - a)
