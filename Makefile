@@ -24,8 +24,17 @@ $(STAMP): pyproject.toml scripts/find_python.sh
 	$(PY) -c "import soft_wetting._petsc, dolfinx; print('setup: dolfinx', dolfinx.__version__)"; \
 	touch $(STAMP)
 
+SW    := $(VENV)/bin/soft-wetting
+MPI   := $(VENV)/bin/mpiexec
+DEMO_SCENE := demos/scenes/demo.toml
+DEMO_OUT   := results/demo
+
 demo: setup
-	$(VENV)/bin/soft-wetting demo
+	$(SW) validate $(DEMO_SCENE)
+	$(MPI) -n $(NP) $(SW) mesh $(DEMO_SCENE) --out $(DEMO_OUT)/mesh
+	$(SW) analytic curve --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
+	$(SW) analytic profile --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
+	@echo "demo: outputs in $(DEMO_OUT)/"
 
 test: setup
 	@$(MAKE) --no-print-directory test-serial test-mpi

@@ -1,0 +1,218 @@
+"""`soft-wetting` command line: run, validate, mesh, analytic, sweep, post, info.
+
+dolfinx and PETSc are imported lazily, so `--help`, `validate` and `analytic` work without them.
+Flags the parser does not know (`-ksp_view`, `-sw_solid_pc_factor_mat_solver_type mumps` ...) are
+handed to PETSc's options database; they beat the scene's `[petsc]` tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from pathlib import Path
+
+from soft_wetting import __version__
+from soft_wetting.errors import NotYetImplemented, SceneError, SoftWettingError
+
+LOG = logging.getLogger("soft_wetting")
+
+
+def _rank_from_env() -> int:
+    for var in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "SLURM_PROCID"):
+        if var in os.environ:
+            try:
+                return int(os.environ[var])
+            except ValueError:
+                pass
+    return 0
+
+
+def setup_logging(verbose: bool = False, all_ranks: bool = False) -> None:
+    rank = _rank_from_env()
+    handler = logging.StreamHandler(sys.stderr)
+    prefix = f"[{rank}] " if all_ranks else ""
+    handler.setFormatter(logging.Formatter(prefix + "%(message)s"))
+    if rank != 0 and not all_ranks:
+        handler.setLevel(logging.WARNING)
+    LOG.handlers[:] = [handler]
+    LOG.setLevel(logging.DEBUG if verbose else logging.INFO)
+    LOG.propagate = False
+
+
+def _add_scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", nargs="?", default=None,
+                   help="scene TOML file (default: the paper's parameters)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VAL",
+                   help="override a scene key, e.g. --set forcing.speed_ratio=0.3 (repeatable)")
+
+
+def _load(args):
+    from soft_wetting.config import load_scene
+
+    return load_scene(args.scene, args.overrides)
+
+
+def cmd_validate(args) -> int:
+    from soft_wetting.config import derived_groups
+    from soft_wetting.plan import physics_plan
+
+    scene = _load(args)
+    g = derived_groups(scene)
+    plan = physics_plan(scene)
+    out = [
+        f"scene '{scene.name}' is valid" + (f" ({args.scene})" if args.scene else " (defaults)"),
+        "scales:",
+        f"  ℓ = γ_s/G0          = {g.ell:.4g} m",
+        f"  τ = η_s/G0          = {g.tau:.4g} s",
+        f"  v_ℓ = γ_s/η_s       = {g.v_ell:.4g} m/s",
+        "groups:",
+        f"  α_s = γ_s/(G0 h_s)  = {g.alpha_s:.4g}",
+        f"  ε/ℓ                 = {g.eps_over_ell:.4g}",
+        f"  γ/γ_s               = {g.gamma_ratio:.4g}",
+        f"  η/η_s               = {g.eta_ratio:.4g}",
+        f"  V̄ = v̄/v_ℓ           = {g.speed_ratio:.4g}   (v̄ = {g.speed:.4g} m/s, "
+        f"Φ = {g.flux:.4g} m^3/s)",
+        f"  Ca = η v̄/γ          = {g.capillary_number:.4g}",
+        f"  R/ℓ, h_s/ℓ, L/ℓ     = {g.radius_over_ell:.4g}, {g.thickness_over_ell:.4g}, "
+        f"{g.length_over_ell:.4g}",
+        f"  l_D/ℓ = √(Mη)/ℓ     = {g.diffusion_length_over_ell:.4g}   (M = {g.mobility:.4g} "
+        f"m^2/(Pa s), M* = {g.mobility_scaled:.4g})",
+        "physics plan:",
+        *("  " + line for line in plan.describe()),
+    ]
+    print("\n".join(out))
+    return 0
+
+
+def cmd_run(args) -> int:
+    from soft_wetting.run import run_scene
+
+    scene = _load(args)
+    summary = run_scene(scene, out=args.out, restart=args.restart)
+    if summary is not None and _rank_from_env() == 0:
+        print(f"run directory: {summary.get('run_directory')}")
+    return 0
+
+
+def cmd_mesh(args) -> int:
+    import soft_wetting._petsc  # noqa: F401
+    from mpi4py import MPI
+
+    from soft_wetting.mesh import build_for_scene, write_mesh
+
+    scene = _load(args)
+    result = build_for_scene(scene, MPI.COMM_WORLD)
+    out = Path(args.out)
+    write_mesh(result, out)
+    report = result.report()
+    if MPI.COMM_WORLD.rank == 0:
+        lines = [f"mesh written to {out}"] + [f"  {k}: {v}" for k, v in report.items()]
+        print("\n".join(lines))
+    return 0
+
+
+def cmd_info(args) -> int:
+    from soft_wetting.io.rundir import library_versions
+
+    versions = library_versions()
+    lines = [f"soft_wetting {__version__}"] + [f"  {k}: {v}" for k, v in versions.items()]
+    try:
+        from soft_wetting._petsc import PETSc
+
+        pkgs = ("mumps", "superlu_dist", "hypre", "scalapack", "ptscotch", "metis", "parmetis",
+                "suitesparse", "ml", "hdf5")
+        present = [p for p in pkgs if PETSc.Sys.hasExternalPackage(p)]
+        absent = [p for p in pkgs if p not in present]
+        lines.append(f"  PETSc packages present: {', '.join(present) or 'none'}")
+        lines.append(f"  PETSc packages absent : {', '.join(absent) or 'none'}")
+        lines.append(f"  PETSc scalar: {PETSc.ScalarType.__name__}, "
+                     f"index bytes: {PETSc.IntType().itemsize}")
+    except ImportError as exc:
+        lines.append(f"  dolfinx/PETSc not importable: {exc}")
+    print("\n".join(lines))
+    return 0
+
+
+def cmd_later(args) -> int:
+    raise NotYetImplemented(f"'soft-wetting {args.command}' is not implemented yet: "
+                            f"{args.later_reason}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="soft-wetting",
+        description="Dynamic soft wetting: a phase-field meniscus on a Kelvin-Voigt solid "
+                    "(FEniCSx). Unknown -flags go to PETSc.")
+    parser.add_argument("--version", action="version", version=f"soft_wetting {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    parser.add_argument("--log-all-ranks", action="store_true", help="log on every MPI rank")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("validate", help="check a scene; print scales, groups and physics plan")
+    _add_scene_args(p)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="run a scene (mpirun -n N soft-wetting run SCENE)")
+    _add_scene_args(p)
+    p.add_argument("--out", default=None, help="parent of the run directory (default: "
+                                                "output.directory of the scene)")
+    p.add_argument("--restart", action="store_true",
+                   help="continue from the run directory's checkpoint")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("mesh", help="build the scene's mesh and write .msh + XDMF")
+    _add_scene_args(p)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=cmd_mesh)
+
+    try:
+        from soft_wetting.analytic.cli import register as register_analytic
+    except ImportError as exc:  # the analytic module is optional only while it is being written
+        p = sub.add_parser("analytic", help="the analytical ridge model (unavailable)")
+        p.set_defaults(func=cmd_later, later_reason=f"soft_wetting.analytic failed: {exc}")
+    else:
+        register_analytic(sub)
+
+    p = sub.add_parser("sweep", help="parameter sweeps (local pool or Slurm array)")
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_later, later_reason="sweeps come with the phase-diagram work "
+                                                "(after issue 6)")
+    p = sub.add_parser("post", help="post-processing of run directories (regimes, plots)")
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_later, later_reason="regime classification comes with the "
+                                                "stick-slip runs (after issue 6)")
+
+    p = sub.add_parser("info", help="versions of dolfinx, PETSc, MPI, gmsh; PETSc packages")
+    p.set_defaults(func=cmd_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    setup_logging(args.verbose, args.log_all_ranks)
+    petsc_flags = [u for u in unknown if u.startswith("-")]
+    stray = [u for u in unknown if not u.startswith("-")]
+    if stray and not petsc_flags:
+        parser.error(f"unrecognised arguments: {' '.join(stray)}")
+    if petsc_flags:
+        try:
+            from soft_wetting._petsc import add_petsc_options
+        except ImportError:
+            parser.error(f"PETSc flags given ({' '.join(unknown)}) but petsc4py is not installed")
+        add_petsc_options(unknown)
+    try:
+        return args.func(args)
+    except SceneError as exc:
+        print(f"scene error: {exc}", file=sys.stderr)
+        return exc.exit_status
+    except SoftWettingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.exit_status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,55 @@
+"""Run a scene: derive its physics plan, make the run directory, hand it to the plan's driver.
+
+Drivers own the time loops and live beside their physics: `soft_wetting.solid.driver` (a solid
+under a prescribed load), `soft_wetting.fluid.driver` (rigid walls), `soft_wetting.coupling.driver`
+(the coupled soft-wetting run). Each is `run(scene, rundir, comm, restart=False) -> dict`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from pathlib import Path
+
+from soft_wetting.config.schema import Scene
+from soft_wetting.errors import NotYetImplemented, SceneError
+from soft_wetting.plan import physics_plan
+
+LOG = logging.getLogger("soft_wetting")
+
+DRIVERS = {
+    "solid_only": "soft_wetting.solid.driver",
+    "fluid_only": "soft_wetting.fluid.driver",
+    "coupled": "soft_wetting.coupling.driver",
+}
+
+
+def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False,
+              comm=None) -> dict:
+    """Run `scene`; return the summary (also written to summary.json)."""
+    plan = physics_plan(scene)
+    if plan.kind == "nothing":
+        raise SceneError("the scene simulates nothing: fluid.model = 'none' and no deformable "
+                         "solid with a load")
+    try:
+        driver = importlib.import_module(DRIVERS[plan.kind])
+    except ModuleNotFoundError as exc:
+        raise NotYetImplemented(f"the {plan.kind} driver ({DRIVERS[plan.kind]}) is not "
+                                f"available yet: {exc}") from None
+    import soft_wetting._petsc  # noqa: F401
+    from mpi4py import MPI
+
+    from soft_wetting.io.rundir import RunDirectory
+
+    comm = comm or MPI.COMM_WORLD
+    rundir = RunDirectory.create(scene, comm, root=out, resume=restart)
+    LOG.info("run directory %s (%d rank%s)", rundir.path, comm.size, "s" if comm.size > 1 else "")
+    for line in plan.describe():
+        LOG.info("plan: %s", line)
+    try:
+        summary = driver.run(scene, rundir, comm, restart=restart)
+    finally:
+        rundir.close()
+    summary = dict(summary or {})
+    summary["run_directory"] = str(rundir.path)
+    return summary

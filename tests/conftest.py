@@ -1,0 +1,67 @@
+"""Test habits for serial and `mpiexec -n 2` runs (after dolfinx's own conftest).
+
+- `mpi_tmp_path`: one temporary folder shared by all ranks (rank 0 makes it, broadcasts the path).
+- After each test: garbage collection (PETSc objects are freed collectively) and a barrier, so
+  one rank cannot run ahead into the next test while another still holds MPI resources.
+- Tests marked `serial` are skipped when more than one rank runs.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+
+def _world():
+    try:
+        import soft_wetting._petsc  # noqa: F401  (the wheel must load MPI first)
+    except ImportError:
+        pass
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD
+
+
+def pytest_collection_modifyitems(config, items):
+    if _world().size > 1:
+        skip = pytest.mark.skip(reason="serial test: runs without mpiexec")
+        for item in items:
+            if "serial" in item.keywords:
+                item.add_marker(skip)
+
+
+@pytest.fixture(autouse=True)
+def _collective_teardown():
+    yield
+    gc.collect()
+    _world().barrier()
+
+
+@pytest.fixture
+def comm():
+    return _world()
+
+
+@pytest.fixture
+def mpi_tmp_path(request):
+    """A temporary directory visible to (and the same on) every rank; removed afterwards."""
+    world = _world()
+    path = None
+    if world.rank == 0:
+        base = os.environ.get("SW_TEST_TMP")
+        path = tempfile.mkdtemp(prefix=f"sw-{request.node.name[:40]}-", dir=base)
+    path = world.bcast(path, root=0)
+    yield Path(path)
+    world.barrier()
+    if world.rank == 0:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return Path(__file__).resolve().parent.parent
