@@ -1,0 +1,1 @@
+"""Meshes: gmsh builders (lengths in ℓ), physical tags, scene adapters and output."""
