@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -189,21 +190,54 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+PETSC_FLAG = re.compile(r"^-[A-Za-z_]\w+$")  # -ksp_view, -sw_solid_pc_type; not -h, -v, --set
+
+
+def split_petsc_flags(argv: list[str]) -> tuple[list[str], list[str]]:
+    """Separate PETSc flags (single dash, long name) and their values from our own arguments.
+
+    A token after a PETSc flag is its value unless it looks like a flag or a scene file
+    (ends in .toml), so `run -log_view scene.toml` and `run scene.toml -ksp_type cg` both work.
+    """
+    ours, petsc = [], []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if PETSC_FLAG.match(tok):
+            petsc.append(tok)
+            nxt = argv[i + 1] if i + 1 < len(argv) else None
+            if nxt is not None and not nxt.endswith(".toml") and (
+                not nxt.startswith("-") or _is_number(nxt)
+            ):
+                petsc.append(nxt)
+                i += 1
+        else:
+            ours.append(tok)
+        i += 1
+    return ours, petsc
+
+
+def _is_number(tok: str) -> bool:
+    try:
+        float(tok)
+        return True
+    except ValueError:
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    ours, petsc_flags = split_petsc_flags(argv)
     parser = build_parser()
-    args, unknown = parser.parse_known_args(argv)
+    args = parser.parse_args(ours)
     setup_logging(args.verbose, args.log_all_ranks)
-    petsc_flags = [u for u in unknown if u.startswith("-")]
-    stray = [u for u in unknown if not u.startswith("-")]
-    if stray and not petsc_flags:
-        parser.error(f"unrecognised arguments: {' '.join(stray)}")
     if petsc_flags:
         try:
             from soft_wetting._petsc import add_petsc_options
         except ImportError:
-            parser.error(f"PETSc flags given ({' '.join(unknown)}) but petsc4py is not installed")
-        add_petsc_options(unknown)
+            parser.error(f"PETSc flags given ({' '.join(petsc_flags)}) but petsc4py is not "
+                         "installed")
+        add_petsc_options(petsc_flags)
     try:
         return args.func(args)
     except SceneError as exc:
