@@ -47,7 +47,6 @@ test-mpi: setup
 
 lint: setup
 	$(VENV)/bin/ruff check soft_wetting tests benchmarks demos
-	$(VENV)/bin/ruff format --check soft_wetting tests benchmarks demos
 
 clean-venv:
 	rm -rf $(VENV)

@@ -99,6 +99,7 @@ def cmd_run(args) -> int:
 
 def cmd_mesh(args) -> int:
     import soft_wetting._petsc  # noqa: F401
+
     from mpi4py import MPI
 
     from soft_wetting.mesh import build_for_scene, write_mesh

@@ -37,6 +37,7 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
         raise NotYetImplemented(f"the {plan.kind} driver ({DRIVERS[plan.kind]}) is not "
                                 f"available yet: {exc}") from None
     import soft_wetting._petsc  # noqa: F401
+
     from mpi4py import MPI
 
     from soft_wetting.io.rundir import RunDirectory

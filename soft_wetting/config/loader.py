@@ -182,18 +182,21 @@ def _check_petsc(raw: Any) -> dict:
 
 def check_consistency(scene: Scene) -> None:
     """Cross-field rules: combinations that no physics or numerics can honour."""
-    f, s, g, fo, m, t = scene.fluid, scene.solid, scene.geometry, scene.forcing, scene.mesh, scene.time
+    f, s, g, fo = scene.fluid, scene.solid, scene.geometry, scene.forcing
+    m, t = scene.mesh, scene.time
     ell = (s.surface_tension or f.surface_tension) / s.shear_modulus
     given = [k for k in ("speed_ratio", "speed", "flux") if getattr(fo, k) is not None]
     if len(given) > 1:
-        raise SceneError(f"forcing: give only one of speed_ratio, speed, flux (got {', '.join(given)})")
+        raise SceneError("forcing: give only one of speed_ratio, speed, flux "
+                         f"(got {', '.join(given)})")
     prescribed = fo.load in ("phase_field", "gaussian", "uniform")
     if prescribed and f.model != "none":
         raise SceneError(f"forcing.load = '{fo.load}' prescribes the traction on the solid, so no "
                          f"fluid is simulated: set fluid.model = 'none' (got '{f.model}')")
     if fo.load == "fluid" and f.model == "none":
-        raise SceneError("forcing.load = 'fluid' but fluid.model = 'none': a speed with no fluid to "
-                         "drive it; prescribe a load (phase_field, gaussian, uniform) or add a fluid")
+        raise SceneError("forcing.load = 'fluid' but fluid.model = 'none': a speed with no fluid "
+                         "to drive it; prescribe a load (phase_field, gaussian, uniform) or add "
+                         "a fluid")
     if fo.load == "none" and f.model == "none" and given:
         raise SceneError(f"forcing.{given[0]} is set but there is neither a fluid nor a prescribed "
                          "load to move")

@@ -47,11 +47,11 @@ class Geometry:
     kind: str = choice("axisymmetric", ("axisymmetric", "planar"),
                        doc="axisymmetric tube (r, z) or planar channel (x, y)")
     radius: float = num(1.0e-3, 0.0, lo_open=True, unit="m",
-                        doc="inner tube radius R (planar: channel half-width); not given in the paper")
+                        doc="inner tube radius R (planar: channel half-width); not in the paper")
     wall_thickness: float = num(1.0e-3, 0.0, lo_open=True, unit="m", doc="soft wall thickness h_s")
     length: float = num(8.0e-3, 0.0, lo_open=True, unit="m", doc="tube length L")
     meniscus_position: float = num(0.5, 0.0, 1.0, lo_open=True, hi_open=True,
-                                   doc="initial meniscus position as a fraction of L from the inlet")
+                                   doc="initial meniscus position, fraction of L from the inlet")
 
 
 @dataclass(frozen=True, slots=True)

@@ -81,6 +81,7 @@ def library_versions() -> dict[str, str]:
             pass
     try:
         import soft_wetting._petsc  # noqa: F401
+
         import dolfinx
         from petsc4py import PETSc
 
