@@ -150,6 +150,7 @@ class MeshResult:
         return self.parts.get("solid")
 
     def report(self) -> dict[str, Any]:
-        """``{"conforming": bool, "parts": {name: TaggedMesh.report()}}`` (collective)."""
-        return {"conforming": self.conforming,
-                "parts": {name: part.report() for name, part in self.parts.items()}}
+        """``{"conforming": bool, <part name>: TaggedMesh.report(), ...}`` (collective)."""
+        report: dict[str, Any] = {"conforming": self.conforming}
+        report.update({name: part.report() for name, part in self.parts.items()})
+        return report
