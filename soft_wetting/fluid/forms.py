@@ -1,0 +1,281 @@
+"""Pure-UFL forms of the two-phase fluid: Cahn-Hilliard (c, μ) with Stokes / Navier-Stokes (u, p).
+
+Conventions of MODEL.md §3.1 in scaled units (length ℓ, time τ, stress G0): c ∈ [-1, 1] (+1 liquid,
+-1 ambient), W(c) = (1 - c²)²/4, σ̃ = 3γ/(2√2), μ = σ̃ (W'(c)/ε - ε Δc), Korteweg stress
+σ_K = σ̃ [(ε|∇c|²/2 + W/ε) I - ε ∇c⊗∇c] with ∇·σ_K = μ∇c.
+
+Coordinates: x[0] = r (or x), x[1] = z (or y). Axisymmetric forms carry the weight r (the 2π is
+dropped everywhere) and the hoop terms; planar forms carry neither. Nothing here touches PETSc, so
+the forms can be inspected and tested without a solver.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import ufl
+
+CAPILLARY_FORMS = ("potential", "korteweg")
+
+
+@dataclass(frozen=True, slots=True)
+class FluidCoefficients:
+    """Scaled material numbers of the fluid (all in units of ℓ, τ, G0).
+
+    Attributes:
+        surface_tension: γ/γ_s (the tension unit is G0 ℓ = γ_s).
+        width: ε/ℓ.
+        mobility: M η_s/ℓ².
+        viscosity_liquid, viscosity_ambient: η/η_s of the phases c = +1 and c = -1.
+        density_liquid, density_ambient: ρ ℓ² G0/η_s² (only used with inertia).
+        gravity: g ρ-free, scaled as g η_s²/(G0² ℓ); acts along -x[1].
+        contact_angle_deg: equilibrium angle θ measured in the liquid (90: natural ∂_n c = 0).
+        axisymmetric: weights r and hoop terms on.
+        inertia: Navier-Stokes instead of Stokes.
+        capillary_form: "potential" (μ∇c in the bulk, σ_K n on the wall, MODEL §12) or
+            "korteweg" (the bulk stress σ_K:∇ψ).
+    """
+
+    surface_tension: float
+    width: float
+    mobility: float
+    viscosity_liquid: float
+    viscosity_ambient: float
+    density_liquid: float = 0.0
+    density_ambient: float = 0.0
+    gravity: float = 0.0
+    contact_angle_deg: float = 90.0
+    axisymmetric: bool = True
+    inertia: bool = False
+    capillary_form: str = "potential"
+
+    def __post_init__(self) -> None:
+        if self.capillary_form not in CAPILLARY_FORMS:
+            raise ValueError(f"capillary_form={self.capillary_form!r}; allowed: {CAPILLARY_FORMS}")
+
+    @property
+    def sigma_tilde(self) -> float:
+        """σ̃ = 3γ/(2√2): the 1-D profile tanh(x/(√2ε)) then carries tension γ."""
+        return 3.0 * self.surface_tension / (2.0 * math.sqrt(2.0))
+
+
+# ---------------------------------------------------------------------------- operators
+
+
+def radius(mesh) -> ufl.core.expr.Expr:
+    """The radial coordinate x[0]."""
+    return ufl.SpatialCoordinate(mesh)[0]
+
+
+def weight(mesh, axisymmetric: bool):
+    """The measure weight: r for axisymmetric (2π dropped), 1 for planar."""
+    return radius(mesh) if axisymmetric else 1.0
+
+
+def grad_vector(u, axisymmetric: bool):
+    """∇u as a 3×3 tensor in (r, z, θ) order (axisymmetric), else the 2×2 planar gradient."""
+    g = ufl.grad(u)
+    if not axisymmetric:
+        return g
+    r = radius(u.ufl_domain())
+    return ufl.as_tensor([[g[0, 0], g[0, 1], 0.0],
+                          [g[1, 0], g[1, 1], 0.0],
+                          [0.0, 0.0, u[0] / r]])
+
+
+def grad_scalar(c, axisymmetric: bool):
+    """∇c padded to the tensor order of grad_vector."""
+    g = ufl.grad(c)
+    if not axisymmetric:
+        return g
+    return ufl.as_vector([g[0], g[1], 0.0])
+
+
+def div_vector(u, axisymmetric: bool):
+    """∇·u; axisymmetric: u_r,r + u_z,z + u_r/r."""
+    d = ufl.div(u)
+    if axisymmetric:
+        d = d + u[0] / radius(u.ufl_domain())
+    return d
+
+
+def sym_grad(u, axisymmetric: bool):
+    g = grad_vector(u, axisymmetric)
+    return 0.5 * (g + g.T)
+
+
+# ------------------------------------------------------------------------ phase field
+
+
+def double_well(c):
+    """W(c) = (1 - c²)²/4."""
+    return 0.25 * (1.0 - c**2) ** 2
+
+
+def double_well_derivative(c):
+    """W'(c) = c³ - c."""
+    return c**3 - c
+
+
+def wall_energy_derivative(c, coeffs: FluidCoefficients):
+    """γ_fs'(c) of the wall energy γ_fs(c) = const - (γ cos θ/2)(3c - c³)/2 (Young's angle θ).
+
+    With it the natural condition is σ̃ ε ∂_n c = -γ_fs'(c); at θ = 90° it vanishes (∂_n c = 0).
+    """
+    cos_theta = math.cos(math.radians(coeffs.contact_angle_deg))
+    return -0.75 * coeffs.surface_tension * cos_theta * (1.0 - c**2)
+
+
+def energy_density(c, coeffs: FluidCoefficients):
+    """f(c) = σ̃ (ε|∇c|²/2 + W(c)/ε): the isotropic part of σ_K and the free-energy density."""
+    eps = coeffs.width
+    return coeffs.sigma_tilde * (0.5 * eps * ufl.inner(ufl.grad(c), ufl.grad(c))
+                                 + double_well(c) / eps)
+
+
+def korteweg_stress(c, coeffs: FluidCoefficients):
+    """σ_K in the tensor order of grad_vector (axisymmetric: the θθ entry is f(c))."""
+    gc = grad_scalar(c, coeffs.axisymmetric)
+    dim = 3 if coeffs.axisymmetric else 2
+    return (energy_density(c, coeffs) * ufl.Identity(dim)
+            - coeffs.sigma_tilde * coeffs.width * ufl.outer(gc, gc))
+
+
+def korteweg_wall_traction(c, n, coeffs: FluidCoefficients):
+    """σ_K n on a boundary with in-plane normal n: σ̃[f n - ε (∂_n c) ∇c]."""
+    return (energy_density(c, coeffs) * n
+            - coeffs.sigma_tilde * coeffs.width * ufl.dot(ufl.grad(c), n) * ufl.grad(c))
+
+
+def phase_interpolation(c, liquid, ambient):
+    """A property that is `liquid` at c = +1 and `ambient` at c = -1, clipped to that range."""
+    c_clip = ufl.max_value(ufl.min_value(c, 1.0), -1.0)
+    return 0.5 * (1.0 + c_clip) * liquid + 0.5 * (1.0 - c_clip) * ambient
+
+
+# ----------------------------------------------------------------------------- residual
+
+
+@dataclass(frozen=True, slots=True)
+class StepData:
+    """The coefficients a time step needs besides the unknowns.
+
+    Attributes:
+        c_old, u_old: the accepted state at t^n (u_old only matters with inertia).
+        mesh_velocity: w, the ALE mesh velocity (a vector function or None for a fixed mesh).
+        dt: a dolfinx Constant (or float) holding Δt.
+        ds_wall: the measure over the walls that carry the wall energy (None: no wall energy).
+        ds_outlet: the do-nothing outflow measure (None: no outflow).
+    """
+
+    c_old: object
+    u_old: object
+    mesh_velocity: object
+    dt: object
+    ds_wall: object = None
+    ds_outlet: object = None
+
+
+def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
+    """The monolithic backward-Euler residual F((c, μ, u, p); (ϑ, ξ, ψ, q)) of MODEL §4.
+
+    The momentum rows hold ∫2η D(u):D(ψ) - p ∇·ψ plus the capillary force, either -μ∇c·ψ
+    ("potential") or σ_K:∇ψ ("korteweg"); the do-nothing outflow needs no boundary term. Tested with
+    a wall test function, the residual plus `capillary_wall_term` is the force the wall exerts on
+    the fluid (see `wall_reaction_form`).
+
+    Outflow: the symmetric-gradient form alone would impose σn = 0, which a Poiseuille profile
+    violates (its shear stress η ∂_r u_z); the term -∫η (∇u)ᵀn·ψ turns it into the classical
+    do-nothing condition η ∂_n u - p n = 0 that fully developed flow satisfies exactly.
+    """
+    c, mu, u, p = state
+    vartheta, xi, psi, q = tests
+    axi = coeffs.axisymmetric
+    mesh = c.ufl_domain()
+    wr = weight(mesh, axi)
+    eps = coeffs.width
+    sig = coeffs.sigma_tilde
+
+    advective = u if data.mesh_velocity is None else u - data.mesh_velocity
+    f_c = ((c - data.c_old) / data.dt * vartheta
+           + ufl.dot(advective, ufl.grad(c)) * vartheta
+           + coeffs.mobility * ufl.inner(ufl.grad(mu), ufl.grad(vartheta))) * wr * dx
+    f_mu = (mu * xi - sig * (eps * ufl.inner(ufl.grad(c), ufl.grad(xi))
+                             + double_well_derivative(c) / eps * xi)) * wr * dx
+    if data.ds_wall is not None and abs(coeffs.contact_angle_deg - 90.0) > 1e-12:
+        f_mu = f_mu - wall_energy_derivative(c, coeffs) * xi * wr * data.ds_wall
+
+    eta = phase_interpolation(c, coeffs.viscosity_liquid, coeffs.viscosity_ambient)
+    f_u = (2.0 * eta * ufl.inner(sym_grad(u, axi), sym_grad(psi, axi))
+           - p * div_vector(psi, axi)) * wr * dx
+    if data.ds_outlet is not None:
+        n = ufl.FacetNormal(mesh)
+        f_u = f_u - eta * ufl.dot(ufl.dot(ufl.grad(u).T, n), psi) * wr * data.ds_outlet
+    if coeffs.capillary_form == "potential":
+        f_u = f_u - mu * ufl.dot(ufl.grad(c), psi) * wr * dx
+    else:
+        f_u = f_u + ufl.inner(korteweg_stress(c, coeffs), grad_vector(psi, axi)) * wr * dx
+    if coeffs.inertia:
+        rho = phase_interpolation(c, coeffs.density_liquid, coeffs.density_ambient)
+        f_u = f_u + rho * ufl.dot((u - data.u_old) / data.dt
+                                  + ufl.dot(ufl.grad(u), advective), psi) * wr * dx
+    if coeffs.gravity != 0.0:
+        rho = phase_interpolation(c, coeffs.density_liquid, coeffs.density_ambient)
+        f_u = f_u + rho * coeffs.gravity * psi[1] * wr * dx
+    f_p = -q * div_vector(u, axi) * wr * dx
+    return f_c + f_mu + f_u + f_p
+
+
+def capillary_wall_term(c, psi, coeffs: FluidCoefficients, ds):
+    """∫_Γ (σ_K n)·ψ: the capillary part of the wall traction that the bulk μ∇c form leaves out.
+
+    Needed only in the reaction (MODEL §3.1, option b): on Dirichlet walls it does not change the
+    solution, but without it the wall never feels the meniscus.
+    """
+    n = ufl.FacetNormal(c.ufl_domain())
+    wr = weight(c.ufl_domain(), coeffs.axisymmetric)
+    return ufl.dot(korteweg_wall_traction(c, n, coeffs), psi) * wr * ds
+
+
+def wall_reaction_form(state, tests, data: StepData, coeffs: FluidCoefficients, dx, ds_wall):
+    """The residual whose wall rows are ∫_Γ (σ n)·ψ, σ = -pI + 2ηD(u) + σ_K: the total traction
+    the wall exerts on the fluid, tested with the wall's velocity test functions."""
+    form = residual(state, tests, data, coeffs, dx)
+    if coeffs.capillary_form == "potential":
+        form = form + capillary_wall_term(state[0], tests[2], coeffs, ds_wall)
+    return form
+
+
+def capillary_reaction_form(state, tests, coeffs: FluidCoefficients, dx, ds_wall):
+    """Only the capillary rows of the reaction: the force the meniscus exerts through σ_K."""
+    c, mu, _, _ = state
+    psi = tests[2]
+    axi = coeffs.axisymmetric
+    wr = weight(c.ufl_domain(), axi)
+    if coeffs.capillary_form == "potential":
+        return (-mu * ufl.dot(ufl.grad(c), psi) * wr * dx
+                + capillary_wall_term(c, psi, coeffs, ds_wall))
+    return ufl.inner(korteweg_stress(c, coeffs), grad_vector(psi, axi)) * wr * dx
+
+
+def chemical_potential_projection(c, mu_trial, xi, coeffs: FluidCoefficients, dx, ds_wall=None):
+    """Bilinear and linear forms of the L2 projection μ = σ̃(W'(c)/ε - εΔc) (+ wall energy)."""
+    wr = weight(c.ufl_domain(), coeffs.axisymmetric)
+    eps = coeffs.width
+    a = mu_trial * xi * wr * dx
+    L = coeffs.sigma_tilde * (eps * ufl.inner(ufl.grad(c), ufl.grad(xi))
+                              + double_well_derivative(c) / eps * xi) * wr * dx
+    if ds_wall is not None and abs(coeffs.contact_angle_deg - 90.0) > 1e-12:
+        L = L + wall_energy_derivative(c, coeffs) * xi * wr * ds_wall
+    return a, L
+
+
+def free_energy(c, coeffs: FluidCoefficients, dx, ds_wall=None):
+    """The Ginzburg-Landau energy ∫ f(c) (+ the wall energy's c-dependent part)."""
+    wr = weight(c.ufl_domain(), coeffs.axisymmetric)
+    e = energy_density(c, coeffs) * wr * dx
+    if ds_wall is not None and abs(coeffs.contact_angle_deg - 90.0) > 1e-12:
+        cos_theta = math.cos(math.radians(coeffs.contact_angle_deg))
+        e = e - 0.25 * coeffs.surface_tension * cos_theta * (3.0 * c - c**3) * wr * ds_wall
+    return e

@@ -1,0 +1,497 @@
+"""The monolithic fluid step: (c, μ, u, p) solved together by Newton or by one linearised step.
+
+Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable only for Δt ≲ ηh/γ
+(MODEL §12); solving the four fields together removes that bound. Two modes share one Jacobian:
+
+* ``"newton"``: full Newton iterations until the residual meets the tolerances;
+* ``"linearised"``: exactly one Newton step from the accepted state (one factorisation per step).
+
+PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU); options the
+user has already put into the database win. Every KSP reason is checked and a failure raises
+:class:`soft_wetting.errors.SolverError` on all ranks.
+
+The object also is the fluid's face for the coupler (``read``/``solve``/``write``/``advance``/
+``save_state``/``restore_state``): it reads the wall velocity on the owned wall velocity dofs and
+writes the wall load, the force per dof that the fluid exerts on the wall including the capillary
+stress (minus the variationally consistent reaction).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import soft_wetting._petsc  # noqa: F401  (must precede dolfinx)
+
+import basix.ufl
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from soft_wetting.errors import SolverError
+from soft_wetting.fluid import forms
+
+LOG = logging.getLogger(__name__)
+
+OPTIONS_PREFIX = "sw_fluid_"
+DEFAULT_PETSC_OPTIONS = {
+    "ksp_type": "preonly",
+    "pc_type": "lu",
+    "pc_factor_mat_solver_type": "mumps",
+}
+FIELDS = ("c", "mu", "u", "p")
+
+
+@dataclass(frozen=True)
+class Boundaries:
+    """Which facet tags play which role (all tuples of facet tag values).
+
+    Attributes:
+        facet_tags: the mesh's facet MeshTags.
+        wall: no-slip walls with a velocity given from outside (zero by default: rigid); these
+            carry the wall energy and are the coupler's interface.
+        free_slip: {tag: normal component index}: normal velocity zero, tangential traction free
+            (axis-aligned boundaries); they carry the wall energy too.
+        no_slip: rigid no-slip boundaries without wall energy (closed tube ends, box lids).
+        axis: the symmetry axis x[0] = 0: u_r = 0, natural conditions otherwise.
+        inlet: Poiseuille inflow along +x[1] with mean speed `inflow_speed`.
+        outlet: do-nothing outflow.
+        radius: R of the Poiseuille profile (tube radius or planar half-width).
+    """
+
+    facet_tags: object
+    wall: tuple[int, ...] = ()
+    free_slip: dict = field(default_factory=dict)
+    no_slip: tuple[int, ...] = ()
+    axis: tuple[int, ...] = ()
+    inlet: tuple[int, ...] = ()
+    outlet: tuple[int, ...] = ()
+    radius: float = 1.0
+
+
+@dataclass
+class StepReport:
+    """What one `solve` did."""
+
+    iterations: int = 0
+    residual_norm: float = float("nan")
+    residual_norm0: float = float("nan")
+    converged: bool = False
+    assemble_time: float = 0.0
+    solve_time: float = 0.0
+
+
+@dataclass
+class NewtonSettings:
+    mode: str = "linearised"  # or "newton"
+    max_iterations: int = 12
+    abs_tolerance: float = 1e-10
+    rel_tolerance: float = 1e-8
+
+
+class FluidSolver:
+    """Cahn-Hilliard + Stokes (+ inertia) on one mesh, backward Euler, monolithic.
+
+    Args:
+        mesh: the fluid mesh (2-D, x[0] = r or x).
+        coeffs: scaled material numbers, see :class:`forms.FluidCoefficients`.
+        boundaries: boundary roles of the facet tags.
+        dt: the initial time step (scaled).
+        degree_u: velocity degree (pressure, c, μ are P1; P2-P1 Taylor-Hood by default).
+        newton: Newton / linearised settings.
+        petsc_options: extra options under the prefix (the user's database entries win).
+        inflow_speed: the mean inflow speed v̄ (scaled).
+    """
+
+    def __init__(self, mesh, coeffs: forms.FluidCoefficients, boundaries: Boundaries, dt: float,
+                 degree_u: int = 2, newton: NewtonSettings | None = None,
+                 petsc_options: dict | None = None, inflow_speed: float = 0.0,
+                 options_prefix: str = OPTIONS_PREFIX):
+        self.mesh = mesh
+        self.comm = mesh.comm
+        self.coeffs = coeffs
+        self.boundaries = boundaries
+        self.newton = newton or NewtonSettings()
+        if self.newton.mode not in ("newton", "linearised"):
+            raise ValueError(f"newton.mode={self.newton.mode!r}; allowed: newton, linearised")
+        self.inflow_speed = float(inflow_speed)
+        self.prefix = options_prefix
+        self.t = 0.0
+        self.step_count = 0
+        self.report = StepReport()
+
+        cell = mesh.basix_cell()
+        gdim = mesh.geometry.dim
+        p1 = basix.ufl.element("Lagrange", cell, 1)
+        vec = basix.ufl.element("Lagrange", cell, degree_u, shape=(gdim,))
+        self.W = fem.functionspace(mesh, basix.ufl.mixed_element([p1, p1, vec, p1]))
+        self.spaces = []
+        self.maps = []
+        for i in range(4):
+            space, dofmap = self.W.sub(i).collapse()
+            self.spaces.append(space)
+            # dolfinx 0.11 returns the collapsed-to-parent map as a one-element list
+            self.maps.append(np.asarray(dofmap[0] if isinstance(dofmap, list) else dofmap,
+                                        dtype=np.int32))
+        self.V_c, self.V_mu, self.V_u, self.V_p = self.spaces
+
+        self.x = fem.Function(self.W, name="state")  # the step's solution
+        self.x_old = fem.Function(self.W, name="state_old")  # the accepted state
+        self.dt = fem.Constant(mesh, PETSc.ScalarType(dt))
+        self.mesh_velocity = fem.Function(
+            fem.functionspace(mesh, basix.ufl.element("Lagrange", cell, 1, shape=(gdim,))),
+            name="mesh_velocity")
+        self.wall_velocity = fem.Function(self.V_u, name="wall_velocity")
+        self.inflow = fem.Function(self.V_u, name="inflow")
+
+        ft = boundaries.facet_tags
+        self.dx = ufl.Measure("dx", domain=mesh)
+        self.ds = ufl.Measure("ds", domain=mesh, subdomain_data=ft)
+        energy_tags = tuple(boundaries.wall) + tuple(boundaries.free_slip)
+        self.ds_energy = self.ds(energy_tags) if energy_tags else None
+        self.ds_wall = self.ds(tuple(boundaries.wall)) if boundaries.wall else None
+
+        c, mu, u, p = ufl.split(self.x)
+        c0, _, u0, _ = ufl.split(self.x_old)
+        tests = ufl.TestFunctions(self.W)
+        self._step_data = forms.StepData(c_old=c0, u_old=u0, mesh_velocity=self.mesh_velocity,
+                                         dt=self.dt, ds_wall=self.ds_energy,
+                                         ds_outlet=(self.ds(tuple(boundaries.outlet))
+                                                    if boundaries.outlet else None))
+        F = forms.residual((c, mu, u, p), tests, self._step_data, coeffs, self.dx)
+        J = ufl.derivative(F, self.x, ufl.TrialFunction(self.W))
+        self._F = fem.form(F)
+        self._J = fem.form(J)
+        self._bcs = self._make_bcs()
+        self._A = dolfinx.fem.petsc.create_matrix(self._J)
+        self._b = dolfinx.fem.petsc.create_vector(self.W)
+        self._dx_vec = dolfinx.fem.petsc.create_vector(self.W)
+        self._ksp = self._make_ksp(petsc_options or {})
+
+        self._wall_dofs_collapsed, self._wall_dofs_mixed = self._interface_dofs()
+        self._reaction_form = None
+        self._capillary_form = None
+        if boundaries.wall:
+            react = forms.wall_reaction_form((c, mu, u, p), tests, self._step_data, coeffs,
+                                             self.dx, self.ds_wall)
+            self._reaction_form = fem.form(react)
+            cap = forms.capillary_reaction_form((c, mu, u, p), tests, coeffs, self.dx,
+                                                self.ds_wall)
+            self._capillary_form = fem.form(cap)
+        self._mass_form = fem.form(c * forms.weight(mesh, coeffs.axisymmetric) * self.dx)
+        self.set_inflow_speed(self.inflow_speed)
+
+    # ------------------------------------------------------------------ set-up helpers
+
+    def _facets(self, tags) -> np.ndarray:
+        ft = self.boundaries.facet_tags
+        if not tags:
+            return np.zeros(0, dtype=np.int32)
+        return np.unique(np.concatenate([ft.find(int(t)) for t in tags])).astype(np.int32)
+
+    def _make_bcs(self) -> list:
+        fdim = self.mesh.topology.dim - 1
+        b = self.boundaries
+        bcs = []
+        u_space = self.W.sub(2)
+        zero_u = fem.Function(self.V_u)
+        for tags, value in ((b.inlet, self.inflow), (b.no_slip, zero_u)):
+            facets = self._facets(tags)
+            dofs = fem.locate_dofs_topological((u_space, self.V_u), fdim, facets)
+            bcs.append(fem.dirichletbc(value, dofs, u_space))
+        components = [(b.axis, 0)] + [((tag,), comp) for tag, comp in b.free_slip.items()]
+        for tags, comp in components:
+            facets = self._facets(tags)
+            sub = u_space.sub(comp)
+            sub_collapsed, _ = sub.collapse()
+            dofs = fem.locate_dofs_topological((sub, sub_collapsed), fdim, facets)
+            bcs.append(fem.dirichletbc(fem.Function(sub_collapsed), dofs, sub))
+        facets = self._facets(b.wall)
+        dofs = fem.locate_dofs_topological((u_space, self.V_u), fdim, facets)
+        bcs.append(fem.dirichletbc(self.wall_velocity, dofs, u_space))
+        if not b.outlet:  # closed domain: the pressure is fixed up to a constant; pin one dof
+            bcs.append(self._pressure_pin())
+        return bcs
+
+    def _pressure_pin(self):
+        p_space = self.W.sub(3)
+        imap = self.V_p.dofmap.index_map
+        # pin the dof of the global vertex with the smallest coordinates: same on 1 or N ranks
+        coords = self.V_p.tabulate_dof_coordinates()[: imap.size_local, :2]
+        key = coords[:, 1] * 1e6 + coords[:, 0] if coords.size else np.zeros(0)
+        local_best = (float(key.min()) if key.size else math.inf, self.comm.rank)
+        best = self.comm.allreduce(local_best, op=MPI.MIN)
+        local = np.zeros(0, dtype=np.int32)
+        if best[1] == self.comm.rank and key.size:
+            local = np.array([int(np.argmin(key))], dtype=np.int32)
+        mixed = self.maps[3][local]
+        dofs = [np.asarray(mixed, dtype=np.int32), local]
+        return fem.dirichletbc(fem.Function(self.V_p), dofs, p_space)
+
+    def _make_ksp(self, user_options: dict) -> PETSc.KSP:
+        opts = PETSc.Options()
+        for key, value in {**DEFAULT_PETSC_OPTIONS, **user_options}.items():
+            full = f"{self.prefix}{key}"
+            if key in user_options or not opts.hasName(full):
+                opts[full] = value
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setOptionsPrefix(self.prefix)
+        ksp.setOperators(self._A)
+        ksp.setFromOptions()
+        return ksp
+
+    def _interface_dofs(self):
+        fdim = self.mesh.topology.dim - 1
+        facets = self._facets(self.boundaries.wall)
+        blocks = fem.locate_dofs_topological(self.V_u, fdim, facets)
+        owned = np.sort(blocks[blocks < self.V_u.dofmap.index_map.size_local])
+        bs = self.V_u.dofmap.index_map_bs
+        collapsed = (bs * owned[:, None] + np.arange(bs)[None, :]).ravel().astype(np.int32)
+        mixed = self.maps[2][collapsed]
+        return collapsed, mixed
+
+    # --------------------------------------------------------------------- initial data
+
+    def set_initial(self, c_expr, u_expr=None) -> None:
+        """Set c (a callable of x) and optionally u, then μ by L2 projection of its definition."""
+        c_fun = fem.Function(self.V_c)
+        c_fun.interpolate(c_expr)
+        self._assign(self.x, 0, c_fun)
+        if u_expr is not None:
+            u_fun = fem.Function(self.V_u)
+            u_fun.interpolate(u_expr)
+            self._assign(self.x, 2, u_fun)
+        self._assign(self.x, 1, self.project_mu(c_fun))
+        self.x_old.x.array[:] = self.x.x.array
+        self.x_old.x.scatter_forward()
+
+    def project_mu(self, c_fun):
+        trial, test = ufl.TrialFunction(self.V_mu), ufl.TestFunction(self.V_mu)
+        a, L = forms.chemical_potential_projection(c_fun, trial, test, self.coeffs, self.dx,
+                                                   self.ds_energy)
+        problem = dolfinx.fem.petsc.LinearProblem(
+            a, L, petsc_options_prefix=f"{self.prefix}mu_",
+            petsc_options={"ksp_type": "preonly", "pc_type": "lu",
+                           "pc_factor_mat_solver_type": "mumps"})
+        mu = problem.solve()
+        if problem.solver.getConvergedReason() < 0:
+            raise SolverError("fluid: the projection of μ failed")
+        return mu
+
+    def _assign(self, target, index: int, source) -> None:
+        target.x.array[self.maps[index]] = source.x.array[: len(self.maps[index])]
+        target.x.scatter_forward()
+
+    def field(self, name: str, which: str = "new"):
+        """A collapsed copy of one field ('c', 'mu', 'u', 'p') of the step's or accepted state."""
+        i = FIELDS.index(name)
+        src = self.x if which == "new" else self.x_old
+        out = fem.Function(self.spaces[i], name=name)
+        out.x.array[:] = src.x.array[self.maps[i]]
+        return out
+
+    # ------------------------------------------------------------------ boundary data
+
+    def set_inflow_speed(self, mean_speed: float) -> None:
+        """Poiseuille inflow along +x[1] with mean speed v̄ (axisymmetric 2v̄(1-r²/R²), planar
+        half-channel 1.5v̄(1-x²/R²))."""
+        self.inflow_speed = float(mean_speed)
+        R = self.boundaries.radius
+        peak = (2.0 if self.coeffs.axisymmetric else 1.5) * self.inflow_speed
+        self.inflow.interpolate(lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2)]))
+
+    def set_wall_velocity(self, values: np.ndarray) -> None:
+        """Set the wall velocity on the owned wall dofs (layout of `interface_coordinates`)."""
+        values = np.asarray(values, dtype=float).ravel()
+        if values.size != self._wall_dofs_collapsed.size:
+            raise ValueError(f"wall velocity has {values.size} entries, expected "
+                             f"{self._wall_dofs_collapsed.size} (owned wall dofs × components)")
+        self.wall_velocity.x.array[self._wall_dofs_collapsed] = values
+        self.wall_velocity.x.scatter_forward()
+
+    def interface_coordinates(self) -> np.ndarray:
+        """Coordinates (n_owned_wall_nodes, 2) of the interface velocity nodes; each node has
+        two consecutive entries (x[0], x[1] components) in the read/write arrays."""
+        coords = self.V_u.tabulate_dof_coordinates()[:, :2]
+        bs = self.V_u.dofmap.index_map_bs
+        return coords[self._wall_dofs_collapsed[::bs] // bs]
+
+    def set_geometry(self, new_coordinates: np.ndarray, dt: float) -> None:
+        """Move the mesh nodes to `new_coordinates` (shape of mesh.geometry.x[:, :2]) over one
+        step Δt; the mesh velocity w = Δx/Δt then enters the transport terms (ALE)."""
+        geom = self.mesh.geometry.x
+        disp = np.asarray(new_coordinates)[:, :2] - geom[:, :2]
+        self._set_mesh_velocity_from_displacement(disp, dt)
+        geom[:, :2] = np.asarray(new_coordinates)[:, :2]
+
+    def _set_mesh_velocity_from_displacement(self, disp: np.ndarray, dt: float) -> None:
+        V = self.mesh_velocity.function_space
+        # P1 vector space on a P1 mesh: dof i of the mesh velocity sits on geometry node i'
+        coords = V.tabulate_dof_coordinates()[:, :2]
+        geom = self.mesh.geometry.x[:, :2]
+        order = _match_points(coords, geom)
+        vals = disp[order] / dt
+        self.mesh_velocity.x.array[:] = vals.ravel()
+        self.mesh_velocity.x.scatter_forward()
+
+    # ----------------------------------------------------------------------- the step
+
+    def solve(self, dt: float | None = None) -> StepReport:
+        """Compute the step t → t + Δt from the accepted state; nothing is committed."""
+        if dt is not None:
+            self.dt.value = dt
+        self.x.x.array[:] = self.x_old.x.array
+        self.x.x.scatter_forward()
+        settings = self.newton
+        report = StepReport()
+        max_it = 1 if settings.mode == "linearised" else settings.max_iterations
+        t0 = MPI.Wtime()
+        for it in range(1, max_it + 1):
+            ta = MPI.Wtime()
+            self._assemble()
+            report.assemble_time += MPI.Wtime() - ta
+            norm = self._b.norm()
+            if it == 1:
+                report.residual_norm0 = norm
+            if not math.isfinite(norm):
+                raise SolverError(f"fluid: residual is {norm} at Newton iteration {it}")
+            if settings.mode == "newton" and (norm < settings.abs_tolerance or (
+                    it > 1 and norm < settings.rel_tolerance * report.residual_norm0)):
+                report.converged = True
+                report.iterations = it - 1
+                report.residual_norm = norm
+                break
+            ts = MPI.Wtime()
+            self._linear_solve()
+            report.solve_time += MPI.Wtime() - ts
+            self.x.x.petsc_vec.axpy(-1.0, self._dx_vec)
+            self.x.x.scatter_forward()
+            report.iterations = it
+        else:
+            if settings.mode == "newton":
+                self._assemble()
+                report.residual_norm = self._b.norm()
+                report.converged = (report.residual_norm < settings.abs_tolerance
+                                    or report.residual_norm
+                                    < settings.rel_tolerance * report.residual_norm0)
+                if not report.converged:
+                    raise SolverError(
+                        f"fluid: Newton did not converge in {max_it} iterations (residual "
+                        f"{report.residual_norm:.3e}, initial {report.residual_norm0:.3e})")
+            else:
+                report.converged = True
+        if not np.isfinite(self.comm.allreduce(float(np.sum(self.x.x.array)), op=MPI.SUM)):
+            raise SolverError("fluid: the solution contains NaN/inf")
+        self.report = report
+        LOG.debug("fluid step: %d it, residual %.3e, %.2fs", report.iterations,
+                  report.residual_norm, MPI.Wtime() - t0)
+        return report
+
+    def _assemble(self) -> None:
+        self._A.zeroEntries()
+        dolfinx.fem.petsc.assemble_matrix(self._A, self._J, bcs=self._bcs)
+        self._A.assemble()
+        with self._b.localForm() as loc:
+            loc.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(self._b, self._F)
+        dolfinx.fem.petsc.apply_lifting(self._b, [self._J], bcs=[self._bcs],
+                                        x0=[self.x.x.petsc_vec], alpha=-1.0)
+        self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
+
+    def _linear_solve(self) -> None:
+        try:
+            self._ksp.setOperators(self._A)
+            self._ksp.solve(self._b, self._dx_vec)
+        except PETSc.Error as exc:
+            raise SolverError(f"fluid: the linear solver failed ({exc})") from exc
+        reason = self._ksp.getConvergedReason()
+        if reason < 0:
+            raise SolverError(f"fluid: KSP diverged, reason {reason}")
+        self._dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+    def advance(self) -> None:
+        """Accept the solved step as the new state."""
+        self.x_old.x.array[:] = self.x.x.array
+        self.x_old.x.scatter_forward()
+        self.t += float(self.dt.value)
+        self.step_count += 1
+
+    # ---------------------------------------------------------------- coupler face
+
+    def read(self, values: np.ndarray) -> None:
+        """The coupler's input: the wall velocity on the owned wall dofs."""
+        self.set_wall_velocity(values)
+
+    def write(self) -> np.ndarray:
+        """The coupler's output: the load on the wall (force per wall dof exerted by the fluid,
+        including σ_K n), i.e. minus the variationally consistent reaction."""
+        return -self.wall_reaction()
+
+    def wall_reaction(self, capillary_only: bool = False) -> np.ndarray:
+        """∫_Γ (σ n)·φ_i over the owned wall velocity dofs (σ n: traction of the wall on the
+        fluid), from the residual of the last solve; `capillary_only` keeps only σ_K."""
+        form = self._capillary_form if capillary_only else self._reaction_form
+        if form is None:
+            return np.zeros(0)
+        vec = dolfinx.fem.petsc.assemble_vector(form)
+        vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        out = vec.array_r[self._wall_dofs_mixed].copy()
+        vec.destroy()
+        return out
+
+    def save_state(self) -> dict:
+        return {"x_old": self.x_old.x.array.copy(), "t": self.t, "step": self.step_count,
+                "geometry": self.mesh.geometry.x.copy(), "dt": float(self.dt.value),
+                "wall_velocity": self.wall_velocity.x.array.copy(),
+                "mesh_velocity": self.mesh_velocity.x.array.copy()}
+
+    def restore_state(self, state: dict) -> None:
+        self.x_old.x.array[:] = state["x_old"]
+        self.x.x.array[:] = state["x_old"]
+        self.t = state["t"]
+        self.step_count = state["step"]
+        self.mesh.geometry.x[:] = state["geometry"]
+        self.dt.value = state["dt"]
+        self.wall_velocity.x.array[:] = state["wall_velocity"]
+        self.mesh_velocity.x.array[:] = state["mesh_velocity"]
+
+    # ------------------------------------------------------------------- integrals
+
+    def mass(self, which: str = "new") -> float:
+        """∫ c (weighted by r when axisymmetric)."""
+        if which == "old":
+            form = fem.form(ufl.split(self.x_old)[0]
+                            * forms.weight(self.mesh, self.coeffs.axisymmetric) * self.dx)
+        else:
+            form = self._mass_form
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def c_bounds(self) -> tuple[float, float]:
+        c = self.x.x.array[self.maps[0]]
+        n_owned = self.V_c.dofmap.index_map.size_local
+        local = c[:n_owned]
+        lo = self.comm.allreduce(float(local.min()) if local.size else math.inf, op=MPI.MIN)
+        hi = self.comm.allreduce(float(local.max()) if local.size else -math.inf, op=MPI.MAX)
+        return lo, hi
+
+    def destroy(self) -> None:
+        self._ksp.destroy()
+        self._A.destroy()
+        self._b.destroy()
+        self._dx_vec.destroy()
+
+
+def _match_points(points: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Index into `reference` of each row of `points` (same point sets, any order)."""
+    from scipy.spatial import cKDTree
+
+    dist, idx = cKDTree(reference).query(points)
+    if dist.size and dist.max() > 1e-10 * max(1.0, np.abs(reference).max()):
+        raise SolverError("fluid: mesh velocity nodes do not match the geometry nodes")
+    return idx
