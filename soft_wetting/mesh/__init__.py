@@ -4,7 +4,7 @@ Importing this package loads dolfinx; `soft_wetting.mesh.tags` and `.sizing` nee
 dolfinx nor gmsh.
 """
 
-from soft_wetting.mesh.builders import box, solid_layer, tube, tube_size_field
+from soft_wetting.mesh.builders import box, read_msh, solid_layer, tube, tube_size_field
 from soft_wetting.mesh.output import write_mesh, write_part
 from soft_wetting.mesh.result import MeshResult, ParentMaps, TaggedMesh
 from soft_wetting.mesh.scene import (
@@ -30,6 +30,7 @@ __all__ = [
     "TaggedMesh",
     "box",
     "build_for_scene",
+    "read_msh",
     "scaled_geometry",
     "sizes_from_scene",
     "solid_layer",

@@ -77,9 +77,12 @@ class _Model:
             gmsh.model.addPhysicalGroup(dim, entities, tag=tag, name=name)
 
 
-def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeField,
+def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeField | None,
                          make_model: Callable[[], None]) -> tuple[TaggedMesh, bytes | None]:
-    """Build the model on rank 0, mesh it with ``size_field`` and distribute it over ``comm``."""
+    """Build the model on rank 0, mesh it with ``size_field`` and distribute it over ``comm``.
+
+    Without a size field the model must already hold its mesh (read from a file).
+    """
     msh: bytes | None = None
     if comm.rank == 0:
         with _gmsh_model(name):
@@ -87,8 +90,9 @@ def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeF
             start = time.perf_counter()
             try:
                 make_model()
-                _set_mesh_options(size_field)
-                gmsh.model.mesh.generate(2)
+                if size_field is not None:
+                    _set_mesh_options(size_field)
+                    gmsh.model.mesh.generate(2)
                 msh = _msh_bytes()
             except Exception as exc:  # report on every rank instead of hanging the others
                 error = f"gmsh failed to mesh {name!r}: {exc}"
@@ -310,3 +314,34 @@ def box(width: float, height: float, size: float, *, kind: str = "planar",
     part, msh = _mesh_and_distribute(comm, "box", kind, field, make)
     return MeshResult(parts={"box": part}, conforming=False,
                       msh={"box": msh} if msh is not None else {})
+
+
+def read_msh(path: str | Path, *, kind: str = "axisymmetric", comm: MPI.Comm = MPI.COMM_WORLD,
+             submeshes: bool = True) -> MeshResult:
+    """A stored gmsh file (e.g. ``meshes/tube_axisymmetric.msh``) as a `MeshResult`.
+
+    A mesh with both FLUID and SOLID cells becomes a conforming "tube" with its "fluid" and
+    "solid" submeshes (unless ``submeshes`` is False); otherwise its part is named after its only
+    cell tag ("fluid" or "solid").
+    """
+    _check_kind(kind)
+    path = Path(path)
+    if comm.rank == 0 and not path.is_file():
+        raise FileNotFoundError(path)
+
+    def load() -> None:
+        gmsh.merge(str(path))
+
+    part, msh = _mesh_and_distribute(comm, path.stem, kind, None, load)
+    cell_values = {name: value for name, value in part.names.items() if value < 10}
+    if set(cell_values.values()) == {CellTag.FLUID, CellTag.SOLID}:
+        part.name = "tube"
+        parts = {"tube": part}
+        if submeshes:
+            parts["fluid"] = part.submesh(CellTag.FLUID, "fluid")
+            parts["solid"] = part.submesh(CellTag.SOLID, "solid")
+        return MeshResult(parts=parts, conforming=True,
+                          msh={"tube": msh} if msh is not None else {})
+    part.name = next(iter(cell_values)) if len(cell_values) == 1 else path.stem
+    return MeshResult(parts={part.name: part}, conforming=False,
+                      msh={part.name: msh} if msh is not None else {})
