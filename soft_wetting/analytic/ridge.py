@@ -132,17 +132,14 @@ def gaussian_width_matching(eps_over_ell: float) -> float:
 
 @lru_cache(maxsize=1)
 def _log_equivalent_k_cut() -> float:
-    """k_c with ∫₀^∞ [T̂ₙ(k) − Θ(k_c − k)] dk/k = 0, i.e. ln k_c = −∫₀^∞ T̂ₙ′(k) ln k dk."""
-    def dhat(k: float) -> float:
-        h = 1e-5 * max(k, 1e-3)
-        kk = np.array([k - h, k + h])
-        v = _phase_field_hat_k(kk)
-        return float(v[1] - v[0]) / (2.0 * h)
+    """k_c with ∫₀^∞ [T̂ₙ(k) − Θ(k_c − k)] dk/k = 0, i.e. ln k_c = ∫₀^∞ [T̂ₙ(k) − Θ(1 − k)] dk/k."""
+    def f(k: float) -> float:
+        step = 1.0 if k <= 1.0 else 0.0
+        return (float(_phase_field_hat_k(np.array([k]))[0]) - step) / k
 
     pieces = [(0.0, 1.0), (1.0, 5.0), (5.0, 60.0)]
-    total = sum(integrate.quad(lambda k: -dhat(k) * math.log(k), a, b, limit=200)[0]
-                for a, b in pieces)
-    return math.exp(total)
+    return math.exp(sum(integrate.quad(f, a, b, epsabs=1e-14, epsrel=1e-13, limit=200)[0]
+                        for a, b in pieces))
 
 
 def delta_cutoff(eps_over_ell: float) -> float:
