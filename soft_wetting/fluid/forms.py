@@ -78,7 +78,7 @@ def grad_vector(u, axisymmetric: bool):
     g = ufl.grad(u)
     if not axisymmetric:
         return g
-    r = radius(u.ufl_domain())
+    r = radius(ufl.domain.extract_unique_domain(u))
     return ufl.as_tensor([[g[0, 0], g[0, 1], 0.0],
                           [g[1, 0], g[1, 1], 0.0],
                           [0.0, 0.0, u[0] / r]])
@@ -96,7 +96,7 @@ def div_vector(u, axisymmetric: bool):
     """∇·u; axisymmetric: u_r,r + u_z,z + u_r/r."""
     d = ufl.div(u)
     if axisymmetric:
-        d = d + u[0] / radius(u.ufl_domain())
+        d = d + u[0] / radius(ufl.domain.extract_unique_domain(u))
     return d
 
 
@@ -192,7 +192,7 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
     c, mu, u, p = state
     vartheta, xi, psi, q = tests
     axi = coeffs.axisymmetric
-    mesh = c.ufl_domain()
+    mesh = ufl.domain.extract_unique_domain(c)
     wr = weight(mesh, axi)
     eps = coeffs.width
     sig = coeffs.sigma_tilde
@@ -233,8 +233,8 @@ def capillary_wall_term(c, psi, coeffs: FluidCoefficients, ds):
     Needed only in the reaction (MODEL §3.1, option b): on Dirichlet walls it does not change the
     solution, but without it the wall never feels the meniscus.
     """
-    n = ufl.FacetNormal(c.ufl_domain())
-    wr = weight(c.ufl_domain(), coeffs.axisymmetric)
+    n = ufl.FacetNormal(ufl.domain.extract_unique_domain(c))
+    wr = weight(ufl.domain.extract_unique_domain(c), coeffs.axisymmetric)
     return ufl.dot(korteweg_wall_traction(c, n, coeffs), psi) * wr * ds
 
 
@@ -252,7 +252,7 @@ def capillary_reaction_form(state, tests, coeffs: FluidCoefficients, dx, ds_wall
     c, mu, _, _ = state
     psi = tests[2]
     axi = coeffs.axisymmetric
-    wr = weight(c.ufl_domain(), axi)
+    wr = weight(ufl.domain.extract_unique_domain(c), axi)
     if coeffs.capillary_form == "potential":
         return (-mu * ufl.dot(ufl.grad(c), psi) * wr * dx
                 + capillary_wall_term(c, psi, coeffs, ds_wall))
@@ -261,7 +261,7 @@ def capillary_reaction_form(state, tests, coeffs: FluidCoefficients, dx, ds_wall
 
 def chemical_potential_projection(c, mu_trial, xi, coeffs: FluidCoefficients, dx, ds_wall=None):
     """Bilinear and linear forms of the L2 projection μ = σ̃(W'(c)/ε - εΔc) (+ wall energy)."""
-    wr = weight(c.ufl_domain(), coeffs.axisymmetric)
+    wr = weight(ufl.domain.extract_unique_domain(c), coeffs.axisymmetric)
     eps = coeffs.width
     a = mu_trial * xi * wr * dx
     L = coeffs.sigma_tilde * (eps * ufl.inner(ufl.grad(c), ufl.grad(xi))
@@ -273,7 +273,7 @@ def chemical_potential_projection(c, mu_trial, xi, coeffs: FluidCoefficients, dx
 
 def free_energy(c, coeffs: FluidCoefficients, dx, ds_wall=None):
     """The Ginzburg-Landau energy ∫ f(c) (+ the wall energy's c-dependent part)."""
-    wr = weight(c.ufl_domain(), coeffs.axisymmetric)
+    wr = weight(ufl.domain.extract_unique_domain(c), coeffs.axisymmetric)
     e = energy_density(c, coeffs) * wr * dx
     if ds_wall is not None and abs(coeffs.contact_angle_deg - 90.0) > 1e-12:
         cos_theta = math.cos(math.radians(coeffs.contact_angle_deg))
