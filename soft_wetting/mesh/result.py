@@ -45,6 +45,14 @@ class TaggedMesh:
     size_field: SizeField | None = None
     parent: ParentMaps | None = None
 
+    def __post_init__(self) -> None:
+        # facets and their links to cells and vertices, which tags, measures and BCs all need
+        tdim = self.mesh.topology.dim
+        for dim in range(tdim):
+            self.mesh.topology.create_connectivity(dim, tdim)
+            self.mesh.topology.create_connectivity(tdim, dim)
+        self.mesh.topology.create_connectivity(tdim - 1, 0)
+
     def owned_cells(self) -> np.ndarray:
         tdim = self.mesh.topology.dim
         return np.arange(self.mesh.topology.index_map(tdim).size_local, dtype=np.int32)
