@@ -1,0 +1,187 @@
+"""The time loop every driver shares: adaptive steps, retries, checkpoints, clean stops.
+
+A driver wraps its physics in a `Stepper` and calls `run_time_loop`. The loop owns what a long run
+on a cluster needs and what no physics module should re-implement:
+
+- a step that fails (a `SolverError`, a coupling that diverges or stalls) is retried with half the
+  step; below `time.dt_min_over_tau` the run stops with a checkpoint and a message naming the cause;
+- with `time.adaptive`, easy steps (difficulty ≤ 0.5) let the step grow by 1.5×, hard ones
+  (difficulty > 1) shrink it, up to `time.dt_max_over_tau`;
+- `metrics.csv` gets one row per accepted step, flushed at once; a checkpoint every
+  `output.checkpoint_every` steps, and at every clean stop (end time, steady state, wall-time limit,
+  a STOP file in the run directory);
+- a restart continues from the newest checkpoint and drops metrics rows written after it, so the
+  restarted trajectory is the uninterrupted one.
+Times are in units of τ throughout.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time as wallclock
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from soft_wetting.config.schema import Scene
+from soft_wetting.errors import SolverError
+from soft_wetting.io.checkpoint import Checkpointer
+from soft_wetting.io.rundir import RunDirectory
+
+LOG = logging.getLogger("soft_wetting")
+
+
+@dataclass
+class StepResult:
+    """What a trial step reports: extra metrics, and how hard it was (1 = at the limit)."""
+
+    metrics: dict[str, float] = field(default_factory=dict)
+    difficulty: float = 0.0
+
+
+class Stepper(Protocol):
+    def try_step(self, t: float, dt: float) -> StepResult:
+        """Solve t → t + dt from the accepted state without committing; raise on failure."""
+
+    def accept(self) -> None:
+        """Commit the last successful trial step."""
+
+    def observables(self) -> dict[str, float]:
+        """Scalar observables of the accepted state (names carry their scale: phi_rad, …)."""
+
+    def save_state(self) -> dict[str, Any]: ...
+
+    def restore_state(self, state: dict[str, Any]) -> None: ...
+
+    def write_fields(self, t: float) -> None:
+        """Write VTX/XDMF fields of the accepted state at time t."""
+
+
+RETRYABLE: tuple[type[BaseException], ...] = (SolverError,)
+
+
+def register_retryable(*errors: type[BaseException]) -> None:
+    """Let other failures (e.g. coupling divergence) trigger a retry with a smaller step."""
+    global RETRYABLE
+    RETRYABLE = tuple(dict.fromkeys((*RETRYABLE, *errors)))
+
+
+@dataclass
+class LoopState:
+    step: int = 0
+    t: float = 0.0
+    dt: float = 0.0
+    retries: int = 0
+
+
+def _truncate_metrics(rundir: RunDirectory, step: int) -> None:
+    """Drop rows of steps after `step` (written after the checkpoint a restart resumes from)."""
+    path = rundir.path / "metrics.csv"
+    if not rundir.is_root or not path.exists():
+        return
+    lines = path.read_text().splitlines()
+    if not lines:
+        return
+    header = lines[0].split(",")
+    col = header.index("step")
+    keep = [lines[0]] + [ln for ln in lines[1:] if int(ln.split(",")[col]) <= step]
+    path.write_text("\n".join(keep) + "\n")
+
+
+def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
+                  restart: bool = False, steady_keys: tuple[str, ...] = (),
+                  growth: float = 1.5) -> dict[str, Any]:
+    """Advance `stepper` to the end time (or steady state); return the run's summary."""
+    tc, oc = scene.time, scene.output
+    checkpointer = Checkpointer(rundir.checkpoint_dir, comm)
+    loop = LoopState(dt=tc.dt_over_tau)
+    if restart:
+        loop.step, loop.t, state = checkpointer.load()
+        loop.dt = float(state["loop"]["dt"])
+        stepper.restore_state(state["system"])
+        _truncate_metrics(rundir, loop.step)
+        comm.barrier()
+        LOG.info("restart from step %d, t = %.6g τ", loop.step, loop.t)
+    metrics = rundir.metrics(resume=restart)
+    started = wallclock.perf_counter()
+    previous = stepper.observables()
+    status = "end_time"
+
+    def checkpoint() -> None:
+        checkpointer.save(loop.step, loop.t, {"loop": {"dt": loop.dt},
+                                              "system": stepper.save_state()})
+
+    if not restart:
+        stepper.write_fields(loop.t)
+    while loop.t < tc.end_time_over_tau * (1 - 1e-12):
+        dt = min(loop.dt, tc.end_time_over_tau - loop.t)
+        while True:
+            try:
+                result = stepper.try_step(loop.t, dt)
+                break
+            except RETRYABLE as exc:
+                loop.retries += 1
+                if dt / 2 < tc.dt_min_over_tau or not tc.adaptive:
+                    checkpoint()
+                    raise SolverError(f"step {loop.step + 1} at t = {loop.t:.6g} τ failed with "
+                                      f"dt = {dt:.3g} τ and cannot be retried (dt_min_over_tau = "
+                                      f"{tc.dt_min_over_tau:g}, adaptive = {tc.adaptive}): {exc}; "
+                                      f"checkpoint at step {loop.step} in "
+                                      f"{rundir.checkpoint_dir}") from exc
+                LOG.warning("step %d failed with dt = %.3g τ (%s); retrying with dt = %.3g τ",
+                            loop.step + 1, dt, exc, dt / 2)
+                dt /= 2
+        stepper.accept()
+        loop.step += 1
+        loop.t += dt
+        obs = stepper.observables()
+        row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
+               **obs, "wall_time_s": wallclock.perf_counter() - started}
+        metrics.append(row)
+        LOG.info("step %5d  t = %.5g τ  dt = %.3g τ  %s", loop.step, loop.t, dt,
+                 "  ".join(f"{k} = {v:.4g}" for k, v in {**result.metrics, **obs}.items()
+                           if isinstance(v, (int, float)))[:300])
+        if tc.adaptive:
+            if result.difficulty <= 0.5:
+                loop.dt = min(tc.dt_max_over_tau, max(dt, loop.dt) * growth)
+            elif result.difficulty > 1.0:
+                loop.dt = max(tc.dt_min_over_tau, dt / growth)
+            else:
+                loop.dt = max(dt, min(loop.dt, tc.dt_max_over_tau))
+        if oc.fields_every and loop.step % oc.fields_every == 0:
+            stepper.write_fields(loop.t)
+        if oc.checkpoint_every and loop.step % oc.checkpoint_every == 0:
+            checkpoint()
+        if tc.stop_rule == "steady" and steady_keys and _is_steady(previous, obs, steady_keys,
+                                                                 dt, tc.steady_tolerance):
+            status = "steady"
+            break
+        previous = obs
+        elapsed = wallclock.perf_counter() - started
+        stop_file = comm.bcast(rundir.stop_requested() if comm.rank == 0 else None, root=0)
+        if stop_file:
+            status = "stop_file"
+            break
+        if comm.bcast(elapsed > tc.wall_time_limit, root=0):
+            status = "wall_time_limit"
+            break
+    checkpoint()
+    if oc.fields_every and loop.step % oc.fields_every:
+        stepper.write_fields(loop.t)
+    LOG.info("finished (%s) after %d steps, t = %.6g τ, %d retries", status, loop.step, loop.t,
+             loop.retries)
+    return {"status": status, "steps": loop.step, "t_over_tau": loop.t, "retries": loop.retries,
+            "loop_wall_time_s": wallclock.perf_counter() - started,
+            "final": stepper.observables(), "ranks": comm.size}
+
+
+def _is_steady(prev: dict, now: dict, keys: tuple[str, ...], dt: float, tol: float) -> bool:
+    """Relative change per τ of every observable in `keys` below `tol`."""
+    for key in keys:
+        a, b = prev.get(key), now.get(key)
+        if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+            return False
+        scale = max(abs(a), abs(b), 1e-12)
+        if abs(b - a) / scale / dt > tol:
+            return False
+    return True

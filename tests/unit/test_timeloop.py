@@ -1,0 +1,129 @@
+"""The shared time loop on a toy creep law: retries, adaptivity, stops and exact restarts."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from soft_wetting.config import load_scene
+from soft_wetting.errors import SolverError
+from soft_wetting.io.rundir import RunDirectory
+from soft_wetting.io.timeloop import StepResult, run_time_loop
+
+
+class Creep:
+    """x' = 1 − x by backward Euler; fails on steps larger than `fail_above` (like a solver)."""
+
+    def __init__(self, fail_above=math.inf):
+        self.x, self.trial, self.fail_above, self.fields = 0.0, None, fail_above, []
+
+    def try_step(self, t, dt):
+        if dt > self.fail_above:
+            raise SolverError(f"dt = {dt} too large for the toy")
+        self.trial = (self.x + dt) / (1 + dt)
+        return StepResult({"iterations": 1}, difficulty=0.2)
+
+    def accept(self):
+        self.x = self.trial
+
+    def observables(self):
+        return {"x": self.x}
+
+    def save_state(self):
+        return {"x": np.array(self.x)}
+
+    def restore_state(self, state):
+        self.x = float(state["x"])
+
+    def write_fields(self, t):
+        self.fields.append(t)
+
+
+def scene(*extra):
+    return load_scene(overrides=["output.checkpoint_every=5", "output.fields_every=4",
+                                 "time.end_time_over_tau=2", "time.dt_over_tau=0.05",
+                                 "time.dt_max_over_tau=0.2", *extra])
+
+
+def rows(rd):
+    with open(rd.path / "metrics.csv") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_creep_relaxes_with_tau_and_steps_grow(mpi_tmp_path, comm):
+    sc = scene("time.adaptive=false", "time.dt_over_tau=0.01")
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
+    toy = Creep()
+    summary = run_time_loop(toy, sc, rd, comm)
+    # backward Euler, dt = 0.01: x(2) = 1 − (1 + dt)^(−200), against the exact 1 − e^(−2)
+    assert toy.x == pytest.approx(1 - 1.01**-200, rel=1e-12)
+    assert toy.x == pytest.approx(1 - math.exp(-2), rel=1e-2)
+    assert summary["status"] == "end_time" and summary["steps"] == 200
+    rd.close()
+    sc2 = scene()
+    rd2 = RunDirectory.create(sc2, comm, root=mpi_tmp_path / "adaptive")
+    run_time_loop(Creep(), sc2, rd2, comm)
+    dts = [float(r["dt_over_tau"]) for r in rows(rd2)]
+    assert max(dts) == pytest.approx(0.2) and dts[0] == pytest.approx(0.05)
+    rd2.close()
+
+
+def test_failed_steps_are_retried_with_half_the_step(mpi_tmp_path, comm):
+    sc = scene("time.dt_over_tau=0.16")
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
+    summary = run_time_loop(Creep(fail_above=0.1), sc, rd, comm)
+    assert summary["retries"] >= 1
+    assert all(float(r["dt_over_tau"]) <= 0.1 for r in rows(rd))
+    assert summary["t_over_tau"] == pytest.approx(2.0)
+    rd.close()
+
+
+def test_unrecoverable_failure_names_the_cause_and_checkpoints(mpi_tmp_path, comm):
+    sc = scene("time.dt_min_over_tau=0.01")
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
+    with pytest.raises(SolverError, match="too large for the toy") as info:
+        run_time_loop(Creep(fail_above=0.001), sc, rd, comm)
+    assert "checkpoint at step 0" in str(info.value)
+    assert (rd.checkpoint_dir / "latest.json").exists()
+    rd.close()
+
+
+def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm):
+    full_scene = scene()
+    rd = RunDirectory.create(full_scene, comm, root=mpi_tmp_path / "full")
+    run_time_loop(Creep(), full_scene, rd, comm)
+    full = rows(rd)
+    rd.close()
+    # the same run stopped by a STOP file after a few steps, then restarted
+    part = RunDirectory.create(full_scene, comm, root=mpi_tmp_path / "part")
+    if comm.rank == 0:
+        (part.path / "STOP").write_text("")
+    summary = run_time_loop(Creep(), full_scene, part, comm)
+    assert summary["status"] == "stop_file" and summary["steps"] == 1
+    part.close()
+    comm.barrier()
+    if comm.rank == 0:
+        (part.path / "STOP").unlink()
+    comm.barrier()
+    part = RunDirectory.create(full_scene, comm, root=mpi_tmp_path / "part", resume=True)
+    run_time_loop(Creep(), full_scene, part, comm, restart=True)
+    again = rows(part)
+    part.close()
+    assert [r["step"] for r in again] == [r["step"] for r in full]
+    assert [r["x"] for r in again] == [r["x"] for r in full]
+
+
+def test_wall_time_limit_and_steady_rule(mpi_tmp_path, comm):
+    sc = scene("time.wall_time_limit=1e-9")
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path / "wall")
+    assert run_time_loop(Creep(), sc, rd, comm)["status"] == "wall_time_limit"
+    rd.close()
+    sc = scene("time.stop_rule=steady", "time.steady_tolerance=1e-3",
+               "time.end_time_over_tau=100", "time.dt_max_over_tau=0.5")
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path / "steady")
+    toy = Creep()
+    summary = run_time_loop(toy, sc, rd, comm, steady_keys=("x",))
+    assert summary["status"] == "steady" and summary["t_over_tau"] < 100
+    assert 1 - toy.x < 1e-2
+    rd.close()
