@@ -57,13 +57,8 @@ class Stepper(Protocol):
         """Write VTX/XDMF fields of the accepted state at time t."""
 
 
+# Failures worth a retry with a smaller step; coupling errors subclass SolverError.
 RETRYABLE: tuple[type[BaseException], ...] = (SolverError,)
-
-
-def register_retryable(*errors: type[BaseException]) -> None:
-    """Let other failures (e.g. coupling divergence) trigger a retry with a smaller step."""
-    global RETRYABLE
-    RETRYABLE = tuple(dict.fromkeys((*RETRYABLE, *errors)))
 
 
 @dataclass
