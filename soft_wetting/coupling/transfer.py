@@ -114,21 +114,25 @@ class SolidSeenFromFluid:
     """The solid with its interface expressed in the fluid's dofs, for the Dirichlet–Neumann loop.
 
     `read` takes the fluid's nodal wall forces, `write` returns the interface velocity at the
-    fluid's wall dofs; everything else is the solid's own.
+    fluid's wall dofs; everything else is the solid's own. The coupler's arrays are flat
+    (dof-major, `components` values per dof), as both modules hand them over.
     """
 
-    def __init__(self, solid, transfer: LineInterfaceTransfer):
+    def __init__(self, solid, transfer: LineInterfaceTransfer, components: int = 2):
         self.solid = solid
         self.transfer = transfer
+        self.components = components
 
     def read(self, fluid_forces: np.ndarray) -> None:
-        self.solid.read(self.transfer.forces_to_solid(fluid_forces))
+        forces = self.transfer.forces_to_solid(np.reshape(fluid_forces, (-1, self.components)))
+        self.solid.read(forces.ravel())
 
     def solve(self) -> None:
         self.solid.solve()
 
     def write(self) -> np.ndarray:
-        return self.transfer.values_to_fluid(self.solid.write())
+        values = np.reshape(self.solid.write(), (-1, self.components))
+        return self.transfer.values_to_fluid(values).ravel()
 
     def save_state(self):
         return self.solid.save_state()

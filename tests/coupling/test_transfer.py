@@ -65,3 +65,31 @@ def test_interpolation_rejects_targets_outside_and_broken_traces():
     broken = np.array([0.0, 0.2, 1.0])  # 0.2 is no midpoint of [0, 1]
     with pytest.raises(ValueError, match="vertex/midpoint"):
         interpolation_matrix(broken, 2, np.array([0.5]))
+
+
+def test_solid_seen_from_fluid_wraps_flat_arrays(comm):
+    from soft_wetting.coupling.transfer import SolidSeenFromFluid
+
+    solid_s = owned_part(p2_dofs(10), comm)
+    fluid_s = owned_part(p2_dofs(13), comm)
+
+    class LinearSolid:  # velocity = 0.5 × force, per dof
+        def read(self, f):
+            self.f = f
+
+        def solve(self):
+            self.v = 0.5 * self.f
+
+        def write(self):
+            return self.v
+
+    solid = LinearSolid()
+    wrapped = SolidSeenFromFluid(solid, LineInterfaceTransfer(solid_s, fluid_s, 2, comm))
+    forces = np.tile([1.0, -2.0], len(fluid_s))  # flat, dof-major
+    wrapped.read(forces)
+    wrapped.solve()
+    assert solid.f.shape == (2 * len(solid_s),)
+    total = comm.allreduce(solid.f.reshape(-1, 2).sum(axis=0))
+    n_fluid = comm.allreduce(len(fluid_s))
+    assert np.allclose(total, [n_fluid, -2.0 * n_fluid])
+    assert wrapped.write().shape == (2 * len(fluid_s),)
