@@ -20,6 +20,7 @@ import soft_wetting._petsc  # noqa: F401  (PETSc/dolfinx load order)
 
 import gmsh
 from dolfinx.io import gmsh as dolfinx_gmsh
+from dolfinx.mesh import GhostMode, create_cell_partitioner
 from mpi4py import MPI
 
 from soft_wetting.mesh.result import MeshResult, TaggedMesh
@@ -100,12 +101,13 @@ def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeF
             if error:
                 raise RuntimeError(error)
             logger.debug("gmsh meshed %s in %.2f s", name, time.perf_counter() - start)
-            data = dolfinx_gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2)
+            data = dolfinx_gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2,
+                                              partitioner=_partitioner(comm))
     else:
         error = comm.bcast(None, root=0)
         if error:
             raise RuntimeError(error)
-        data = dolfinx_gmsh.model_to_mesh(None, comm, 0, gdim=2)
+        data = dolfinx_gmsh.model_to_mesh(None, comm, 0, gdim=2, partitioner=_partitioner(comm))
     data.cell_tags.name = "cell_tags"
     data.facet_tags.name = "facet_tags"
     if data.ridge_tags is not None:
@@ -115,6 +117,13 @@ def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeF
                       facet_tags=data.facet_tags, point_tags=data.ridge_tags, names=names,
                       size_field=size_field)
     return part, msh
+
+
+def _partitioner(comm: MPI.Comm):
+    """Ghost the cells across shared facets: interior-facet (dS) integrals over the interface and
+    the meniscus need both neighbours of a facet on its rank, and so do the fluid and solid
+    submeshes to pair their interface vertices locally."""
+    return create_cell_partitioner(GhostMode.shared_facet, 2) if comm.size > 1 else None
 
 
 def _set_mesh_options(size_field: SizeField) -> None:

@@ -10,11 +10,18 @@ import soft_wetting._petsc  # noqa: F401  (PETSc/dolfinx load order)
 # isort: split
 
 import numpy as np
-from dolfinx.mesh import EntityMap, Mesh, MeshTags, create_submesh, transfer_meshtags_to_submesh
+from dolfinx.mesh import (
+    EntityMap,
+    Mesh,
+    MeshTags,
+    compute_incident_entities,
+    create_submesh,
+    transfer_meshtags_to_submesh,
+)
 from mpi4py import MPI
 
 from soft_wetting.mesh.sizing import SizeField
-from soft_wetting.mesh.tags import CellTag
+from soft_wetting.mesh.tags import CellTag, FacetTag
 
 
 @dataclass(slots=True)
@@ -162,3 +169,23 @@ class MeshResult:
         report: dict[str, Any] = {"conforming": self.conforming}
         report.update({name: part.report() for name, part in self.parts.items()})
         return report
+
+    def interface_vertex_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Matching local vertices of the fluid and solid submeshes on the INTERFACE.
+
+        Returns ``(fluid_vertices, solid_vertices)``: index i of both arrays is the same parent
+        vertex (the same point). Only a conforming result has them; pairs are local to each rank
+        (owned and ghost vertices of the fluid side that the solid side also holds).
+        """
+        if not self.conforming or self.fluid is None or self.solid is None:
+            raise ValueError("interface vertex pairs need a conforming tube (fluid and solid "
+                             "submeshes of one mesh)")
+        fluid, solid = self.fluid, self.solid
+        facets = fluid.facet_tags.find(int(FacetTag.INTERFACE))
+        fdim = fluid.mesh.topology.dim - 1
+        fluid_vertices = np.unique(compute_incident_entities(fluid.mesh.topology, facets, fdim, 0))
+        parent_vertices = fluid.parent.vertex_map.sub_topology_to_topology(fluid_vertices, False)
+        solid_vertices = np.asarray(
+            solid.parent.vertex_map.sub_topology_to_topology(parent_vertices, True))
+        present = solid_vertices >= 0
+        return fluid_vertices[present].astype(np.int32), solid_vertices[present].astype(np.int32)

@@ -143,6 +143,24 @@ def test_interface_shared_by_submeshes(conforming):
     assert np.all(np.isin(parent_cells, tagged.indices[tagged.values == CellTag.FLUID]))
 
 
+def test_interface_vertex_pairs(conforming, separate):
+    fluid_vertices, solid_vertices = conforming.interface_vertex_pairs()
+    fluid, solid = conforming.fluid, conforming.solid
+    x_fluid = fluid.mesh.geometry.x[_vertex_nodes(fluid, fluid_vertices)]
+    x_solid = solid.mesh.geometry.x[_vertex_nodes(solid, solid_vertices)]
+    np.testing.assert_allclose(x_fluid, x_solid, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(x_fluid[:, 0], R, rtol=0, atol=1e-12)
+    parent = conforming.main.mesh
+    local = fluid.parent.vertex_map.sub_topology_to_topology(fluid_vertices, False)
+    global_ids = parent.topology.index_map(0).local_to_global(np.asarray(local, dtype=np.int32))
+    paired = set(np.concatenate(parent.comm.allgather(global_ids)).tolist())
+    n_facets = conforming.report()["fluid"]["facets_per_tag"]["interface"]
+    # an open curve of n facets has n + 1 vertices; every one is paired on some rank
+    assert len(paired) == n_facets + 1
+    with pytest.raises(ValueError, match="conforming"):
+        separate.interface_vertex_pairs()
+
+
 def test_contact_line_vertex(conforming, separate):
     for part in (conforming.main, conforming.fluid, conforming.solid, separate.fluid,
                  separate.solid):
