@@ -493,6 +493,8 @@ def profiles(xi: np.ndarray | Sequence[float], speeds: Sequence[float] | np.ndar
              alpha_s: float = PAPER_ALPHA_S, eps_over_ell: float = PAPER_EPS_OVER_ELL,
              gamma_ratio: float = 1.0, **kwargs) -> np.ndarray:
     """H(ξ)/ℓ, shape (len(speeds), len(xi)); keyword arguments as in `RidgeParameters`."""
+    if kwargs.get("quadrature", 0) is None:
+        kwargs.pop("quadrature")
     p = replace(RidgeParameters(), alpha_s=alpha_s, eps_over_ell=eps_over_ell,
                 gamma_ratio=gamma_ratio, **kwargs)
     return profile_result(xi, speeds, p).value
