@@ -38,7 +38,7 @@ def _gmsh_model(name: str) -> Iterator[None]:
     """A fresh gmsh model; initialises (and later finalises) gmsh only if nobody else did."""
     started = not gmsh.isInitialized()
     if started:
-        gmsh.initialize(interruptible=False)
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add(name)
     try:
@@ -93,10 +93,13 @@ def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeF
                 make_model()
                 if size_field is not None:
                     _set_mesh_options(size_field)
-                    gmsh.model.mesh.generate(2)
+                    try:
+                        gmsh.model.mesh.generate(2)
+                    finally:
+                        gmsh.model.mesh.removeSizeCallback()
                 msh = _msh_bytes()
             except Exception as exc:  # report on every rank instead of hanging the others
-                error = f"gmsh failed to mesh {name!r}: {exc}"
+                error = f"gmsh failed on {name!r}: {exc}"
             comm.bcast(error, root=0)
             if error:
                 raise RuntimeError(error)
@@ -335,10 +338,10 @@ def read_msh(path: str | Path, *, kind: str = "axisymmetric", comm: MPI.Comm = M
     """
     _check_kind(kind)
     path = Path(path)
-    if comm.rank == 0 and not path.is_file():
-        raise FileNotFoundError(path)
 
     def load() -> None:
+        if not path.is_file():
+            raise FileNotFoundError(f"no such mesh file: {path}")
         gmsh.merge(str(path))
 
     part, msh = _mesh_and_distribute(comm, path.stem, kind, None, load)

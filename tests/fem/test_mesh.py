@@ -291,6 +291,8 @@ def test_bad_arguments_are_rejected():
         tube(R, H, L, ZM, SIZES, kind="spherical")
     with pytest.raises(ValueError, match="parts"):
         tube(R, H, L, ZM, SIZES, parts=("air",))
+    with pytest.raises(RuntimeError, match="no such mesh file"):  # on every rank, no hang
+        read_msh("meshes/does_not_exist.msh")
 
 
 def test_write_and_read_back(conforming, mpi_tmp_path):
