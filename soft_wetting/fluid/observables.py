@@ -1,0 +1,208 @@
+"""Observables of the two-phase fluid (MODEL §8): contact line, isoline and force angles, apex,
+Laplace jump, spurious currents, drop/bubble area, circularity and centre of mass.
+
+Every function is collective over the solver's communicator and returns the same numbers on every
+rank (P1 data along a wall or an isoline is small and gathered; integrals are reduced), so that 1
+and N ranks agree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from soft_wetting.fluid import forms
+
+
+def _gather_rows(comm, rows: np.ndarray, width: int) -> np.ndarray:
+    parts = comm.allgather(np.asarray(rows, dtype=float).reshape(-1, width))
+    return np.concatenate(parts, axis=0) if parts else np.zeros((0, width))
+
+
+def boundary_values(solver, tags, field: str = "c") -> np.ndarray:
+    """(x0, x1, value) of a P1 field on the boundary facets `tags`, gathered, unique, sorted along
+    the boundary's longer extent."""
+    fun = solver.field(field)
+    V = fun.function_space
+    fdim = solver.mesh.topology.dim - 1
+    facets = solver._facets(tags)
+    dofs = fem.locate_dofs_topological(V, fdim, facets)
+    dofs = dofs[dofs < V.dofmap.index_map.size_local]
+    coords = V.tabulate_dof_coordinates()[dofs, :2]
+    rows = np.column_stack([coords, fun.x.array[dofs]]) if dofs.size else np.zeros((0, 3))
+    data = _gather_rows(solver.comm, rows, 3)
+    if data.shape[0] == 0:
+        return data
+    axis = int(np.argmax(np.ptp(data[:, :2], axis=0)))
+    return data[np.argsort(data[:, axis], kind="stable")]
+
+
+def zero_crossings(profile: np.ndarray) -> list[tuple[float, float]]:
+    """Points (x0, x1) where the sorted boundary profile (x0, x1, c) changes sign (linear in c)."""
+    out = []
+    c = profile[:, 2]
+    for i in range(len(c) - 1):
+        if c[i] == 0.0:
+            out.append((profile[i, 0], profile[i, 1]))
+        elif c[i] * c[i + 1] < 0.0:
+            s = c[i] / (c[i] - c[i + 1])
+            out.append(tuple(profile[i, :2] + s * (profile[i + 1, :2] - profile[i, :2])))
+    return out
+
+
+def contact_points(solver, wall_tags=None) -> list[tuple[float, float]]:
+    """Where c = 0 on the wall (all crossings, in order along the wall)."""
+    tags = solver.boundaries.wall if wall_tags is None else wall_tags
+    return zero_crossings(boundary_values(solver, tags))
+
+
+def isoline_segments(c_fun, level: float = 0.0) -> np.ndarray:
+    """The level set c = level of a P1 function on triangles, as segments (n, 4) = (xa, ya, xb, yb)
+    over the owned cells of this rank (not gathered)."""
+    msh = c_fun.function_space.mesh
+    V = c_fun.function_space
+    tdim = msh.topology.dim
+    n_cells = msh.topology.index_map(tdim).size_local
+    cell_dofs = V.dofmap.list[:n_cells]
+    coords = V.tabulate_dof_coordinates()[:, :2]
+    vals = c_fun.x.array[cell_dofs] - level
+    pts = coords[cell_dofs]
+    segs = []
+    for k in range(n_cells):
+        v = vals[k]
+        if v.min() > 0.0 or v.max() < 0.0:
+            continue
+        cross = []
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            if (v[a] > 0.0) != (v[b] > 0.0):
+                s = v[a] / (v[a] - v[b])
+                cross.append(pts[k, a] + s * (pts[k, b] - pts[k, a]))
+        if len(cross) == 2:
+            segs.append(np.concatenate(cross))
+    return np.array(segs).reshape(-1, 4)
+
+
+def isoline_points(solver, level: float = 0.0) -> np.ndarray:
+    """Midpoints of the level-set segments, gathered on every rank: (n, 2)."""
+    segs = isoline_segments(solver.field("c"), level)
+    mids = 0.5 * (segs[:, :2] + segs[:, 2:]) if segs.size else np.zeros((0, 2))
+    return _gather_rows(solver.comm, mids, 2)
+
+
+def isoline_length(solver, level: float = 0.0) -> float:
+    segs = isoline_segments(solver.field("c"), level)
+    local = float(np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]).sum())
+    return solver.comm.allreduce(local, op=MPI.SUM)
+
+
+def isoline_angle(points: np.ndarray, contact: tuple[float, float], window: tuple[float, float],
+                  wall_axis: int = 0) -> float:
+    """φ_iso of MODEL §8 (radians): the slope of the c = 0 isoline relative to the wall normal,
+    fitted through the actual contact point over the distances δ ∈ window from the wall.
+
+    Tube wall (normal x[0]): φ = atan[(z_int(r_cl - δ) - z_cl)/δ], positive when the interface
+    leans toward +x[1] (ahead of the contact line). Least squares through the contact point.
+    """
+    normal = wall_axis
+    tangent = 1 - wall_axis
+    delta = contact[normal] - points[:, normal]
+    lo, hi = window
+    sel = (delta >= lo) & (delta <= hi)
+    if not np.any(sel):
+        return float("nan")
+    dn = delta[sel]
+    dt = points[sel, tangent] - contact[tangent]
+    return float(math.atan(np.dot(dn, dt) / np.dot(dn, dn)))
+
+
+def axis_crossing(solver) -> float:
+    """The meniscus apex: x[1] where c = 0 on the axis (NaN if there is no crossing)."""
+    crossings = zero_crossings(boundary_values(solver, solver.boundaries.axis))
+    return float(crossings[0][1]) if crossings else float("nan")
+
+
+def force_angle(solver, contact: tuple[float, float], window: float) -> float:
+    """φ_F = atan2(F_z, -F_r) of the capillary force on the wall dofs within `window` of the
+    contact point (radians); the meniscus pulls the wall along the interface into the fluid."""
+    reaction = solver.wall_reaction(capillary_only=True)
+    coords = solver.interface_coordinates()
+    near = np.hypot(coords[:, 0] - contact[0], coords[:, 1] - contact[1]) <= window
+    f_r = -float(reaction[0::2][near].sum())
+    f_z = -float(reaction[1::2][near].sum())
+    f_r = solver.comm.allreduce(f_r, op=MPI.SUM)
+    f_z = solver.comm.allreduce(f_z, op=MPI.SUM)
+    return float(math.atan2(f_z, -f_r))
+
+
+def _integral(solver, expr) -> float:
+    form = fem.form(expr * forms.weight(solver.mesh, solver.coeffs.axisymmetric) * solver.dx)
+    return solver.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+
+def phase_pressure_jump(solver, threshold: float = 0.9) -> float:
+    """Mean p where c > threshold minus mean p where c < -threshold (the Laplace jump)."""
+    c, _, _, p = ufl.split(solver.x)
+    inside = ufl.conditional(ufl.gt(c, threshold), 1.0, 0.0)
+    outside = ufl.conditional(ufl.lt(c, -threshold), 1.0, 0.0)
+    return (_integral(solver, p * inside) / _integral(solver, inside)
+            - _integral(solver, p * outside) / _integral(solver, outside))
+
+
+def max_speed(solver, reference=None) -> float:
+    """max |u - reference| over the velocity nodes (reference: a callable of x, or None)."""
+    u = solver.field("u")
+    vals = u.x.array.reshape(-1, 2)
+    if reference is not None:
+        ref = fem.Function(u.function_space)
+        ref.interpolate(reference)
+        vals = vals - ref.x.array.reshape(-1, 2)
+    n = u.function_space.dofmap.index_map.size_local
+    local = float(np.hypot(vals[:n, 0], vals[:n, 1]).max()) if n else 0.0
+    return solver.comm.allreduce(local, op=MPI.MAX)
+
+
+@dataclass(frozen=True)
+class PhaseBody:
+    """Integrals of one phase (χ = (1 ± c)/2): area (planar) or volume/2π, centre, mean velocity."""
+
+    size: float
+    centre: tuple[float, float]
+    velocity: tuple[float, float]
+
+
+def phase_body(solver, phase: int = -1) -> PhaseBody:
+    """Area, centre of mass and mean velocity of the phase c = +1 (phase=1) or c = -1 (phase=-1)."""
+    c, _, u, _ = ufl.split(solver.x)
+    chi = 0.5 * (1.0 + phase * c)
+    x = ufl.SpatialCoordinate(solver.mesh)
+    size = _integral(solver, chi)
+    centre = (_integral(solver, chi * x[0]) / size, _integral(solver, chi * x[1]) / size)
+    vel = (_integral(solver, chi * u[0]) / size, _integral(solver, chi * u[1]) / size)
+    return PhaseBody(size, centre, vel)
+
+
+def circularity(area: float, perimeter: float) -> float:
+    """2√(πA)/P: 1 for a circle, smaller for any other shape of the same area (planar)."""
+    return 2.0 * math.sqrt(math.pi * area) / perimeter if perimeter > 0 else float("nan")
+
+
+def fit_circle(points: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares (Kåsa) circle through points: (x_c, y_c, radius)."""
+    x, y = points[:, 0], points[:, 1]
+    A = np.column_stack([x, y, np.ones_like(x)])
+    rhs = -(x**2 + y**2)
+    (D, E, F), *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    xc, yc = -D / 2.0, -E / 2.0
+    return float(xc), float(yc), float(math.sqrt(xc**2 + yc**2 - F))
+
+
+def cap_radius_planar(area: float, theta_rad: float) -> float:
+    """R of a planar circular cap of area A on a flat wall with angle θ: A = R²(θ - sinθ cosθ)."""
+    return math.sqrt(area / (theta_rad - math.sin(theta_rad) * math.cos(theta_rad)))
