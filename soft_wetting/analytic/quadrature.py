@@ -5,7 +5,8 @@ The ridge integrands of MODEL §5.3-5.4 are smooth on (0, ∞) but have features
 traction width Q ~ 1/ε). Log-spaced panels resolve all of them without knowing which matters. Each
 integral is evaluated twice: with n nodes per panel (the coarse rule) and with n nodes on each half
 of every panel (the fine rule). The fine value is returned and |fine − coarse| is reported as the
-error estimate; that is the coarse rule's error, so it bounds the fine rule's error generously.
+error estimate (the ridge module adds a tail bound and a round-off floor); that is the coarse rule's
+error, so it bounds the fine rule's error generously.
 """
 
 from __future__ import annotations

@@ -76,6 +76,9 @@ TRACTION_KINDS = ("phase_field", "gaussian", "delta")
 # sinh 2x − 2x); above it the exponential form, which cannot overflow.
 _KERNEL_SERIES_LIMIT = 0.5
 _KERNEL_SERIES_TERMS = 10
+# Floor of the error estimates: a few ulps of the sum of |terms| (the rule pair cannot see the
+# round-off it shares).
+_ROUNDOFF = 8.0 * np.finfo(float).eps
 
 
 # --------------------------------------------------------------------------------------------
@@ -275,8 +278,9 @@ def _check_speeds(V: np.ndarray) -> None:
 class RidgeResult:
     """A quadrature result: the value, an estimate of its absolute error, and the cost.
 
-    `error` is |fine − coarse| of the embedded rule pair plus a bound on the truncated tail; it is
-    the coarse rule's error and so a generous bound on the returned (fine) value's error.
+    `error` is |fine − coarse| of the embedded rule pair, plus a bound on the truncated tail, plus a
+    round-off floor of 8 ulp × Σ w|f|; the first term is the coarse rule's error and so a generous
+    bound on the returned (fine) value's error.
     """
 
     value: np.ndarray
@@ -310,16 +314,16 @@ def _rotation_integral(V: np.ndarray, params: RidgeParameters, weighted: bool) -
     _check_speeds(V)
     rules = _rules(params, float(V.max(initial=0.0)))
 
-    def integrate_on(nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    def integrate_on(nodes: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         h = ridge_transform(nodes[None, :], V[:, None], params)
         f = nodes[None, :] * h.imag
         if weighted:
             f = f * params.hat(nodes)[None, :]
-        return f @ weights / math.pi
+        return f @ weights / math.pi, np.abs(f) @ weights / math.pi
 
-    fine = integrate_on(rules.fine_nodes, rules.fine_weights)
-    coarse = integrate_on(rules.coarse_nodes, rules.coarse_weights)
-    err = np.abs(fine - coarse) + _rotation_tail_bound(params)
+    fine, magnitude = integrate_on(rules.fine_nodes, rules.fine_weights)
+    coarse, _ = integrate_on(rules.coarse_nodes, rules.coarse_weights)
+    err = np.abs(fine - coarse) + _rotation_tail_bound(params) + _ROUNDOFF * magnitude
     return RidgeResult(fine, err, rules.evaluations * V.size)
 
 
@@ -460,13 +464,14 @@ def maximum_rotation(params: RidgeParameters | None = None, which: str = "tip",
 # --------------------------------------------------------------------------------------------
 
 def _profile_on(xi: np.ndarray, V: np.ndarray, params: RidgeParameters, nodes: np.ndarray,
-                weights: np.ndarray) -> np.ndarray:
+                weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The profile sums and Σ w|Ĥ| (per speed, for the round-off floor)."""
     h = ridge_transform(nodes[None, :], V[:, None], params) * weights[None, :]
     phase = np.outer(nodes, xi)
     cos, sin = np.cos(phase), np.sin(phase)
     if params.thick_layer:
         cos -= 1.0
-    return (h.real @ cos - h.imag @ sin) / math.pi
+    return (h.real @ cos - h.imag @ sin) / math.pi, np.abs(h).sum(axis=1) / math.pi
 
 
 def profile_result(xi: np.ndarray | Sequence[float], V: np.ndarray | Sequence[float] | float,
@@ -483,10 +488,11 @@ def profile_result(xi: np.ndarray | Sequence[float], V: np.ndarray | Sequence[fl
     span = float(np.max(np.abs(xi), initial=0.0))
     max_width = p.quadrature.phase_per_panel / span if span > 0.0 else np.inf
     rules = _rules(p, float(V.max(initial=0.0)), max_width)
-    fine = _profile_on(xi, V, p, rules.fine_nodes, rules.fine_weights)
-    coarse = _profile_on(xi, V, p, rules.coarse_nodes, rules.coarse_weights)
+    fine, magnitude = _profile_on(xi, V, p, rules.fine_nodes, rules.fine_weights)
+    coarse, _ = _profile_on(xi, V, p, rules.coarse_nodes, rules.coarse_weights)
     tail = _rotation_tail_bound(p) * p.q_max()
-    return RidgeResult(fine, np.abs(fine - coarse) + tail, rules.evaluations * V.size)
+    floor = _ROUNDOFF * (2.0 if p.thick_layer else 1.0) * magnitude[:, None]
+    return RidgeResult(fine, np.abs(fine - coarse) + tail + floor, rules.evaluations * V.size)
 
 
 def profiles(xi: np.ndarray | Sequence[float], speeds: Sequence[float] | np.ndarray,
