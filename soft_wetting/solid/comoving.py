@@ -92,7 +92,7 @@ class ComovingRidge:
         return self.observables()
 
     def observables(self) -> RidgeObservables:
-        return self.surface.observables(self.displacement, self.load.start)
+        return self.surface.observables(self.displacement, self.load.start, self.load.slope_step)
 
     def profile(self) -> tuple[np.ndarray, np.ndarray]:
         """(ξ, H) along the surface, ξ relative to the load centre."""

@@ -68,6 +68,11 @@ class LoadSpec:
     def centre(self, t: float) -> float:
         return self.start + self.speed * t
 
+    @property
+    def slope_step(self) -> float:
+        """δ of the rotation stencil: 0.4 × the load width (see `observables`)."""
+        return 0.4 * (self.width if self.kind == "gaussian" else self.eps_over_ell)
+
 
 def mixed_space(msh, n_vector: int = 1) -> fem.FunctionSpace:
     """Taylor–Hood: ``n_vector`` P2 vector fields and one P1 pressure."""
@@ -290,7 +295,7 @@ class KelvinVoigtLayer:
         return p
 
     def observables(self) -> RidgeObservables:
-        return self.surface.observables(self.d_n, self.load.centre(self.t))
+        return self.surface.observables(self.d_n, self.load.centre(self.t), self.load.slope_step)
 
     def dofs_global(self) -> int:
         im = self.W.dofmap.index_map

@@ -3,7 +3,14 @@
 H is the displacement of the free surface toward the fluid (planar: d_y, tube: −d_r). The P2 values
 on the free-surface dofs are gathered to every rank (a 1-D set, a few thousand numbers), sorted
 along the wall; consecutive triples (vertex, midpoint, vertex) are the exact quadratic of each
-surface edge, so derivatives and the ridge maximum come from the finite-element field itself.
+surface edge, so values and the ridge maximum come from the finite-element field itself.
+
+The rotation φ = −∂H/∂s at the load centre is taken with a fourth-order central difference of the
+FE profile over ±δ, ±2δ (``slope_step`` δ, the callers use 0.4 × the load width ε): the pointwise
+derivative of a P2 field is discontinuous at vertices, and its value at the centre then depends on
+where the centre sits inside an edge (±3 % at h = 0.1ℓ, ±1 % at 0.05ℓ, measured at V = 0.3). The
+stencil's own truncation error δ⁴H⁽⁵⁾/30 is below 0.3 % at the paper's parameters (measured
+against MODEL §5.4 at h = 0.05ℓ, δ = 0.05ℓ, V = 0.3 and 5).
 """
 
 from __future__ import annotations
@@ -66,9 +73,15 @@ class SurfaceProfile:
         local = self.normal_sign * d.x.array[self.blocks * self.bs + self.normal_component]
         return np.concatenate(self.comm.allgather(local))[self.order]
 
-    def observables(self, d: fem.Function, centre: float) -> RidgeObservables:
+    def observables(self, d: fem.Function, centre: float,
+                    slope_step: float | None = None) -> RidgeObservables:
+        """Observables at load centre ``centre``; ``slope_step`` δ (None: pointwise slope)."""
         H = self.values(d)
-        return RidgeObservables(phi_rad=-slope_at(self.s, H, centre),
+        if slope_step:
+            slope = central_slope(self.s, H, centre, slope_step)
+        else:
+            slope = slope_at(self.s, H, centre)
+        return RidgeObservables(phi_rad=-slope,
                                 height_at_centre=value_at(self.s, H, centre),
                                 ridge_height=ridge_maximum(self.s, H)[1],
                                 ridge_lag=ridge_maximum(self.s, H)[0] - centre)
@@ -102,6 +115,14 @@ def slope_at(s: np.ndarray, H: np.ndarray, point: float) -> float:
         c, mid = _edge_quadratic(s, H, k)
         slopes.append(np.polyval(np.polyder(c), point - mid))
     return float(np.mean(slopes))
+
+
+def central_slope(s: np.ndarray, H: np.ndarray, point: float, step: float) -> float:
+    """Fourth-order central difference of the FE profile at ``point`` with spacing ``step``."""
+    def f(x: float) -> float:
+        return value_at(s, H, x)
+    return (8.0 * (f(point + step) - f(point - step))
+            - (f(point + 2 * step) - f(point - 2 * step))) / (12.0 * step)
 
 
 def value_at(s: np.ndarray, H: np.ndarray, point: float) -> float:
