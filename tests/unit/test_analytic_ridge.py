@@ -188,6 +188,20 @@ def test_fixed_rule_agrees_with_adaptive_quad_and_error_estimates_bound_the_erro
             assert rough.error[0] >= actual  # ... and its estimate covers that
 
 
+@pytest.mark.parametrize("alpha_s,eps", [(0.38, 0.01), (0.0038, 0.01), (0.038, 0.125)])
+def test_error_estimate_covers_extreme_parameters(alpha_s, eps):
+    # The default rule against adaptive quad (its abserr ≤ 1e-13) at thin/thick layers, a narrow
+    # interface and speeds spanning 1e-3 … 100: the estimate must not be below the difference.
+    for v in (1e-3, 1.0, 100.0):
+        for weighted in (False, True):
+            ref, ref_err = ridge.rotation_quad(v, alpha_s, eps, weighted=weighted)
+            assert ref_err < 1e-13
+            f = ridge.interface_rotation_result if weighted else ridge.rotation_result
+            res = f(v, alpha_s, eps)
+            assert abs(res.value[0] - ref) <= res.error[0] + ref_err
+            assert res.error[0] < 1e-12  # and the default rule is near round-off there
+
+
 def test_gamma_ratio_scales_linearly():
     np.testing.assert_allclose(ridge.rotation([0.3, 3.0], gamma_ratio=2.0),
                                2.0 * ridge.rotation([0.3, 3.0]), rtol=1e-13)
