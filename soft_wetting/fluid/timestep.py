@@ -1,0 +1,45 @@
+"""Adaptive time-step control for the monolithic fluid step.
+
+Criterion (stated, not an error estimate): a step is accepted when the solve succeeded and the
+phase field changed by at most ``dc_reject`` anywhere (max |c^{n+1} - c^n|; through the interface
+|Δc| ≈ Δz/(√2ε), so 0.5 means the interface moved less than ≈ 0.7ε). After a step the next Δt aims
+at ``dc_target``: Δt ← Δt·clip(0.9·dc_target/|Δc|, 1/2, 2), and Newton iterations above
+``max_iterations_target`` shrink it by 0.7. A rejected step (solver failure or |Δc| > dc_reject) is
+retried at half the step; below ``dt_min`` the run stops with a SolverError naming the cause.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class StepController:
+    dt: float
+    dt_min: float
+    dt_max: float
+    adaptive: bool = True
+    dc_target: float = 0.1
+    dc_reject: float = 0.5
+    max_iterations_target: int = 6
+
+    def accept(self, dc: float) -> bool:
+        """Whether a solved step whose phase field changed by `dc` is accepted."""
+        return not self.adaptive or dc <= self.dc_reject
+
+    def next_dt(self, dc: float, iterations: int) -> float:
+        """The step after an accepted one."""
+        if not self.adaptive:
+            return self.dt
+        factor = 2.0 if dc <= 0.0 else min(2.0, max(0.5, 0.9 * self.dc_target / dc))
+        if iterations > self.max_iterations_target:
+            factor = min(factor, 0.7)
+        self.dt = min(self.dt_max, max(self.dt_min, self.dt * factor))
+        return self.dt
+
+    def reject(self) -> float:
+        """Halve the step after a failure; raises ValueError below dt_min (caller names cause)."""
+        self.dt *= 0.5
+        if self.dt < self.dt_min:
+            raise ValueError(f"time step {self.dt:.3e} fell below dt_min = {self.dt_min:.3e}")
+        return self.dt
