@@ -9,6 +9,7 @@ import argparse
 import sys
 
 import soft_wetting._petsc  # noqa: F401  (loads MPI/PETSc in the right order)
+
 import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
