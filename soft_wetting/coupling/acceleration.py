@@ -154,11 +154,12 @@ def filtered_qr(columns: list[np.ndarray], norm: InterfaceNorm, threshold: float
     upper triangular, ``kept`` the indices of the p columns retained, so Q R = V[:, kept].
     """
     n_local = columns[0].size if columns else 0
-    basis: list[np.ndarray] = []
-    r_columns: list[np.ndarray] = []
+    q_matrix = np.empty((n_local, len(columns)))
+    r_matrix = np.zeros((len(columns), len(columns)))
     kept: list[int] = []
     for index, column in enumerate(columns):
-        q = np.empty((n_local, len(basis))) if not basis else np.column_stack(basis)
+        p = len(kept)
+        q = q_matrix[:, :p]
         first = norm.column_dots(np.column_stack([q, column]), column)
         length = float(np.sqrt(max(first[-1], 0.0)))
         if not np.isfinite(length) or length == 0.0:
@@ -174,15 +175,12 @@ def filtered_qr(columns: list[np.ndarray], norm: InterfaceNorm, threshold: float
             logger.debug("QR filter: column %d dropped (%.3g < %.3g x %.3g)", index,
                          remainder_length, threshold, length)
             continue
-        basis.append(remainder / remainder_length)
-        r_columns.append(np.append(coefficients, remainder_length))
+        q_matrix[:, p] = remainder / remainder_length
+        r_matrix[:p, p] = coefficients
+        r_matrix[p, p] = remainder_length
         kept.append(index)
-    p = len(basis)
-    r_matrix = np.zeros((p, p))
-    for j, entries in enumerate(r_columns):
-        r_matrix[: j + 1, j] = entries
-    q_matrix = np.column_stack(basis) if basis else np.empty((n_local, 0))
-    return q_matrix, r_matrix, kept
+    p = len(kept)
+    return q_matrix[:, :p].copy(), r_matrix[:p, :p].copy(), kept
 
 
 def _back_substitute(upper: np.ndarray, rhs: np.ndarray) -> np.ndarray:

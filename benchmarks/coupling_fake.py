@@ -1,0 +1,194 @@
+"""Coupling iterations per step for each acceleration scheme on fake linear solvers.
+
+The fake fluid returns t = −(1 + drift·t) F (v − g(t)), the fake solid v = C (t − d_n) with
+d_{n+1} = d_n + Δt v; the composed Dirichlet–Neumann map has Jacobian −C F, scaled so that its
+spectral radius (the plain DN contraction) is ρ. The forcing g and the stiffness drift slowly, so
+consecutive steps are similar (what IQN-ILS reuse and the predictor exploit). The paper's regime
+is ρ ≈ η/η_s ≈ 4e-4 (MODEL §12); larger ρ show what the schemes do on harder interfaces.
+
+Run: ``.venv/bin/python benchmarks/coupling_fake.py`` (or under ``mpiexec -n 2``: the interface
+dofs are split over the ranks, the counts must be the same). Prints a table and writes
+``benchmarks/results/coupling_fake.csv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from soft_wetting.coupling import (
+    IQNILS,
+    Aitken,
+    ConstantRelaxation,
+    CouplingDivergence,
+    CouplingNotConverged,
+    DirichletNeumannCoupler,
+    make_predictor,
+)
+
+COMM = MPI.COMM_WORLD
+
+
+class Layout:
+    def __init__(self, n: int) -> None:
+        blocks = np.array_split(np.arange(n), COMM.size)
+        self.rows, self.counts, self.n = blocks[COMM.rank], [len(b) for b in blocks], n
+
+    def gather(self, local: np.ndarray) -> np.ndarray:
+        full = np.empty(self.n)
+        COMM.Allgatherv(np.ascontiguousarray(local, dtype=np.float64), [full, self.counts])
+        return full
+
+
+class Fluid:
+    def __init__(self, stiffness, forcing, layout, drift):
+        self.stiffness, self.forcing, self.layout, self.drift = stiffness, forcing, layout, drift
+        self.time = self.dt = 0.0
+
+    def read(self, values):
+        self._velocity = self.layout.gather(values)
+
+    def solve(self):
+        t = self.time + self.dt
+        self._traction = -(1.0 + self.drift * t) * (
+            self.stiffness[self.layout.rows] @ (self._velocity - self.forcing(t)))
+
+    def write(self):
+        return self._traction
+
+    def advance(self):
+        self.time += self.dt
+
+    def save_state(self):
+        return self.time
+
+    def restore_state(self, state):
+        self.time = state
+
+
+class Solid:
+    def __init__(self, compliance, layout):
+        self.compliance, self.layout = compliance, layout
+        self.displacement = np.zeros(layout.rows.size)
+        self.velocity = np.zeros(layout.rows.size)
+        self._solved = None
+        self.dt = 0.0
+
+    def read(self, values):
+        self._traction = self.layout.gather(values)
+
+    def solve(self):
+        load = self._traction - self.layout.gather(self.displacement)
+        self._solved = self.compliance[self.layout.rows] @ load
+
+    def write(self):
+        return self.velocity if self._solved is None else self._solved
+
+    def advance(self):
+        self.velocity = self._solved
+        self.displacement = self.displacement + self.dt * self._solved
+
+    def save_state(self):
+        return self.displacement.copy()
+
+    def restore_state(self, state):
+        self.displacement = state.copy()
+
+
+def fake_pair(n: int, rho: float, drift: float, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    p, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    stiffness = q @ np.diag(np.geomspace(1.0, 2.0, n)) @ q.T
+    compliance = p @ np.diag(np.geomspace(1.0, 0.1, n)) @ p.T
+    compliance *= rho / np.max(np.abs(np.linalg.eigvals(compliance @ stiffness)))
+    g0, g1 = rng.normal(size=n), rng.normal(size=n)
+    layout = Layout(n)
+    return (Fluid(stiffness, lambda t: g0 + g1 * np.sin(2.0 * np.pi * t), layout, drift),
+            Solid(compliance, layout))
+
+
+SCHEMES = {
+    "constant w=1": lambda: ConstantRelaxation(1.0),
+    "constant w=0.5": lambda: ConstantRelaxation(0.5),
+    "aitken": lambda: Aitken(comm=COMM),
+    "iqn_ils reuse=0": lambda: IQNILS(reuse_steps=0, comm=COMM),
+    "iqn_ils reuse=8": lambda: IQNILS(reuse_steps=8, comm=COMM),
+    "iqn_ils reuse=8 qn-first": lambda: IQNILS(reuse_steps=8, quasi_newton_first_iteration=True,
+                                               comm=COMM),
+}
+
+
+def run_case(n, rho, scheme, predictor, steps, dt, rel_tol, max_iterations, drift):
+    fluid, solid = fake_pair(n, rho, drift)
+    coupler = DirichletNeumannCoupler(fluid, solid, SCHEMES[scheme](), make_predictor(predictor),
+                                      abs_tol=1e-14, rel_tol=rel_tol,
+                                      max_iterations=max_iterations, comm=COMM)
+    iterations, outcome = [], "ok"
+    for _ in range(steps):
+        fluid.dt = solid.dt = dt
+        try:
+            iterations.append(coupler.step(dt).iterations)
+        except CouplingDivergence:
+            outcome = "diverged"
+            break
+        except CouplingNotConverged:
+            outcome = "stalled"
+            break
+    return iterations, outcome
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dofs", type=int, default=200, help="global interface dofs")
+    parser.add_argument("--steps", type=int, default=30)
+    parser.add_argument("--dt", type=float, default=0.01, help="step (forcing period 1)")
+    parser.add_argument("--rel-tol", type=float, default=1e-6)
+    parser.add_argument("--max-iterations", type=int, default=100)
+    parser.add_argument("--drift", type=float, default=0.05, help="stiffness drift per unit time")
+    parser.add_argument("--contractions", type=float, nargs="+",
+                        default=[4e-4, 1e-2, 0.3, 0.9, 3.0, 10.0])
+    parser.add_argument("--csv", type=Path,
+                        default=Path(__file__).parent / "results" / "coupling_fake.csv")
+    args = parser.parse_args()
+
+    rows = []
+    for rho in args.contractions:
+        for predictor in ("none", "linear"):
+            for scheme in SCHEMES:
+                start = time.perf_counter()
+                iterations, outcome = run_case(args.dofs, rho, scheme, predictor, args.steps,
+                                               args.dt, args.rel_tol, args.max_iterations,
+                                               args.drift)
+                rows.append(dict(
+                    contraction=rho, predictor=predictor, scheme=scheme, outcome=outcome,
+                    steps_done=len(iterations),
+                    mean_iterations=float(np.mean(iterations)) if iterations else float("nan"),
+                    max_iterations=max(iterations) if iterations else 0,
+                    seconds=time.perf_counter() - start))
+    if COMM.rank == 0:
+        header = (f"{'rho':>8} {'predictor':>9} {'scheme':>26} {'mean':>6} {'max':>4} "
+                  f"{'steps':>5} outcome")
+        print(f"fake DN: {args.dofs} dofs on {COMM.size} rank(s), {args.steps} steps of "
+              f"dt={args.dt}, rel_tol={args.rel_tol:g}, drift={args.drift}")
+        print(header)
+        print("-" * len(header))
+        for row in rows:
+            print(f"{row['contraction']:8.1e} {row['predictor']:>9} {row['scheme']:>26} "
+                  f"{row['mean_iterations']:6.2f} {row['max_iterations']:4d} "
+                  f"{row['steps_done']:5d} {row['outcome']}")
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        with args.csv.open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        print(f"wrote {args.csv}")
+
+
+if __name__ == "__main__":
+    main()
