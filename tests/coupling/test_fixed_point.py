@@ -438,3 +438,28 @@ def test_coupler_from_config_maps_every_field():
     constant = coupler_from_config(Coupling(scheme="constant", relaxation=0.3), fluid, solid)
     assert isinstance(constant.accelerator, ConstantRelaxation)
     assert constant.accelerator.omega == 0.3
+
+
+@pytest.mark.parametrize("accelerator", [Aitken, IQNILS])
+def test_one_dof_interface_with_empty_ranks(accelerator):
+    # n = 1: under mpiexec -n 2 one rank owns no interface dof. J = −2.5 is scalar, so both
+    # schemes are exact after one secant/least-squares update: 3 evaluations.
+    fluid, solid, _ = fake_pair(1, spectrum=[2.5])
+    coupler = make_coupler(fluid, solid, accelerator(comm=WORLD), NoPredictor())
+    reports = run(coupler, fluid, solid, [0.1, 0.1])
+    assert [r.iterations for r in reports] == [3, 3]
+    state = coupler.save_state()
+    assert state["predictor.values"].shape[1] == fluid.layout.rows.size
+
+
+def test_deferred_acceptance():
+    fluid, solid, _ = fake_pair(5)
+    coupler = make_coupler(fluid, solid, IQNILS(), LinearPredictor())
+    fluid.dt = solid.dt = 0.1
+    coupler.step(0.1, accept=False)
+    assert fluid.advances == 0 and coupler.steps_accepted == 0
+    coupler.accept()
+    assert fluid.advances == 1 and coupler.steps_accepted == 1
+    assert np.array_equal(coupler.interface_velocity, solid.velocity)
+    with pytest.raises(RuntimeError, match="no converged coupling step"):
+        coupler.accept()
