@@ -1,0 +1,107 @@
+"""Solid rungs 3–4 (VALIDATION.md): the ridge under the phase-field traction, static and moving.
+
+References are MODEL §5.4/§5.5 (independent FFT numbers, α_s = 0.038, ε/ℓ = 0.125, γ = γ_s) and, for
+speeds the table does not list, `soft_wetting.analytic.ridge`. Meshes: the graded layer mesh of
+`soft_wetting.solid.layer_mesh`, 0.05ℓ (the standard mesh) at the load, layer 8 h_s long.
+Runs serially and on 2 ranks (MUMPS is direct: both give the same numbers to round-off).
+"""
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+import pytest
+
+from soft_wetting.analytic import ridge
+from soft_wetting.solid.comoving import ComovingRidge
+from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
+from soft_wetting.solid.layer_mesh import LayerMeshSpec, build_layer_mesh
+from soft_wetting.solid.observables import value_at
+
+ALPHA_S = 0.038
+H_S = 1.0 / ALPHA_S
+LENGTH = 8.0 * H_S
+CENTRE = 0.5 * LENGTH
+XI = np.array([-5, -2, -1, -0.5, -0.25, 0, 0.25, 0.5, 1, 2, 5])
+# MODEL §5.5, H/ℓ at XI.
+TABLE = {
+    0.0: [0.11969, 0.25466, 0.34952, 0.42869, 0.48734, 0.54213, 0.48734, 0.42869, 0.34952,
+          0.25466, 0.11969],
+    0.1: [0.12256, 0.26103, 0.35871, 0.43908, 0.49628, 0.53995, 0.47628, 0.41760, 0.34044,
+          0.24854, 0.11692],
+    0.3: [0.12863, 0.27436, 0.37635, 0.45544, 0.50517, 0.52444, 0.45115, 0.39520, 0.32316,
+          0.23709, 0.11167],
+    1.0: [0.15335, 0.31612, 0.40591, 0.45153, 0.46465, 0.43790, 0.37252, 0.33025, 0.27425,
+          0.20411, 0.09578],
+}
+# MODEL §5.4, −H'(0) in degrees.
+PHI_DEG = {0.1: 3.86, 0.3: 10.08, 0.86: 15.09, 2.0: 12.07, 5.0: 6.89}
+
+
+def layer(comm, kind="planar", h=0.05, radius=H_S):
+    spec = LayerMeshSpec(kind=kind, thickness=H_S, length=LENGTH, radius=radius,
+                         fine_from=CENTRE - 1.0, fine_to=CENTRE + 1.0, h_fine=h, h_coarse=4.0,
+                         depth_fine=1.0, growth=1.2)
+    return build_layer_mesh(spec, comm)
+
+
+def profile_at(model, d, xi):
+    s, H = model.surface.s, model.surface.values(d)
+    return np.array([value_at(s, H, CENTRE + x) for x in xi])
+
+
+@pytest.mark.parametrize("kind, radius", [("planar", H_S), ("axisymmetric", 10 * H_S)])
+def test_static_ridge_matches_model_table(comm, kind, radius):
+    """Elastic layer (the V = 0 steady state) under T(x): H within 2 % of MODEL §5.5 (V = 0).
+
+    Measured at this mesh: 0.09 % at ξ = 0 and 0.4 % at ξ = ±5 (planar; the clamped ends 4 h_s
+    away pull the tails down), 0.13 %/0.55 % in the tube with R = 10 h_s, where the curvature of
+    the wall is an O(h_s/R) correction the planar model does not have. 2 % is the issue's tolerance
+    and stays 4× above both.
+    """
+    msh, tags = layer(comm, kind, radius=radius)
+    model = KelvinVoigtLayer(msh, tags, SolidParameters(kind=kind, viscosity=0.0),
+                             LoadSpec(kind="phase_field", start=CENTRE))
+    model.step(1.0)
+    H = profile_at(model, model.d_n, XI)
+    np.testing.assert_allclose(H, TABLE[0.0], rtol=0.02)
+    obs = model.observables()
+    assert abs(obs.height_at_centre - 0.54213) < 0.02 * 0.54213
+    assert abs(obs.ridge_lag) < 0.05  # symmetric load: the top sits on the load (one cell)
+    assert abs(np.degrees(obs.phi_rad)) < 0.05
+    model.destroy()
+
+
+@pytest.mark.parametrize("V", [0.1, 0.3, 0.86, 2.0, 5.0])
+def test_comoving_rotation_and_profile(comm, V):
+    """Co-moving steady solve: φ within 3 % of MODEL §5.4, H(ξ) within 3 % of §5.5 / analytic.
+
+    Measured at h = 0.05ℓ: φ errors −0.2 … −0.35 %, profile errors < 0.1 % (−5 ≤ ξ ≤ 5); 3 % is
+    the issue's tolerance. The ridge lags behind the load (liquid side, ξ < 0) for V > 0.
+    """
+    msh, tags = layer(comm)
+    model = ComovingRidge(msh, tags, SolidParameters(), LoadSpec(start=CENTRE, speed=V))
+    obs = model.solve()
+    assert np.degrees(obs.phi_rad) == pytest.approx(PHI_DEG[V], rel=0.03)
+    reference = TABLE[V] if V in TABLE else ridge.profile(XI, V, ALPHA_S, 0.125, 1.0)
+    np.testing.assert_allclose(profile_at(model, model.displacement, XI), reference, rtol=0.03)
+    assert obs.ridge_lag < 0
+    model.destroy()
+
+
+def test_comoving_reproducible_across_ranks(comm):
+    """The same numbers on 1 and 2 ranks: a coarse co-moving solve against its serial values.
+
+    The serial run gave these digits; MUMPS is a direct solver, so a 2-rank run differs only by
+    round-off in the assembly order (measured < 1e-12); 1e-9 leaves room for that and nothing
+    else.
+    """
+    msh, tags = layer(comm, h=0.2)
+    model = ComovingRidge(msh, tags, SolidParameters(), LoadSpec(start=CENTRE, speed=0.86))
+    obs = model.solve()
+    assert obs.height_at_centre == pytest.approx(SERIAL_H0_V086_H02, rel=1e-9)
+    assert obs.phi_rad == pytest.approx(SERIAL_PHI_V086_H02, rel=1e-9)
+    model.destroy()
+
+
+SERIAL_H0_V086_H02 = 0.45387631255725364
+SERIAL_PHI_V086_H02 = 0.25792164109109217
