@@ -65,14 +65,16 @@ else
     say "reusing the sid root in $rootfs"
 fi
 
-# --- 2. mounts, undone on any exit ---------------------------------------------------------
+# --- 2. mounts (/proc, /sys read-only, /dev/shm), undone on any exit ---------------------------------------------------------
 cleanup() {
-    for m in "$rootfs/dev/shm" "$rootfs/proc"; do
+    for m in "$rootfs/dev/shm" "$rootfs/sys" "$rootfs/proc"; do
         if mountpoint -q "$m"; then umount "$m" || umount -l "$m" || true; fi
     done
 }
 trap cleanup EXIT
 mountpoint -q "$rootfs/proc" || mount -t proc proc "$rootfs/proc"
+# sysfs read-only, as in a container: without it hwloc and UCX complain about missing topology.
+mountpoint -q "$rootfs/sys" || mount -t sysfs -o ro sysfs "$rootfs/sys"
 mkdir -p "$rootfs/dev/shm"
 mountpoint -q "$rootfs/dev/shm" || mount -t tmpfs -o size=2g tmpfs "$rootfs/dev/shm"
 cp -L /etc/resolv.conf "$rootfs/etc/resolv.conf" 2>/dev/null || true
