@@ -163,6 +163,11 @@ class Observer:
         self.size0 = None
         self.last_cl = None
         self.last_t = None
+        self.outflow = 0.0  # ∫ boundary flux dt of the accepted steps
+
+    def accepted(self, dt: float) -> None:
+        """Book the step's boundary flux (call between solve and advance)."""
+        self.outflow += dt * self.p.solver.boundary_flux()
 
     def row(self) -> dict:
         s = self.p.solver
@@ -174,9 +179,8 @@ class Observer:
                "mass": s.mass(), "max_speed": obs.max_speed(s)}
         if case.setup == "meniscus":
             inflow = self.p.solver.inflow_speed * (2.0 if s.coeffs.axisymmetric else 1.5)
-            area = (self.p.radius**2 / 2.0) if s.coeffs.axisymmetric else self.p.radius
-            # liquid (c = +1) enters at the inlet and ambient leaves: ∫c grows by 2 v̄ A per time
-            row["mass_drift"] = row["mass"] - (self.mass0 + 2.0 * s.inflow_speed * area * s.t)
+            # ∫c changes only by what the ends let through: the drift is the balance's residual
+            row["mass_drift"] = row["mass"] - self.mass0 + self.outflow
             pts = obs.contact_points(s)
             z_cl = pts[0][1] if pts else float("nan")
             r_cl = pts[0][0] if pts else float("nan")
@@ -262,6 +266,7 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, case: FluidCase |
                 except ValueError as exc:
                     raise SolverError(f"fluid: step rejected ({reason}); {exc}") from None
                 LOG.info("fluid: step rejected (%s), retry with dt = %.3e", reason, dt)
+            observer.accepted(dt)
             solver.advance()
             steps += 1
             rejected_total += rejected

@@ -167,6 +167,7 @@ class StepData:
         dt: a dolfinx Constant (or float) holding Δt.
         ds_wall: the measure over the walls that carry the wall energy (None: no wall energy).
         ds_outlet: the do-nothing outflow measure (None: no outflow).
+        ds_inlet: the inflow measure, where liquid (c = +1) enters (None: no inflow).
     """
 
     c_old: object
@@ -175,6 +176,7 @@ class StepData:
     dt: object
     ds_wall: object = None
     ds_outlet: object = None
+    ds_inlet: object = None
 
 
 def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
@@ -201,6 +203,11 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
     f_c = ((c - data.c_old) / data.dt * vartheta
            + ufl.dot(advective, ufl.grad(c)) * vartheta
            + coeffs.mobility * ufl.inner(ufl.grad(mu), ufl.grad(vartheta))) * wr * dx
+    if data.ds_inlet is not None:
+        # weak upwind inflow: the inflow (u·n < 0) carries c = +1; tested with ϑ = 1 the mass
+        # balance is d/dt ∫c = Φ_in - ∫_out c u·n exactly, and no flux condition is lost
+        n = ufl.FacetNormal(mesh)
+        f_c = f_c - ufl.dot(advective, n) * (c - 1.0) * vartheta * wr * data.ds_inlet
     f_mu = (mu * xi - sig * (eps * ufl.inner(ufl.grad(c), ufl.grad(xi))
                              + double_well_derivative(c) / eps * xi)) * wr * dx
     if data.ds_wall is not None and abs(coeffs.contact_angle_deg - 90.0) > 1e-12:

@@ -59,7 +59,8 @@ class Boundaries:
             (axis-aligned boundaries); they carry the wall energy too.
         no_slip: rigid no-slip boundaries without wall energy (closed tube ends, box lids).
         axis: the symmetry axis x[0] = 0: u_r = 0, natural conditions otherwise.
-        inlet: Poiseuille inflow along +x[1] with mean speed `inflow_speed`.
+        inlet: Poiseuille inflow along +x[1] with mean speed `inflow_speed`; liquid (c = +1)
+            enters through a weak upwind condition, so ∫c stays balanced by the fluxes.
         outlet: do-nothing outflow.
         radius: R of the Poiseuille profile (tube radius or planar half-width).
     """
@@ -162,7 +163,9 @@ class FluidSolver:
         self._step_data = forms.StepData(c_old=c0, u_old=u0, mesh_velocity=self.mesh_velocity,
                                          dt=self.dt, ds_wall=self.ds_energy,
                                          ds_outlet=(self.ds(tuple(boundaries.outlet))
-                                                    if boundaries.outlet else None))
+                                                    if boundaries.outlet else None),
+                                         ds_inlet=(self.ds(tuple(boundaries.inlet))
+                                                   if boundaries.inlet else None))
         F = forms.residual((c, mu, u, p), tests, self._step_data, coeffs, self.dx)
         J = ufl.derivative(F, self.x, ufl.TrialFunction(self.W))
         self._F = fem.form(F)
@@ -184,9 +187,36 @@ class FluidSolver:
                                                 self.ds_wall)
             self._capillary_form = fem.form(cap)
         self._mass_form = fem.form(c * forms.weight(mesh, coeffs.axisymmetric) * self.dx)
+        self._flux_form = self._make_flux_form(c, u, c0, u0)
         self.set_inflow_speed(self.inflow_speed)
 
     # ------------------------------------------------------------------ set-up helpers
+
+    def _make_flux_form(self, c, u, c0, u0):
+        """∫_∂Ω c u·n over the open ends (inflow carries c = +1), linearised about the accepted
+        state in the linearised mode exactly as the step's transport term is, so that
+        ∫c^{n+1} - ∫c^n + Δt·flux vanishes to round-off on a fixed mesh."""
+        b = self.boundaries
+        if not (b.inlet or b.outlet):
+            return None
+        n = ufl.FacetNormal(self.mesh)
+        wr = forms.weight(self.mesh, self.coeffs.axisymmetric)
+        if self.newton.mode == "linearised":
+            cu = c0 * u + c * u0 - c0 * u0
+        else:
+            cu = c * u
+        form = 0
+        if b.outlet:
+            form = form + ufl.dot(cu, n) * wr * self.ds(tuple(b.outlet))
+        if b.inlet:
+            form = form + ufl.dot(u, n) * wr * self.ds(tuple(b.inlet))
+        return fem.form(form)
+
+    def boundary_flux(self) -> float:
+        """The net outflow of c through the open ends at the step's solution (see above)."""
+        if self._flux_form is None:
+            return 0.0
+        return self.comm.allreduce(fem.assemble_scalar(self._flux_form), op=MPI.SUM)
 
     def _facets(self, tags) -> np.ndarray:
         ft = self.boundaries.facet_tags
