@@ -1,0 +1,85 @@
+"""The rigid-wall fluid driver: a short meniscus run writes metrics, summary, fields and figures;
+1 and N ranks give the same numbers."""
+
+import csv
+import json
+import math
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+from mpi4py import MPI
+
+from soft_wetting.config import load_scene
+from soft_wetting.fluid import driver
+from soft_wetting.fluid import observables as obs
+from soft_wetting.fluid.forms import FluidCoefficients
+from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
+from soft_wetting.fluid.structured import band_grading, tube_rectangle
+from soft_wetting.io.rundir import RunDirectory
+from soft_wetting.mesh.tags import FacetTag
+
+SMALL = ["geometry.radius=1.52e-4", "geometry.length=3.04e-4",
+         "mesh.contact_line_size_over_ell=0.1", "mesh.interface_size_over_ell=0.1",
+         "mesh.wall_size_over_ell=0.4",
+         "mesh.bulk_size_over_ell=1.0", "mesh.refine_radius_over_ell=1.0",
+         "time.end_time_over_tau=0.04", "output.fields_every=2"]
+
+
+def test_meniscus_run_writes_everything(repo_root, mpi_tmp_path):
+    """R = 4ℓ, L = 8ℓ, h = 0.1ℓ, V̄ = 1, four adaptive steps: completes, writes the run directory,
+    keeps the mass balance to round-off and moves the contact line forward."""
+    scene = load_scene(repo_root / "demos/scenes/rigid_tube_meniscus.toml",
+                       overrides=SMALL + [f'output.directory="{mpi_tmp_path}"'])
+    rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
+    summary = driver.run(scene, rundir, MPI.COMM_WORLD)
+    rundir.close()
+    assert summary["status"] == "completed"
+    assert math.isclose(summary["t_end_over_tau"], 0.04, rel_tol=1e-12)
+    assert summary["mass_drift_max"] < 1e-10 * abs(summary["final"]["mass"])
+    assert -1.02 < summary["c_min"] and summary["c_max"] < 1.02
+    z0 = 0.4 * 8.0  # the scene's meniscus_position 0.4 of L = 8ℓ
+    assert z0 < summary["final"]["z_cl"] < z0 + 0.04 * 1.0 + 0.1
+    MPI.COMM_WORLD.barrier()
+    path = rundir.path
+    with open(path / "metrics.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == summary["steps"] + 1
+    assert {"z_cl", "phi_iso_deg", "phi_force_deg", "apex", "mass_drift"} <= set(rows[0])
+    assert json.loads((path / "summary.json").read_text())["status"] == "completed"
+    assert (path / "fields" / "phase.bp").is_dir() and (path / "fields" / "velocity.bp").is_dir()
+    assert (path / "figures" / "fluid_timeseries.png").is_file()
+
+
+def _moving_meniscus(comm):
+    msh, ft = tube_rectangle(comm, 2.0, 4.0, 6, 30, diagonal="right",
+                             y_grading=band_grading(0.4, 0.2, 0.6))
+    coeffs = FluidCoefficients(surface_tension=1.0, width=0.125, mobility=0.05,
+                               viscosity_liquid=0.3, viscosity_ambient=0.3, axisymmetric=True)
+    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
+                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=2.0)
+    solver = FluidSolver(msh, coeffs, bnd, dt=0.02, inflow_speed=1.0,
+                         newton=NewtonSettings(mode="newton"))
+    solver.set_initial(lambda x: np.tanh((1.6 - x[1]) / (math.sqrt(2.0) * 0.125)))
+    for _ in range(5):
+        solver.solve()
+        solver.advance()
+    cl = obs.contact_points(solver)[0]
+    reaction = solver.wall_reaction()
+    numbers = np.array([solver.mass(), cl[1], obs.axis_crossing(solver), obs.max_speed(solver),
+                        comm.allreduce(float(reaction[0::2].sum()), op=MPI.SUM),
+                        comm.allreduce(float(reaction[1::2].sum()), op=MPI.SUM),
+                        obs.phase_pressure_jump(solver)])
+    solver.destroy()
+    return numbers
+
+
+def test_same_numbers_on_one_and_all_ranks():
+    """Each rank also solves the whole problem alone (COMM_SELF); the distributed run must give
+    the same mass, contact line, apex, max speed, wall force and pressure jump. Only the
+    summation order differs, so 1e-9 relative is round-off with margin."""
+    world = MPI.COMM_WORLD
+    distributed = _moving_meniscus(world)
+    alone = _moving_meniscus(MPI.COMM_SELF)
+    scale = np.maximum(np.abs(alone), 1e-12)
+    assert np.all(np.abs(distributed - alone) / scale < 1e-9), (distributed, alone)
