@@ -113,20 +113,22 @@ def fake_pair(n: int, rho: float, drift: float, seed: int = 0):
             Solid(compliance, layout))
 
 
-SCHEMES = {
-    "constant w=1": lambda: ConstantRelaxation(1.0),
-    "constant w=0.5": lambda: ConstantRelaxation(0.5),
-    "aitken": lambda: Aitken(comm=COMM),
-    "iqn_ils reuse=0": lambda: IQNILS(reuse_steps=0, comm=COMM),
-    "iqn_ils reuse=8": lambda: IQNILS(reuse_steps=8, comm=COMM),
-    "iqn_ils reuse=8 qn-first": lambda: IQNILS(reuse_steps=8, quasi_newton_first_iteration=True,
-                                               comm=COMM),
-}
+def schemes(iqn_filter: float) -> dict:
+    """Accelerator factories by table label; ``iqn_filter`` is the IQN-ILS QR2 threshold."""
+    return {
+        "constant w=1": lambda: ConstantRelaxation(1.0),
+        "constant w=0.5": lambda: ConstantRelaxation(0.5),
+        "aitken": lambda: Aitken(comm=COMM),
+        "iqn_ils reuse=0": lambda: IQNILS(reuse_steps=0, filter_threshold=iqn_filter, comm=COMM),
+        "iqn_ils reuse=8": lambda: IQNILS(reuse_steps=8, filter_threshold=iqn_filter, comm=COMM),
+        "iqn_ils reuse=8 qn-first": lambda: IQNILS(reuse_steps=8, filter_threshold=iqn_filter,
+                                                   quasi_newton_first_iteration=True, comm=COMM),
+    }
 
 
-def run_case(n, rho, scheme, predictor, steps, dt, rel_tol, max_iterations, drift):
+def run_case(n, rho, accelerator, predictor, steps, dt, rel_tol, max_iterations, drift):
     fluid, solid = fake_pair(n, rho, drift)
-    coupler = DirichletNeumannCoupler(fluid, solid, SCHEMES[scheme](), make_predictor(predictor),
+    coupler = DirichletNeumannCoupler(fluid, solid, accelerator, make_predictor(predictor),
                                       abs_tol=1e-14, rel_tol=rel_tol,
                                       max_iterations=max_iterations, comm=COMM)
     iterations, outcome = [], "ok"
@@ -143,6 +145,21 @@ def run_case(n, rho, scheme, predictor, steps, dt, rel_tol, max_iterations, drif
     return iterations, outcome
 
 
+def markdown_pivot(rows: list[dict], predictor: str) -> str:
+    """Mean / max iterations, one row per contraction, one column per scheme."""
+    labels = list(dict.fromkeys(row["scheme"] for row in rows))
+    lines = ["| ρ | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    for rho in dict.fromkeys(row["contraction"] for row in rows):
+        cells = []
+        for label in labels:
+            (row,) = [r for r in rows if r["contraction"] == rho and r["predictor"] == predictor
+                      and r["scheme"] == label]
+            cells.append(f"{row['mean_iterations']:.2f} / {row['max_iterations']}"
+                         if row["outcome"] == "ok" else row["outcome"])
+        lines.append(f"| {rho:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dofs", type=int, default=200, help="global interface dofs")
@@ -153,16 +170,18 @@ def main() -> None:
     parser.add_argument("--drift", type=float, default=0.05, help="stiffness drift per unit time")
     parser.add_argument("--contractions", type=float, nargs="+",
                         default=[4e-4, 1e-2, 0.3, 0.9, 3.0, 10.0])
+    parser.add_argument("--predictors", nargs="+", default=["none", "constant", "linear"])
+    parser.add_argument("--iqn-filter", type=float, default=1e-2, help="IQN-ILS QR2 threshold")
     parser.add_argument("--csv", type=Path,
                         default=Path(__file__).parent / "results" / "coupling_fake.csv")
     args = parser.parse_args()
 
     rows = []
     for rho in args.contractions:
-        for predictor in ("none", "linear"):
-            for scheme in SCHEMES:
+        for predictor in args.predictors:
+            for scheme, factory in schemes(args.iqn_filter).items():
                 start = time.perf_counter()
-                iterations, outcome = run_case(args.dofs, rho, scheme, predictor, args.steps,
+                iterations, outcome = run_case(args.dofs, rho, factory(), predictor, args.steps,
                                                args.dt, args.rel_tol, args.max_iterations,
                                                args.drift)
                 rows.append(dict(
@@ -175,7 +194,8 @@ def main() -> None:
         header = (f"{'rho':>8} {'predictor':>9} {'scheme':>26} {'mean':>6} {'max':>4} "
                   f"{'steps':>5} outcome")
         print(f"fake DN: {args.dofs} dofs on {COMM.size} rank(s), {args.steps} steps of "
-              f"dt={args.dt}, rel_tol={args.rel_tol:g}, drift={args.drift}")
+              f"dt={args.dt}, rel_tol={args.rel_tol:g}, drift={args.drift}, "
+              f"IQN-ILS filter {args.iqn_filter:g}")
         print(header)
         print("-" * len(header))
         for row in rows:
@@ -188,6 +208,9 @@ def main() -> None:
             writer.writeheader()
             writer.writerows(rows)
         print(f"wrote {args.csv}")
+        for predictor in args.predictors:
+            print(f"\npredictor = {predictor} (mean / max iterations per step)\n")
+            print(markdown_pivot(rows, predictor))
 
 
 if __name__ == "__main__":
