@@ -177,10 +177,18 @@ class PhaseBody:
     velocity: tuple[float, float]
 
 
-def phase_body(solver, phase: int = -1) -> PhaseBody:
-    """Area, centre of mass and mean velocity of the phase c = +1 (phase=1) or c = -1 (phase=-1)."""
+def phase_body(solver, phase: int = -1, normalise: bool = False) -> PhaseBody:
+    """Area, centre of mass and mean velocity of the phase c = +1 (phase=1) or c = -1 (phase=-1).
+
+    χ = (1 ± c)/2; with `normalise` χ is rescaled between the extreme values of c instead, which
+    removes the bias of the curvature-shifted bulk values (c ≈ ±(1 + O(ε/R))) from the area.
+    """
     c, _, u, _ = ufl.split(solver.x)
-    chi = 0.5 * (1.0 + phase * c)
+    if normalise:
+        lo, hi = solver.c_bounds()
+        chi = (c - lo) / (hi - lo) if phase > 0 else (hi - c) / (hi - lo)
+    else:
+        chi = 0.5 * (1.0 + phase * c)
     x = ufl.SpatialCoordinate(solver.mesh)
     size = _integral(solver, chi)
     centre = (_integral(solver, chi * x[0]) / size, _integral(solver, chi * x[1]) / size)

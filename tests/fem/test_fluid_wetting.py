@@ -1,0 +1,72 @@
+"""Fluid rung 4 (VALIDATION.md): a planar drop on a rigid wall with the wall energy of angle θ
+relaxes to the circular cap of the same area, A = R²(θ - sinθ cosθ)."""
+
+import math
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from soft_wetting.fluid import forms
+from soft_wetting.fluid import observables as obs
+from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
+from soft_wetting.fluid.structured import tube_rectangle
+from soft_wetting.fluid.timestep import StepController
+from soft_wetting.mesh.tags import FacetTag
+
+W, H, R0 = 1.5, 1.0, 0.5
+
+
+def relax_drop(theta_deg: float, h: float, eps: float, t_end: float, viscosity: float = 1.0):
+    """Half drop (symmetry x = 0) on the wall y = 0, started as a semicircle (90°) of radius R0;
+    l_D = √(Mη) = ε; adaptive linearised steps. Returns the solver and the mass drift."""
+    msh, ft = tube_rectangle(MPI.COMM_WORLD, W, H, round(W / h), round(H / h), diagonal="right")
+    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=eps, mobility=eps**2 / viscosity,
+                                     viscosity_liquid=viscosity, viscosity_ambient=viscosity,
+                                     axisymmetric=False, contact_angle_deg=theta_deg)
+    bnd = Boundaries(ft, wall=(FacetTag.INLET,), axis=(FacetTag.AXIS,),
+                     no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET))
+    solver = FluidSolver(msh, coeffs, bnd, dt=0.01, newton=NewtonSettings(mode="linearised"))
+    solver.set_initial(lambda x: np.tanh((R0 - np.hypot(x[0], x[1])) / (math.sqrt(2.0) * eps)))
+    mass0 = solver.mass()
+    ctrl = StepController(dt=0.01, dt_min=1e-6, dt_max=0.5)
+    idx = solver.maps[0]
+    while solver.t < t_end - 1e-12:
+        while True:
+            solver.solve(min(ctrl.dt, t_end - solver.t))
+            dc = solver.comm.allreduce(
+                float(np.abs(solver.x.x.array[idx] - solver.x_old.x.array[idx]).max()),
+                op=MPI.MAX)
+            if ctrl.accept(dc):
+                break
+            ctrl.reject()
+        solver.advance()
+        ctrl.next_dt(dc, solver.report.iterations)
+    return solver, solver.mass() - mass0
+
+
+def cap_fit(solver):
+    """(fitted radius, fitted angle in degrees, expected radius from the drop's area)."""
+    iso = obs.isoline_points(solver)
+    _, yc, radius = obs.fit_circle(np.vstack([iso, iso * [-1.0, 1.0]]))  # mirror the half drop
+    theta = math.degrees(math.acos(max(-1.0, min(1.0, -yc / radius))))
+    area = 2.0 * obs.phase_body(solver, 1, normalise=True).size
+    expected = obs.cap_radius_planar(area, math.radians(solver.coeffs.contact_angle_deg))
+    return radius, theta, expected
+
+
+@pytest.mark.parametrize("theta", [60.0, 120.0])
+def test_drop_relaxes_to_cap(theta):
+    """Measured at h = ε = 0.04 (t = 40): θ = 60°: R within 0.03 %, fitted angle 59.8°; θ = 120°:
+    R -1.5 %, angle 120.3°. At t = 30 the cap is within 0.5 % of its final radius. Asserted: angle
+    within 2° and radius within 3 % (the ε/R ≈ 0.1 diffuse-interface offset plus the P1 isoline),
+    the drop at rest (max|u| < 1e-3 γ/η, the initial speed is ~1e-2), mass to round-off."""
+    solver, drift = relax_drop(theta, 0.04, 0.04, 30.0)
+    radius, fitted, expected = cap_fit(solver)
+    assert abs(fitted - theta) < 2.0
+    assert abs(radius / expected - 1.0) < 0.03
+    assert obs.max_speed(solver) < 1e-3
+    assert abs(drift) < 1e-12
+    solver.destroy()
