@@ -19,6 +19,7 @@ import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
 from soft_wetting.mesh.tags import FacetTag
@@ -87,7 +88,8 @@ class ComovingRidge:
         b.destroy()
         self.displacement.x.array[:] = self.solution.x.array[self.d_map]
         self.velocity.x.array[:] = self.solution.x.array[self.w_map]
-        if not np.all(np.isfinite(self.displacement.x.array)):
+        finite = bool(np.all(np.isfinite(self.displacement.x.array)))
+        if not self.comm.allreduce(finite, op=MPI.LAND):  # collective: every rank raises
             raise SolverError(f"co-moving solid solve produced NaN/inf at V = {self.speed:g}")
         return self.observables()
 

@@ -22,6 +22,7 @@ import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
 from soft_wetting.mesh.tags import FacetTag
@@ -249,7 +250,8 @@ class KelvinVoigtLayer:
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
         self.v_new.x.array[:] = (c0 * self.d_new.x.array + c1 * self.d_n.x.array
                                  + c2 * self.d_nm1.x.array)
-        if not np.all(np.isfinite(self.d_new.x.array)):
+        finite = bool(np.all(np.isfinite(self.d_new.x.array)))
+        if not self.comm.allreduce(finite, op=MPI.LAND):  # collective: every rank raises
             raise SolverError(f"solid solve produced NaN/inf at t = {t_new:g} τ (Δt = {dt:g} τ)")
 
     def write(self) -> np.ndarray:
