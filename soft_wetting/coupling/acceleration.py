@@ -48,6 +48,9 @@ class Accelerator(Protocol):
     def propose(self, x: np.ndarray, x_tilde: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The next interface input from the current input, output and residual (a new array)."""
 
+    def converged(self, x_tilde: np.ndarray, residual: np.ndarray) -> None:
+        """The iteration met the tolerances with this output and residual (no proposal follows)."""
+
     def accept_step(self) -> None:
         """The current step converged and was accepted: keep what later steps may reuse."""
 
@@ -79,6 +82,9 @@ class ConstantRelaxation:
 
     def propose(self, x: np.ndarray, x_tilde: np.ndarray, residual: np.ndarray) -> np.ndarray:
         return x + self.omega * residual
+
+    def converged(self, x_tilde: np.ndarray, residual: np.ndarray) -> None:
+        pass
 
     def accept_step(self) -> None:
         pass
@@ -123,6 +129,9 @@ class Aitken:
         self._previous_residual = residual.copy()
         logger.debug("Aitken omega = %.6g", self.omega)
         return x + self.omega * residual
+
+    def converged(self, x_tilde: np.ndarray, residual: np.ndarray) -> None:
+        self._previous_residual = None
 
     def accept_step(self) -> None:
         self._previous_residual = None
@@ -249,14 +258,7 @@ class IQNILS:
 
     def propose(self, x: np.ndarray, x_tilde: np.ndarray, residual: np.ndarray) -> np.ndarray:
         first_iteration = self._previous_residual is None
-        if not first_iteration:
-            self._v.insert(0, residual - self._previous_residual)
-            self._w.insert(0, x_tilde - self._previous_output)
-            self._age.insert(0, 0)
-            if self.max_columns is not None and len(self._v) > self.max_columns:
-                self._keep(list(range(self.max_columns)))
-        self._previous_residual = residual.copy()
-        self._previous_output = x_tilde.copy()
+        self._add_difference(x_tilde, residual)
         if not self._v or (first_iteration and not self.quasi_newton_first_iteration):
             return x + self.omega0 * residual
         q, r, kept = filtered_qr(self._v, self.norm, self.filter_threshold)
@@ -268,6 +270,24 @@ class IQNILS:
             return x + self.omega0 * residual
         coefficients = _back_substitute(r, -self.norm.column_dots(q, residual))
         return x_tilde + np.column_stack(self._w) @ coefficients
+
+    def _add_difference(self, x_tilde: np.ndarray, residual: np.ndarray) -> None:
+        """Insert the column pair from the previous to this iterate (newest first)."""
+        if self._previous_residual is not None:
+            self._v.insert(0, residual - self._previous_residual)
+            self._w.insert(0, x_tilde - self._previous_output)
+            self._age.insert(0, 0)
+            if self.max_columns is not None and len(self._v) > self.max_columns:
+                self._keep(list(range(self.max_columns)))
+        self._previous_residual = residual.copy()
+        self._previous_output = x_tilde.copy()
+
+    def converged(self, x_tilde: np.ndarray, residual: np.ndarray) -> None:
+        """Keep the last difference of the step too: unused now, but reused by later steps
+        (what preCICE does when a time window converges)."""
+        self._add_difference(x_tilde, residual)
+        self._previous_residual = None
+        self._previous_output = None
 
     def accept_step(self) -> None:
         self._age = [age + 1 for age in self._age]

@@ -151,6 +151,7 @@ class DirichletNeumannCoupler:
                     f"{iteration} (residual norms: {report.history()})", report)
             if residual_norm <= self.abs_tol or residual_norm <= self.rel_tol * output_norm:
                 report.converged = True
+                self.accelerator.converged(x_tilde, residual)
                 break
             self._check_growth(report)
             if iteration == self.max_iterations:

@@ -386,9 +386,11 @@ def test_save_restore_continues_identically(scheme):
 def test_split_interface_gives_the_serial_iterates(scheme):
     # The same problem on COMM_WORLD (dofs split over the ranks) and on COMM_SELF (all dofs here):
     # only the summation order of the reductions differs (~1e-16). Relaxation schemes propagate
-    # that unamplified; IQN-ILS's least squares amplifies it by cond(V), up to ~1/rel_tol since V
-    # holds residual differences from O(1) down to rel_tol. So the iterates must agree to 1e-13
-    # resp. a tenth of the coupling tolerance, with identical iteration counts.
+    # that unamplified: iterates agree to 1e-13. IQN-ILS's least squares amplifies it by cond(V),
+    # up to ~1/rel_tol since V holds residual differences from O(1) down to rel_tol, so where in
+    # the ball ‖x − x*‖ ≲ rel_tol‖x‖ a step lands depends on round-off; two runs then differ by
+    # ≤ 2 rel_tol per accepted value, and the linear predictor (factor 1 + 2·Δt ratio = 3) makes
+    # that ≤ 6 rel_tol: the bound is 10 rel_tol, with identical iteration counts.
     def iterates(comm):
         fluid, solid, _ = fake_pair(13, rho=1.5, symmetric=False, comm=comm, seed=6)
         accelerator = {"constant": ConstantRelaxation(0.5), "aitken": Aitken(comm=comm),
@@ -402,7 +404,7 @@ def test_split_interface_gives_the_serial_iterates(scheme):
     split_counts, split = iterates(WORLD)
     serial_counts, serial = iterates(MPI.COMM_SELF)
     assert split_counts == serial_counts
-    tolerance = 0.1 * 1e-9 if scheme == "iqn_ils" else 1e-13
+    tolerance = 10 * 1e-9 if scheme == "iqn_ils" else 1e-13
     assert np.abs(split - serial).max() <= tolerance * np.abs(serial).max()
 
 
@@ -463,3 +465,16 @@ def test_deferred_acceptance():
     assert np.array_equal(coupler.interface_velocity, solid.velocity)
     with pytest.raises(RuntimeError, match="no converged coupling step"):
         coupler.accept()
+
+
+def test_iqn_ils_keeps_the_columns_of_the_last_reuse_steps_including_the_converged_one():
+    # Each step of k evaluations yields k − 1 differences (the last one recorded at convergence);
+    # with reuse_steps = 1 only the last accepted step's columns survive acceptance. A 1e-12
+    # filter drops nothing on this well-conditioned 10-dof problem.
+    fluid, solid, _ = fake_pair(10, rho=0.8, symmetric=False, seed=9)
+    accelerator = IQNILS(reuse_steps=1, filter_threshold=1e-12)
+    coupler = make_coupler(fluid, solid, accelerator, LinearPredictor(), rel_tol=1e-6)
+    for _ in range(3):
+        (report,) = run(coupler, fluid, solid, [0.1])
+        assert accelerator.n_columns == report.iterations - 1
+        assert coupler.save_state()["accelerator.age"].tolist() == [1] * accelerator.n_columns
