@@ -1,0 +1,215 @@
+"""`soft-wetting sweep expand|run|task|submit|status|collect SWEEP`.
+
+`register(subparsers)` adds the `sweep` command to the main parser; `main(argv)` is
+`python -m soft_wetting.sweep ...` (what the Slurm array script calls). Every handler returns the
+exit status. No dolfinx or PETSc is imported here: each point runs in its own process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+from soft_wetting.errors import SceneError, SoftWettingError
+from soft_wetting.sweep.report import (
+    collect_rows,
+    expansion_rows,
+    format_table,
+    status_rows,
+    write_csv,
+)
+from soft_wetting.sweep.runner import check_manifest, execute_point, run_points, write_manifest
+from soft_wetting.sweep.slurm import submit, write_script
+from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices
+
+LOG = logging.getLogger(__name__)
+
+
+def _load(args) -> Sweep:
+    return load_sweep(args.sweep, args.overrides, args.directory)
+
+
+def _indices(args, sweep: Sweep) -> list[int]:
+    if getattr(args, "only", None):
+        return parse_indices(args.only, len(sweep.points))
+    return list(range(len(sweep.points)))
+
+
+def cmd_expand(args) -> int:
+    sweep = _load(args)
+    path = write_manifest(sweep)
+    print(f"sweep '{sweep.name}': {len(sweep.points)} points ({sweep.mode}) of "
+          f"{sweep.scene_path.name}, every one valid")
+    print(format_table(expansion_rows(sweep)))
+    print(f"written {path}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    sweep = _load(args)
+    check_manifest(sweep)
+    write_manifest(sweep)
+    indices = _indices(args, sweep)
+    jobs = args.jobs or sweep.run.jobs
+    LOG.info("sweep '%s': %d of %d points, %d at a time, %s per point", sweep.name, len(indices),
+             len(sweep.points), jobs, f"{sweep.run.ranks} rank(s)")
+    started = time.perf_counter()
+    outcomes = run_points(sweep, indices, jobs=jobs, force=args.force)
+    rows = [{"index": o.index, "run_id": o.run_id, "result": o.result,
+             "seconds": round(o.seconds, 2), "restarted": o.restarted, "message": o.message}
+            for o in outcomes]
+    print(format_table(rows))
+    failed = [o.index for o in outcomes if o.result == "failed"]
+    counts = {r: sum(o.result == r for o in outcomes) for r in ("done", "skipped", "busy",
+                                                                "failed")}
+    print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {r}" for r, n in counts.items())
+          + f" in {time.perf_counter() - started:.1f} s; logs in {sweep.logs_dir}")
+    if failed:
+        print(f"failed points: {','.join(map(str, failed))} (retry with --only "
+              f"{','.join(map(str, failed))})", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_task(args) -> int:
+    sweep = _load(args)
+    index = args.index
+    if index is None:
+        env = os.environ.get("SLURM_ARRAY_TASK_ID")
+        if env is None:
+            raise SceneError("sweep task: give --index I (or run inside a Slurm array, which sets "
+                             "SLURM_ARRAY_TASK_ID)")
+        try:
+            index = int(env)
+        except ValueError:
+            raise SceneError(f"sweep task: SLURM_ARRAY_TASK_ID = {env!r} is not an index") from None
+    if not 0 <= index < len(sweep.points):
+        raise SceneError(f"sweep task: point {index} does not exist: allowed 0 to "
+                         f"{len(sweep.points) - 1}")
+    check_manifest(sweep)
+    if not sweep.manifest_path.exists():
+        write_manifest(sweep)
+    point = sweep.points[index]
+    outcome = execute_point(sweep, point, force=args.force)
+    print(f"point {index} ({point.label()}) {outcome.result}"
+          + (f" after {outcome.seconds:.1f} s" if outcome.result in ("done", "failed") else "")
+          + (f": {outcome.message}" if outcome.message else "")
+          + f"; run_id {point.run_id}")
+    return outcome.exit_code
+
+
+def cmd_submit(args) -> int:
+    sweep = _load(args)
+    write_manifest(sweep)
+    indices = _indices(args, sweep)
+    script = write_script(sweep, indices)
+    print(f"written {script} ({len(indices)} array tasks)")
+    if args.dry_run:
+        return 0
+    job = submit(script)
+    with open(sweep.root / "slurm_jobs.txt", "a") as fh:
+        fh.write(f"{job} {time.strftime('%Y-%m-%d %H:%M:%S')} {len(indices)} tasks\n")
+    print(f"submitted job {job}")
+    return 0
+
+
+def cmd_status(args) -> int:
+    sweep = _load(args)
+    rows = status_rows(sweep)
+    print(format_table(rows, drop_empty=True))
+    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "stopped",
+                                                              "failed", "pending")}
+    print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+          + f" of {len(rows)} points")
+    return 0
+
+
+def cmd_collect(args) -> int:
+    sweep = _load(args)
+    rows = collect_rows(sweep)
+    out = Path(args.out) if args.out else sweep.root / "results.csv"
+    write_csv(rows, out)
+    done = sum(r["state"] == "done" for r in rows)
+    print(f"written {out}: {len(rows)} rows ({done} done)")
+    return 0
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sweep", help="sweep TOML file")
+    p.add_argument("--directory", default=None, metavar="DIR",
+                   help="parent of the sweep's folder (replaces [run] directory)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VAL",
+                   help="override a scene key in every point (last, after the parameters); "
+                        "it changes the run_ids, so give it to status/collect too")
+
+
+def add_sweep_commands(sub) -> None:
+    """The sweep sub-commands, on an argparse sub-parsers object."""
+    p = sub.add_parser("expand", help="list the points (index, parameters, run_id); write "
+                                      "sweep.json")
+    _common(p)
+    p.set_defaults(func=cmd_expand)
+
+    p = sub.add_parser("run", help="run the points here, N at a time")
+    _common(p)
+    p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
+                   help="points at a time (default: [run] jobs, 1)")
+    p.add_argument("--only", default=None, metavar="I,J,K-L", help="only these points")
+    p.add_argument("--force", action="store_true", help="run done points again, from scratch")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("task", help="run one point (what a Slurm array task does)")
+    _common(p)
+    p.add_argument("--index", type=int, default=None,
+                   help="the point (default: $SLURM_ARRAY_TASK_ID)")
+    p.add_argument("--force", action="store_true", help="run it even if done, from scratch")
+    p.set_defaults(func=cmd_task)
+
+    p = sub.add_parser("submit", help="write slurm_array.sh and submit it with sbatch")
+    _common(p)
+    p.add_argument("--only", default=None, metavar="I,J,K-L", help="only these points")
+    p.add_argument("--dry-run", action="store_true", help="write the script, do not submit")
+    p.set_defaults(func=cmd_submit)
+
+    p = sub.add_parser("status", help="state of every point: pending/running/done/stopped/failed")
+    _common(p)
+    p.set_defaults(func=cmd_status)
+
+    p = sub.add_parser("collect", help="one CSV row per point: parameters + summary.json scalars")
+    _common(p)
+    p.add_argument("--out", default=None, metavar="CSV",
+                   help="output file (default: <sweep folder>/results.csv)")
+    p.set_defaults(func=cmd_collect)
+
+
+def register(subparsers) -> None:
+    """Add `sweep` and its sub-commands to the main `soft-wetting` parser."""
+    p = subparsers.add_parser("sweep", help="parameter sweeps: expand, run locally, Slurm arrays, "
+                                            "status, collect")
+    sub = p.add_subparsers(dest="sweep_command", metavar="SUBCOMMAND", required=True)
+    add_sweep_commands(sub)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m soft_wetting.sweep SUBCOMMAND ...`: the sweep commands without the main CLI."""
+    from soft_wetting.cli import setup_logging
+
+    parser = argparse.ArgumentParser(prog="python -m soft_wetting.sweep",
+                                     description="soft_wetting parameter sweeps")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="sweep_command", metavar="SUBCOMMAND", required=True)
+    add_sweep_commands(sub)
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    setup_logging(args.verbose)
+    try:
+        return args.func(args)
+    except SceneError as exc:
+        print(f"scene error: {exc}", file=sys.stderr)
+        return exc.exit_status
+    except SoftWettingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.exit_status

@@ -1,0 +1,232 @@
+"""Run sweep points: one point as a subprocess (what a Slurm array task does), or many in a pool.
+
+A point runs as `python -m soft_wetting run SCENE --set ... --out <root>/runs` (under `mpiexec -n
+ranks` or `srun -n ranks` when ranks > 1). A done point is skipped unless forced; a point whose
+run directory holds a checkpoint but no final summary continues with `--restart`. Each attempt
+appends its output to <root>/logs/point_<i>.log and writes <root>/tasks/<i>.json.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from soft_wetting.errors import SceneError
+from soft_wetting.io.rundir import atomic_write_json
+from soft_wetting.sweep.spec import Point, Sweep
+from soft_wetting.sweep.state import (
+    PointBusy,
+    PointLock,
+    checkpoint_info,
+    lock_path,
+    log_path,
+    point_state,
+    read_json,
+    record_path,
+)
+
+LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What happened to one point: done (ran, exit 0), skipped, busy or failed."""
+
+    index: int
+    run_id: str
+    result: str
+    exit_code: int
+    seconds: float
+    restarted: bool = False
+    message: str = ""
+
+
+def _mpiexec() -> str:
+    beside = Path(sys.executable).parent / "mpiexec"
+    if beside.exists():
+        return str(beside)
+    found = shutil.which("mpiexec")
+    if found is None:
+        raise SceneError("sweep: run.ranks > 1 needs mpiexec (not beside the Python interpreter "
+                         "nor on PATH); or set run.launcher = 'srun' under Slurm")
+    return found
+
+
+def point_command(sweep: Sweep, point: Point, restart: bool,
+                  python: str | None = None) -> list[str]:
+    """The command line that runs (or validates) one point."""
+    python = python or sys.executable
+    if sweep.run.command == "validate":  # a check of the scene: serial, no run directory
+        return [python, "-m", "soft_wetting", "validate", str(sweep.scene_path),
+                *sweep.set_arguments(point)]
+    cmd = [python, "-m", "soft_wetting", "run", str(sweep.scene_path),
+           *sweep.set_arguments(point), "--out", str(sweep.runs_dir)]
+    if restart:
+        cmd.append("--restart")
+    if sweep.run.ranks > 1:
+        launcher = ([_mpiexec(), "-n"] if sweep.run.launcher == "mpiexec" else ["srun", "-n"])
+        cmd = [*launcher, str(sweep.run.ranks), *cmd]
+    return cmd
+
+
+def check_manifest(sweep: Sweep) -> None:
+    """Refuse to run if sweep.json (written at expand/submit) lists other points than the file.
+
+    A queued Slurm array addresses points by index: an edited sweep file would silently shift
+    them. Re-run `sweep expand` (or `submit`) after editing.
+    """
+    manifest = read_json(sweep.manifest_path)
+    if manifest is None:
+        return
+    recorded = [p.get("run_id") for p in manifest.get("points", [])]
+    current = [p.run_id for p in sweep.points]
+    if recorded != current:
+        changed = [i for i in range(max(len(recorded), len(current)))
+                   if i >= len(recorded) or i >= len(current) or recorded[i] != current[i]]
+        raise SceneError(f"sweep '{sweep.name}': {sweep.manifest_path} lists other points than "
+                         f"the sweep file now gives (points {changed[:10]} differ): the sweep "
+                         "file or the scene changed since it was expanded; run 'sweep expand' "
+                         "(or submit again) to accept the new points")
+
+
+def write_manifest(sweep: Sweep) -> Path:
+    atomic_write_json(sweep.manifest_path, sweep.manifest())
+    return sweep.manifest_path
+
+
+def _record(sweep: Sweep, point: Point, **data) -> None:
+    atomic_write_json(record_path(sweep, point), {"index": point.index, "run_id": point.run_id,
+                                                  **data})
+
+
+class _Children:
+    """Running child processes, so that an interrupted pool can stop them."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._procs: set[subprocess.Popen] = set()
+
+    def add(self, proc: subprocess.Popen) -> None:
+        with self._lock:
+            self._procs.add(proc)
+
+    def discard(self, proc: subprocess.Popen) -> None:
+        with self._lock:
+            self._procs.discard(proc)
+
+    def terminate(self) -> None:
+        with self._lock:
+            for proc in self._procs:
+                proc.terminate()
+
+
+def execute_point(sweep: Sweep, point: Point, force: bool = False,
+                  children: _Children | None = None) -> Outcome:
+    """Run one point unless it is done (or running elsewhere); never raises for a failed run."""
+    started = time.time()
+    run_dir = sweep.run_dir(point)
+    try:
+        lock = PointLock(lock_path(sweep, point)).acquire()
+    except PointBusy:
+        return Outcome(point.index, point.run_id, "busy", 0, 0.0,
+                       message="running elsewhere (its lock is held)")
+    try:
+        state = point_state(sweep, point, probe_lock=False)
+        if state.state == "done" and not force:
+            return Outcome(point.index, point.run_id, "skipped", 0, 0.0,
+                           message="already done; --force runs it again")
+        restart = False
+        if sweep.run.command == "run" and not force:
+            if (run_dir / "STOP").exists():
+                return Outcome(point.index, point.run_id, "failed", 1, 0.0,
+                               message=f"a STOP file is in {run_dir}: remove it to continue")
+            checkpoint = checkpoint_info(run_dir)
+            if checkpoint is not None:
+                if checkpoint.get("ranks", sweep.run.ranks) != sweep.run.ranks:
+                    return Outcome(point.index, point.run_id, "failed", 1, 0.0, message=(
+                        f"its checkpoint was written by {checkpoint.get('ranks')} ranks but "
+                        f"run.ranks = {sweep.run.ranks}: a restart needs the same count (or "
+                        "--force to start over)"))
+                restart = True
+        cmd = point_command(sweep, point, restart)
+        log = log_path(sweep, point)
+        log.parent.mkdir(parents=True, exist_ok=True)
+        previous = read_json(record_path(sweep, point)) or {}
+        info = {"host": socket.gethostname(), "pid": os.getpid(), "command": cmd,
+                "restart": restart, "attempt": int(previous.get("attempt", 0)) + 1,
+                "slurm_job": _slurm_job(), "log": str(log), "started": started}
+        _record(sweep, point, state="running", **info)
+        LOG.info("point %d (%s) %s: %s", point.index, point.label(),
+                 "restarts from its checkpoint" if restart else "starts", point.run_id)
+        with open(log, "a") as fh:
+            fh.write(f"=== {time.strftime('%Y-%m-%d %H:%M:%S')} attempt {info['attempt']} on "
+                     f"{info['host']}: {' '.join(cmd)}\n")
+            fh.flush()
+            proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, pass_fds=_fds(lock))
+            if children is not None:
+                children.add(proc)
+            try:
+                exit_code = proc.wait()
+            finally:
+                if children is not None:
+                    children.discard(proc)
+        ended = time.time()
+        _record(sweep, point, state="finished", exit_code=exit_code, ended=ended,
+                wall_time_s=ended - started, **info)
+        result = "done" if exit_code == 0 else "failed"
+        message = "" if exit_code == 0 else f"exit {exit_code}, see {log}"
+        return Outcome(point.index, point.run_id, result, exit_code, ended - started, restart,
+                       message)
+    finally:
+        lock.release()
+
+
+def _fds(lock: PointLock) -> tuple[int, ...]:
+    return (lock.fd,) if lock.fd is not None else ()
+
+
+def _slurm_job() -> str | None:
+    job, task = os.environ.get("SLURM_ARRAY_JOB_ID"), os.environ.get("SLURM_ARRAY_TASK_ID")
+    if job and task:
+        return f"{job}_{task}"
+    return os.environ.get("SLURM_JOB_ID")
+
+
+def run_points(sweep: Sweep, indices: list[int], jobs: int = 1,
+               force: bool = False) -> list[Outcome]:
+    """Run the points `indices` with up to `jobs` at a time; one failure does not stop others."""
+    children = _Children()
+    outcomes: list[Outcome] = []
+    points = [sweep.points[i] for i in indices]
+    pool = ThreadPoolExecutor(max_workers=max(1, jobs), thread_name_prefix="sweep")
+    try:
+        futures = {pool.submit(execute_point, sweep, p, force, children): p for p in points}
+        for future in as_completed(futures):
+            point = futures[future]
+            try:
+                outcome = future.result()
+            except Exception as exc:  # a bug or an OS error in one point must not hide the rest
+                outcome = Outcome(point.index, point.run_id, "failed", 1, 0.0,
+                                  message=f"{type(exc).__name__}: {exc}")
+            LOG.info("point %d %s%s", outcome.index, outcome.result,
+                     f" ({outcome.message})" if outcome.message else
+                     f" in {outcome.seconds:.1f} s")
+            outcomes.append(outcome)
+    except KeyboardInterrupt:
+        LOG.warning("interrupted: stopping the running points (their checkpoints stay)")
+        pool.shutdown(wait=False, cancel_futures=True)
+        children.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return sorted(outcomes, key=lambda o: o.index)
