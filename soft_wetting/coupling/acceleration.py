@@ -206,16 +206,19 @@ class IQNILS:
     In iteration k the columns v_i = r_{i+1} − r_i, w_i = x̃_{i+1} − x̃_i of this step (newest
     first), followed by those of the last ``reuse_steps`` accepted steps, form V and W. With
     c = argmin ‖V c + r_k‖ (filtered QR of V, :func:`filtered_qr`), the update is
-    x_{k+1} = x̃_k + W c. For a linear map this is GMRES in disguise, exact after at most n + 1
-    evaluations for n interface dofs.
+    x_{k+1} = x̃_k + W c. For a linear map this is GMRES in disguise: with n independent columns
+    (n + 1 evaluations for n interface dofs) the next update is exact, so at most n + 2
+    evaluations, the last one confirming convergence. The last difference of a converged step is
+    kept as well (:meth:`converged`), for reuse.
 
     * ``omega0``: the first iteration of a step is x_1 = x_0 + ω₀ r_0 (no column of this step yet),
       unless ``quasi_newton_first_iteration`` is set and reused columns exist, in which case they
       already give a quasi-Newton step.
     * ``filter_threshold``: relative QR2 filter; a column is dropped (permanently) when less than
-      this fraction of its length is independent of the newer kept columns. 1e-2 discards columns
-      whose coefficients would amplify the inconsistency between steps (reused columns come from a
-      slightly different Jacobian) by more than 100 while keeping every genuinely new direction.
+      this fraction of its length is independent of the newer kept columns. 1e-2 (as in preCICE's
+      tutorials) discards columns whose coefficients would amplify the inconsistency between steps
+      (reused columns come from a slightly different Jacobian, and carry solver tolerances) by more
+      than 100. On exactly linear fakes a looser 1e-4 reuses more (docs/coupling.md).
     * ``max_columns``: keep at most this many (newest) columns; None: no cap beyond the filter.
     """
 
