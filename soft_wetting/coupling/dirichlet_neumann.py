@@ -56,9 +56,12 @@ class CouplingReport:
         """‖r‖ of the last iteration (NaN before the first)."""
         return self.residual_norms[-1] if self.residual_norms else float("nan")
 
-    def history(self) -> str:
-        """The residual history as text for error messages and logs."""
-        return ", ".join(f"{r:.3e}" for r in self.residual_norms)
+    def history(self, head: int = 3, tail: int = 8) -> str:
+        """The residual history as text for messages: all of it, or its first and last entries."""
+        text = [f"{r:.3e}" for r in self.residual_norms]
+        if len(text) > head + tail + 1:
+            text = text[:head] + [f"... ({len(text) - head - tail} more)"] + text[-tail:]
+        return ", ".join(text)
 
 
 class DirichletNeumannCoupler:
@@ -161,7 +164,7 @@ class DirichletNeumannCoupler:
                     f"against abs_tol = {self.abs_tol:.1e}, rel_tol = {self.rel_tol:.1e} "
                     f"(residual norms: {report.history()})", report)
             x = self.accelerator.propose(x, x_tilde, residual)
-        logger.info("coupling step %d: %d iterations, |r| = %.3e", report.step, report.iterations,
+        logger.debug("coupling step %d: %d iterations, |r| = %.3e", report.step, report.iterations,
                     report.final_residual)
         self._pending = (x_tilde, dt)
         if accept:

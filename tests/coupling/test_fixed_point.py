@@ -478,3 +478,14 @@ def test_iqn_ils_keeps_the_columns_of_the_last_reuse_steps_including_the_converg
         (report,) = run(coupler, fluid, solid, [0.1])
         assert accelerator.n_columns == report.iterations - 1
         assert coupler.save_state()["accelerator.age"].tolist() == [1] * accelerator.n_columns
+
+
+def test_long_residual_history_is_abbreviated_in_messages():
+    fluid, solid, _ = fake_pair(6, rho=0.97)
+    coupler = make_coupler(fluid, solid, ConstantRelaxation(1.0), NoPredictor(),
+                           max_iterations=60)
+    with pytest.raises(CouplingNotConverged) as info:
+        run(coupler, fluid, solid, [0.1])
+    message, norms = str(info.value), info.value.report.residual_norms
+    assert "(49 more)" in message and f"{norms[0]:.3e}" in message
+    assert f"{norms[-1]:.3e}" in message and len(message) < 400
