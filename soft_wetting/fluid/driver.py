@@ -49,7 +49,6 @@ class FluidCase:
         drop_radius: initial drop/bubble radius (None: 0.25 of the box height for bubbles,
             half the box width for drops).
         drop_centre_height: initial centre x[1] (None: 0 for drops, the Hysing 0.25 H for bubbles).
-        box_cells_per_eps: the uniform box mesh size is ε / this.
     """
 
     setup: str = "meniscus"
@@ -58,14 +57,27 @@ class FluidCase:
     force_window_over_eps: float = 6.0
     drop_radius: float | None = None
     drop_centre_height: float | None = None
-    box_cells_per_eps: float = 1.5
 
 
 def case_from_scene(scene: Scene) -> FluidCase:
-    """The run's set-up from optional scene keys (absent keys keep the FluidCase defaults)."""
+    """The run's set-up from the scene.
+
+    An explicit ``fluid.setup`` key wins (once the schema has it); otherwise the set-up follows
+    from the physics: inertia with gravity and no imposed speed → "bubble"; a planar scene with
+    no imposed speed and θ ≠ 90° → "drop"; anything else → "meniscus".
+    """
     ell = derived_groups(scene).ell
-    f = scene.fluid
-    setup = getattr(f, "setup", "meniscus")
+    f, fo = scene.fluid, scene.forcing
+    setup = getattr(f, "setup", None)
+    if setup is None:
+        no_speed = all(getattr(fo, k) in (None, 0.0) for k in ("speed_ratio", "speed", "flux"))
+        if f.inertia and f.gravity > 0.0 and no_speed:
+            setup = "bubble"
+        elif (no_speed and scene.geometry.kind == "planar"
+              and abs(f.contact_angle_deg - 90.0) > 1e-9):
+            setup = "drop"
+        else:
+            setup = "meniscus"
     if setup not in SETUPS:
         raise SceneError(f"fluid.setup = {setup!r} is not allowed: choose one of {SETUPS}")
     radius = getattr(f, "drop_radius", None)
@@ -137,7 +149,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
         if mesh_and_tags is None:
             from soft_wetting.mesh import box
 
-            size = eps / case.box_cells_per_eps
+            size = scene.mesh.interface_size_over_ell  # a uniform box at the interface size
             part = box(R, L, size, kind=scene.geometry.kind, comm=comm).parts["box"]
             mesh_and_tags = (part.mesh, part.facet_tags)
         msh, ft = mesh_and_tags
@@ -207,7 +219,8 @@ class Observer:
             row["centre_x"], row["centre_y"] = body.centre
             row["rise_velocity"] = body.velocity[1]
             # half domain (symmetry x[0] = 0): the full shape has twice the area and perimeter
-            row["circularity"] = obs.circularity(2.0 * body.size, 2.0 * perimeter)
+            row["circularity"] = obs.circularity(2.0 * obs.level_set_area(s, phase),
+                                                 2.0 * perimeter)
             if case.setup == "drop":
                 pts = obs.contact_points(s)
                 row["contact_x"] = pts[-1][0] if pts else float("nan")

@@ -225,8 +225,13 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
         f_u = f_u + ufl.inner(korteweg_stress(c, coeffs), grad_vector(psi, axi)) * wr * dx
     if coeffs.inertia:
         rho = phase_interpolation(c, coeffs.density_liquid, coeffs.density_ambient)
-        f_u = f_u + rho * ufl.dot((u - data.u_old) / data.dt
-                                  + ufl.dot(ufl.grad(u), advective), psi) * wr * dx
+        # the mass flux carried by Cahn-Hilliard diffusion, J = -(ρ_l - ρ_a)/2 M∇μ, transports
+        # momentum too (Abels-Garcke-Grün); it keeps large density ratios energy-stable
+        flux_j = -0.5 * (coeffs.density_liquid - coeffs.density_ambient) * coeffs.mobility \
+            * ufl.grad(mu)
+        f_u = f_u + (rho * ufl.dot((u - data.u_old) / data.dt
+                                   + ufl.dot(ufl.grad(u), advective), psi)
+                     + ufl.dot(ufl.dot(ufl.grad(u), flux_j), psi)) * wr * dx
     if coeffs.gravity != 0.0:
         rho = phase_interpolation(c, coeffs.density_liquid, coeffs.density_ambient)
         f_u = f_u + rho * coeffs.gravity * psi[1] * wr * dx

@@ -89,6 +89,29 @@ def isoline_segments(c_fun, level: float = 0.0) -> np.ndarray:
     return np.array(segs).reshape(-1, 4)
 
 
+def level_set_area(solver, phase: int = -1) -> float:
+    """Planar area of {phase·c > 0} for the P1 field c, exact per triangle (no diffuse bias:
+    ∫(1 ± c)/2 over-counts a curved interface by O(ε²))."""
+    c_fun = solver.field("c")
+    V = c_fun.function_space
+    n_cells = solver.mesh.topology.index_map(solver.mesh.topology.dim).size_local
+    dofs = V.dofmap.list[:n_cells]
+    xy = V.tabulate_dof_coordinates()[:, :2][dofs]
+    v = phase * c_fun.x.array[dofs]
+    area = 0.5 * np.abs((xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1])
+                        - (xy[:, 2, 0] - xy[:, 0, 0]) * (xy[:, 1, 1] - xy[:, 0, 1]))
+    positive = v > 0.0
+    count = positive.sum(axis=1)
+    total = float(area[count == 3].sum())
+    for k in np.flatnonzero((count == 1) | (count == 2)):
+        lone = int(np.flatnonzero(positive[k] == (count[k] == 1))[0])
+        others = [j for j in range(3) if j != lone]
+        vi = v[k, lone]
+        corner = area[k] * vi**2 / ((vi - v[k, others[0]]) * (vi - v[k, others[1]]))
+        total += corner if count[k] == 1 else area[k] - corner
+    return solver.comm.allreduce(total, op=MPI.SUM)
+
+
 def isoline_points(solver, level: float = 0.0) -> np.ndarray:
     """Midpoints of the level-set segments, gathered on every rank: (n, 2)."""
     segs = isoline_segments(solver.field("c"), level)

@@ -1,0 +1,60 @@
+"""Fluid rung 6 (short version): the Hysing et al. (2009) case-1 rising bubble through the driver
+on a coarse mesh, Navier-Stokes with density ratio 10 and viscosity ratio 10; and the hard case of
+density ratio 1000 with viscosity ratio 100."""
+
+import csv
+
+import soft_wetting._petsc  # noqa: F401
+
+from mpi4py import MPI
+
+from soft_wetting.config import load_scene
+from soft_wetting.fluid import driver
+from soft_wetting.io.rundir import RunDirectory
+
+COARSE = [f"mesh.{k}=0.04" for k in ("contact_line_size_over_ell", "interface_size_over_ell",
+                                     "wall_size_over_ell", "bulk_size_over_ell")]
+
+
+def run_bubble(repo_root, tmp, extra):
+    scene = load_scene(repo_root / "demos/scenes/rising_bubble.toml",
+                       overrides=COARSE + ["fluid.interface_width=0.04", "output.fields_every=0",
+                                           "output.figures=false", f'output.directory="{tmp}"']
+                       + extra)
+    assert driver.case_from_scene(scene).setup == "bubble"
+    rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
+    summary = driver.run(scene, rundir, MPI.COMM_WORLD)
+    rundir.close()
+    MPI.COMM_WORLD.barrier()
+    with open(rundir.path / "metrics.csv") as fh:
+        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    return summary, rows
+
+
+def test_rising_bubble_coarse(repo_root, mpi_tmp_path):
+    """h = ε = 0.04 (6 cells per bubble radius), t ≤ 1: the rise velocity peaks near the
+    reference 0.2417 (t ≈ 0.92). Measured at h = ε = 0.03: 0.214 at t ≈ 1.0 (-11.5 %, a
+    diffuse-interface offset O(ε/r0) that shrinks with ε, see docs/fluid.md). Asserted: the peak
+    within 20 % below / 5 % above the reference, the bubble rises (centre above 0.5 + 0.1), stays
+    nearly round (circularity in (0.95, 1.0]), mass kept to round-off, c bounded."""
+    summary, rows = run_bubble(repo_root, mpi_tmp_path, ["time.end_time_over_tau=1.0",
+                                                         "time.dt_max_over_tau=0.025"])
+    assert summary["status"] == "completed"
+    v_max = max(r["rise_velocity"] for r in rows)
+    assert 0.8 * 0.2417 < v_max < 1.05 * 0.2417
+    assert rows[-1]["centre_y"] > 0.6
+    assert all(0.95 < r["circularity"] <= 1.0 + 1e-3 for r in rows)
+    assert summary["mass_drift_max"] < 1e-11
+    assert -1.1 < summary["c_min"] and summary["c_max"] < 1.1
+
+
+def test_density_ratio_thousand(repo_root, mpi_tmp_path):
+    """Hard case: ρ1/ρ2 = 1000, μ1/μ2 = 100 (Hysing case 2's ratios with case 1's set-up), a few
+    steps: no NaN, mass kept, c bounded within 10 %; the bubble starts rising."""
+    summary, rows = run_bubble(repo_root, mpi_tmp_path, [
+        "fluid.density_ambient=1.0", "fluid.viscosity_ambient=0.1",
+        "time.end_time_over_tau=0.1", "time.dt_max_over_tau=0.01", "time.dt_over_tau=0.005"])
+    assert summary["status"] == "completed"
+    assert summary["mass_drift_max"] < 1e-11
+    assert -1.1 < summary["c_min"] and summary["c_max"] < 1.1
+    assert rows[-1]["rise_velocity"] > 0.0
