@@ -129,35 +129,61 @@ class _Children:
                 proc.terminate()
 
 
+@dataclass(frozen=True)
+class Decision:
+    """What a task will do with a point: run it (maybe with --restart), skip it, or refuse."""
+
+    action: str  # run | skip | refuse
+    restart: bool = False
+    message: str = ""
+
+
+def decide(sweep: Sweep, point: Point, force: bool = False) -> Decision:
+    """Skip a done point (unless `force`); continue one with a checkpoint; else run it afresh.
+
+    Refused: a STOP file in the run directory (the user asked the run to stop), or a checkpoint
+    written by another number of ranks (a restart needs the same count). `force` starts over.
+    """
+    if force:
+        return Decision("run")
+    state = point_state(sweep, point, probe_lock=False)
+    if state.state == "done":
+        return Decision("skip", message="already done; --force runs it again")
+    if sweep.run.command != "run":
+        return Decision("run")
+    run_dir = sweep.run_dir(point)
+    if (run_dir / "STOP").exists():
+        return Decision("refuse", message=f"a STOP file is in {run_dir}: remove it to continue")
+    checkpoint = checkpoint_info(run_dir)
+    if checkpoint is None:
+        return Decision("run")
+    ranks = checkpoint.get("ranks", sweep.run.ranks)
+    if ranks != sweep.run.ranks:
+        return Decision("refuse", message=(
+            f"its checkpoint was written by {ranks} ranks but run.ranks = {sweep.run.ranks}: a "
+            "restart needs the same count (or --force to start over)"))
+    return Decision("run", restart=True,
+                    message=f"continues from the checkpoint at step {checkpoint.get('step')}")
+
+
 def execute_point(sweep: Sweep, point: Point, force: bool = False,
-                  children: _Children | None = None) -> Outcome:
+                  children: _Children | None = None, python: str | None = None) -> Outcome:
     """Run one point unless it is done (or running elsewhere); never raises for a failed run."""
     started = time.time()
-    run_dir = sweep.run_dir(point)
     try:
         lock = PointLock(lock_path(sweep, point)).acquire()
     except PointBusy:
         return Outcome(point.index, point.run_id, "busy", 0, 0.0,
                        message="running elsewhere (its lock is held)")
     try:
-        state = point_state(sweep, point, probe_lock=False)
-        if state.state == "done" and not force:
+        decision = decide(sweep, point, force)
+        if decision.action == "skip":
             return Outcome(point.index, point.run_id, "skipped", 0, 0.0,
-                           message="already done; --force runs it again")
-        restart = False
-        if sweep.run.command == "run" and not force:
-            if (run_dir / "STOP").exists():
-                return Outcome(point.index, point.run_id, "failed", 1, 0.0,
-                               message=f"a STOP file is in {run_dir}: remove it to continue")
-            checkpoint = checkpoint_info(run_dir)
-            if checkpoint is not None:
-                if checkpoint.get("ranks", sweep.run.ranks) != sweep.run.ranks:
-                    return Outcome(point.index, point.run_id, "failed", 1, 0.0, message=(
-                        f"its checkpoint was written by {checkpoint.get('ranks')} ranks but "
-                        f"run.ranks = {sweep.run.ranks}: a restart needs the same count (or "
-                        "--force to start over)"))
-                restart = True
-        cmd = point_command(sweep, point, restart)
+                           message=decision.message)
+        if decision.action == "refuse":
+            return Outcome(point.index, point.run_id, "failed", 1, 0.0, message=decision.message)
+        restart = decision.restart
+        cmd = point_command(sweep, point, restart, python)
         log = log_path(sweep, point)
         log.parent.mkdir(parents=True, exist_ok=True)
         previous = read_json(record_path(sweep, point)) or {}
@@ -202,15 +228,15 @@ def _slurm_job() -> str | None:
     return os.environ.get("SLURM_JOB_ID")
 
 
-def run_points(sweep: Sweep, indices: list[int], jobs: int = 1,
-               force: bool = False) -> list[Outcome]:
+def run_points(sweep: Sweep, indices: list[int], jobs: int = 1, force: bool = False,
+               python: str | None = None) -> list[Outcome]:
     """Run the points `indices` with up to `jobs` at a time; one failure does not stop others."""
     children = _Children()
     outcomes: list[Outcome] = []
     points = [sweep.points[i] for i in indices]
     pool = ThreadPoolExecutor(max_workers=max(1, jobs), thread_name_prefix="sweep")
     try:
-        futures = {pool.submit(execute_point, sweep, p, force, children): p for p in points}
+        futures = {pool.submit(execute_point, sweep, p, force, children, python): p for p in points}
         for future in as_completed(futures):
             point = futures[future]
             try:

@@ -22,6 +22,7 @@ from soft_wetting.sweep.spec import Point, Sweep
 
 STATES = ("pending", "running", "done", "stopped", "failed")
 UNFINISHED_STATUSES = ("wall_time_limit", "stop_file")
+LOCK_WAIT_S = 2.0  # how long a starting task waits for a point's lock before calling it busy
 
 
 class PointBusy(Exception):
@@ -60,9 +61,9 @@ class PointLock:
     that holds the lock for an instant does not make a starting task give up.
     """
 
-    def __init__(self, path: Path, wait: float = 2.0):
+    def __init__(self, path: Path, wait: float | None = None):
         self.path = path
-        self.wait = wait
+        self.wait = LOCK_WAIT_S if wait is None else wait
         self.fd: int | None = None
 
     def acquire(self) -> PointLock:
