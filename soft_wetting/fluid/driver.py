@@ -46,8 +46,8 @@ class FluidCase:
         newton_mode: "linearised" (one Newton step per time step) or "newton".
         isoline_window_over_eps: the δ window of φ_iso (MODEL §8), in ε.
         force_window_over_eps: the half-width of the wall window of φ_F, in ε.
-        drop_radius: initial drop/bubble radius (None: 0.25 of the box height for bubbles,
-            half the box width for drops).
+        drop_radius: initial drop/bubble radius (None: 0.125 of the box height for bubbles,
+            half the smaller box side for drops).
         drop_centre_height: initial centre x[1] (None: 0 for drops, the Hysing 0.25 H for bubbles).
     """
 
@@ -139,7 +139,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
     else:
         radius = case.drop_radius
         if case.setup == "drop":
-            radius = radius if radius is not None else 0.5 * R
+            radius = radius if radius is not None else 0.5 * min(R, L)
             centre = case.drop_centre_height or 0.0
             phase = 1.0
         else:
@@ -214,14 +214,15 @@ class Observer:
             row["mass_drift"] = row["mass"] - self.mass0
             phase = 1 if case.setup == "drop" else -1
             body = obs.phase_body(s, phase)
-            perimeter = obs.isoline_length(s)
+            perimeter = obs.isoline_length(s) if case.setup == "bubble" else 0.0
             row["phase_size"] = body.size
             row["centre_x"], row["centre_y"] = body.centre
             row["rise_velocity"] = body.velocity[1]
-            # half domain (symmetry x[0] = 0): the full shape has twice the area and perimeter
-            row["circularity"] = obs.circularity(2.0 * obs.level_set_area(s, phase),
-                                                 2.0 * perimeter)
-            if case.setup == "drop":
+            if case.setup == "bubble":
+                # half domain (symmetry x[0] = 0): the whole bubble has twice area and perimeter
+                row["circularity"] = obs.circularity(2.0 * obs.level_set_area(s, phase),
+                                                     2.0 * perimeter)
+            else:
                 pts = obs.contact_points(s)
                 row["contact_x"] = pts[-1][0] if pts else float("nan")
                 iso = obs.isoline_points(s)

@@ -32,11 +32,12 @@ def run_bubble(repo_root, tmp, extra):
 
 
 def test_rising_bubble_coarse(repo_root, mpi_tmp_path):
-    """h = ε = 0.04 (6 cells per bubble radius), t ≤ 1: the rise velocity peaks near the
-    reference 0.2417 (t ≈ 0.92). Measured at h = ε = 0.03: 0.214 at t ≈ 1.0 (-11.5 %, a
-    diffuse-interface offset O(ε/r0) that shrinks with ε, see docs/fluid.md). Asserted: the peak
-    within 20 % below / 5 % above the reference, the bubble rises (centre above 0.5 + 0.1), stays
-    nearly round (circularity in (0.95, 1.0]), mass kept to round-off, c bounded."""
+    """h = ε = 0.04 (6 cells per bubble radius), t ≤ 1: the rise velocity approaches the reference
+    peak 0.2417 (t ≈ 0.92). Measured: 0.200 at t = 1.0 (-17 %; at h = ε = 0.03 0.214 at t ≈ 1.0,
+    -11.5 %: a diffuse-interface offset O(ε/r0) that shrinks with ε, docs/fluid.md). Asserted: the
+    peak within 20 % below / 5 % above the reference, the bubble rises (centre above 0.6), stays
+    nearly round (circularity in (0.95, 1.0]; measured min 0.989), mass kept to round-off
+    (5e-15), c bounded (measured [-1.04, 1.00])."""
     summary, rows = run_bubble(repo_root, mpi_tmp_path, ["time.end_time_over_tau=1.0",
                                                          "time.dt_max_over_tau=0.025"])
     assert summary["status"] == "completed"
