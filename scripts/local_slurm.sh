@@ -146,7 +146,7 @@ stop_one() {  # stop_one NAME PIDFILE
     if alive "$2"; then
         pid=$(cat "$2")
         kill "$pid"
-        for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+        for _ in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
         if kill -0 "$pid" 2>/dev/null; then kill -9 "$pid" 2>/dev/null || true; fi
         say "stopped $1 (pid $pid)"
     fi
