@@ -309,25 +309,53 @@ def _run_options(raw: Any) -> RunOptions:
     return RunOptions(**kwargs)
 
 
+def linked_keys(key: str) -> list[str]:
+    """'fluid.surface_tension, solid.surface_tension' → both keys (they take values together)."""
+    return [k.strip() for k in key.split(",")]
+
+
 def _parameters(raw: Any) -> dict[str, list[Any]]:
     if not isinstance(raw, dict) or not raw:
         raise SceneError("sweep: [parameters] is missing or empty: give at least one dotted scene "
                          "key with a list of values, e.g. \"forcing.speed_ratio\" = [0.3, 1.0]")
     out: dict[str, list[Any]] = {}
+    seen: set[str] = set()
     for key, values in flatten(raw).items():
-        _check_parameter_key(key)
+        keys = linked_keys(key)
+        for k in keys:
+            _check_parameter_key(k)
+            if k in seen:
+                raise SceneError(f"sweep: parameters: '{k}' is swept twice (in '{key}' and an "
+                                 "earlier key): give it once")
+            seen.add(k)
         if not isinstance(values, list):
             raise SceneError(f"sweep: parameters.{key} = {values!r}: expected a list of values, "
                              f"e.g. [{format_value(values)}] (a single value belongs in [base])")
         if not values:
             raise SceneError(f"sweep: parameters.{key} is an empty list: give at least one value")
         for i, v in enumerate(values):
-            _check_scalar(f"parameters.{key}[{i}]", v)
+            if len(keys) > 1 and isinstance(v, list):
+                if len(v) != len(keys):
+                    raise SceneError(f"sweep: parameters.\"{key}\"[{i}] = {v!r}: linked keys "
+                                     f"take one value each ({len(keys)}) or one value for all")
+                for j, item in enumerate(v):
+                    _check_scalar(f"parameters.\"{key}\"[{i}][{j}]", item)
+            else:
+                _check_scalar(f"parameters.{key}[{i}]", v)
         out[key] = values
     return out
 
 
+def _expand_linked(key: str, value: Any) -> dict[str, Any]:
+    keys = linked_keys(key)
+    if len(keys) == 1:
+        return {key: value}
+    values = value if isinstance(value, list) else [value] * len(keys)
+    return dict(zip(keys, values, strict=True))
+
+
 def _combinations(parameters: dict[str, list[Any]], mode: str) -> list[dict[str, Any]]:
+    """Every point's parameters as dotted key → value (linked keys spelled out)."""
     keys = list(parameters)
     if mode == "zip":
         lengths = {k: len(v) for k, v in parameters.items()}
@@ -337,7 +365,13 @@ def _combinations(parameters: dict[str, list[Any]], mode: str) -> list[dict[str,
         rows = zip(*parameters.values(), strict=True)
     else:
         rows = itertools.product(*parameters.values())  # the last key varies fastest
-    return [dict(zip(keys, row, strict=True)) for row in rows]
+    points = []
+    for row in rows:
+        params: dict[str, Any] = {}
+        for key, value in zip(keys, row, strict=True):
+            params.update(_expand_linked(key, value))
+        points.append(params)
+    return points
 
 
 def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
