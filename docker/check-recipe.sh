@@ -117,10 +117,10 @@ copy_into_root() {  # copy_into_root SRC... DEST (Docker COPY semantics for file
             rm -rf "$target"
             mkdir -p "$target"
             tar -C "$repo" --anchored --exclude=./docker/rootfs "${excludes[@]}" -cf - . |
-                tar -C "$target" -xf -
+                tar -C "$target" -xf - || return 1
         else
             mkdir -p "$rootfs$dest"
-            cp -a "$repo/$src" "$rootfs$dest"
+            cp -a "$repo/$src" "$rootfs$dest" || return 1
         fi
     done
 }
