@@ -105,3 +105,17 @@ def test_comoving_reproducible_across_ranks(comm):
 
 SERIAL_H0_V086_H02 = 0.45387631255725364
 SERIAL_PHI_V086_H02 = 0.25792164109109217
+
+
+def test_comoving_axisymmetric_thick_tube(comm):
+    """The tube with R = 10 h_s at V = 0.86 follows the planar model: measured at h = 0.1ℓ φ
+    −1.1 % and H(0) −0.07 % (the planar layer has the same φ error at this h: the mesh, not the
+    curvature); tolerances 3 % and 1 %."""
+    msh, tags = layer(comm, "axisymmetric", h=0.1, radius=10 * H_S)
+    model = ComovingRidge(msh, tags, SolidParameters(kind="axisymmetric"),
+                          LoadSpec(start=CENTRE, speed=0.86))
+    obs = model.solve()
+    assert np.degrees(obs.phi_rad) == pytest.approx(PHI_DEG[0.86], rel=0.03)
+    assert obs.height_at_centre == pytest.approx(ridge.profile([0.0], 0.86, ALPHA_S, 0.125,
+                                                               1.0)[0], rel=0.01)
+    model.destroy()
