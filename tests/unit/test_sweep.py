@@ -307,3 +307,32 @@ def test_status_sees_a_held_lock_and_collect_flattens_the_summary(tmp_path, scen
     assert rows[0]["final.x"] == "1.5" and rows[0]["status"] == "end_time"
     assert rows[1]["final.x"] == "" and "list" not in rows[0]  # lists are not scalars
     assert os.path.exists(sweep.manifest_path)
+
+
+def test_linked_keys_take_their_values_together(tmp_path, scene):
+    body = ('[parameters]\n"fluid.surface_tension, solid.surface_tension" = [0.02, [0.03, 0.04]]\n'
+            '"forcing.speed_ratio" = [0.1, 1.0]\n')
+    sweep = load_sweep(write_sweep(tmp_path, scene, body))
+    got = [(p.scene.fluid.surface_tension, p.scene.solid.surface_tension,
+            p.scene.forcing.speed_ratio) for p in sweep.points]
+    assert got == [(0.02, 0.02, 0.1), (0.02, 0.02, 1.0), (0.03, 0.04, 0.1), (0.03, 0.04, 1.0)]
+    assert list(sweep.points[2].parameters) == ["fluid.surface_tension", "solid.surface_tension",
+                                                "forcing.speed_ratio"]
+    with pytest.raises(SceneError, match=r"linked keys take one value each \(2\)"):
+        load_sweep(write_sweep(tmp_path, scene, body.replace("[0.03, 0.04]", "[0.03]")))
+    twice = body.replace('"forcing.speed_ratio"', '"fluid.surface_tension"')
+    with pytest.raises(SceneError, match="'fluid.surface_tension' is swept twice"):
+        load_sweep(write_sweep(tmp_path, scene, twice))
+
+
+@pytest.mark.parametrize("name, count", [("tiny", 3), ("phase_diagram", 21),
+                                         ("phase_diagram_eta_s", 35)])
+def test_demo_sweeps_expand(repo_root, name, count):
+    sweep = load_sweep(repo_root / "demos" / "sweeps" / f"{name}.toml")
+    assert len(sweep.points) == count
+    if name == "phase_diagram":  # α_s = γ_s/(G0 h_s) spans the rows; ε/ℓ stays the paper's
+        from soft_wetting.config import derived_groups
+
+        groups = [derived_groups(p.scene) for p in sweep.points[::7]]
+        assert [round(g.alpha_s, 4) for g in groups] == [0.0127, 0.038, 0.114]
+        assert all(abs(g.eps_over_ell - 0.125) < 1e-3 for g in groups)
