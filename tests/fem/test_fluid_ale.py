@@ -1,0 +1,64 @@
+"""ALE: the fluid accepts a moved geometry each step and carries the mesh velocity in the transport
+term, so that a resting meniscus stays where it is in space while the nodes slide under it."""
+
+import math
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from soft_wetting.fluid import forms
+from soft_wetting.fluid import observables as obs
+from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
+from soft_wetting.fluid.structured import band_grading, tube_rectangle
+from soft_wetting.mesh.tags import FacetTag
+
+R, L, Z_M, EPS = 1.0, 3.0, 1.5, 0.125
+AMPLITUDE, PERIOD, STEPS = 0.15, 1.0, 20
+
+
+def oscillate(with_mesh_velocity: bool):
+    """Nodes move along z by A sin(πz/L) sin(2πt/T) (tangential on axis and wall, zero at the
+    ends); returns the largest distance of the contact line and apex from Z_M over one period."""
+    msh, ft = tube_rectangle(MPI.COMM_WORLD, R, L, 4, 48, diagonal="right",
+                             y_grading=band_grading(Z_M / L, 0.2, 0.7))
+    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=0.01,
+                                     viscosity_liquid=0.1, viscosity_ambient=0.1,
+                                     axisymmetric=True)
+    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
+                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
+    dt = PERIOD / STEPS
+    solver = FluidSolver(msh, coeffs, bnd, dt=dt, newton=NewtonSettings(mode="newton"))
+    solver.set_initial(lambda x: np.tanh((Z_M - x[1]) / (math.sqrt(2.0) * EPS)))
+    reference = msh.geometry.x.copy()
+    worst = 0.0
+    for k in range(1, STEPS + 1):
+        moved = reference.copy()
+        moved[:, 1] += AMPLITUDE * np.sin(math.pi * reference[:, 1] / L) * math.sin(
+            2.0 * math.pi * k * dt / PERIOD)
+        solver.set_geometry(moved, dt)
+        if not with_mesh_velocity:
+            solver.mesh_velocity.x.array[:] = 0.0
+        solver.solve(dt)
+        solver.advance()
+        z_cl = obs.contact_points(solver)[0][1]
+        worst = max(worst, abs(z_cl - Z_M), abs(obs.axis_crossing(solver) - Z_M))
+    u_max = obs.max_speed(solver)
+    solver.destroy()
+    return worst, u_max
+
+
+@pytest.mark.parametrize("with_mesh_velocity", [True, False])
+def test_resting_meniscus_on_moving_mesh(with_mesh_velocity):
+    """The node displacement at the meniscus is 0.15 (1.2ε) at its peak. With w in the transport
+    term the meniscus stays put up to the first-order (backward Euler) transport error: measured
+    0.0097 (0.08ε; h_z = 0.018) and max|u| 9.6e-4; without it, it rides along with the nodes
+    (measured 0.159). Asserted: < 0.03 and max|u| < 0.01 with w, > 0.1 without."""
+    worst, u_max = oscillate(with_mesh_velocity)
+    if with_mesh_velocity:
+        assert worst < 0.03
+        assert u_max < 0.01  # the fluid itself stays (nearly) at rest
+    else:
+        assert worst > 0.1
