@@ -48,7 +48,14 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     for line in plan.describe():
         LOG.info("plan: %s", line)
     try:
-        summary = driver.run(scene, rundir, comm, restart=restart)
+        if restart:
+            summary = driver.run(scene, rundir, comm, restart=True)
+        else:
+            summary = driver.run(scene, rundir, comm)
+    except TypeError as exc:
+        if restart and "restart" in str(exc):
+            raise NotYetImplemented(f"the {plan.kind} driver cannot restart yet") from None
+        raise
     finally:
         rundir.close()
     summary = dict(summary or {})

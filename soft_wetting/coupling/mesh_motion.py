@@ -138,7 +138,7 @@ class HarmonicMeshMotion:
 
     def candidate_quality(self) -> float:
         """Smallest ratio of moved to reference cell area (global); ≤ 0 means an inverted cell."""
-        x = self._moved_coordinates()
+        x = self.moved_coordinates()
         ratio = cell_areas(x, self._cells) / self._area_ref
         local = float(ratio.min()) if ratio.size else np.inf
         return self.mesh.comm.allreduce(local, op=_min_op())
@@ -150,12 +150,13 @@ class HarmonicMeshMotion:
             raise SolverError(f"mesh motion would crush a fluid cell to {quality:.3g} of its "
                               f"reference area (limit {self.min_area_ratio:g}); reduce the time "
                               "step or remesh")
-        self.mesh.geometry.x[:, :2] = self._moved_coordinates()[:, :2]
+        self.mesh.geometry.x[:, :2] = self.moved_coordinates()[:, :2]
         self.w.x.array[:] = (self.m.x.array - self.m_old.x.array) / dt
         self.m_old.x.array[:] = self.m.x.array
         return self.w
 
-    def _moved_coordinates(self) -> np.ndarray:
+    def moved_coordinates(self) -> np.ndarray:
+        """X_ref + m at every geometry node (the mesh the current m asks for)."""
         disp = self.m.x.array.reshape(-1, 2)[self._node_to_dof]
         x = self.x_ref.copy()
         x[:, :2] += disp
@@ -168,7 +169,7 @@ class HarmonicMeshMotion:
     def restore(self, state: dict[str, np.ndarray]) -> None:
         self.m.x.array[:] = state["m"]
         self.m_old.x.array[:] = state["m_old"]
-        self.mesh.geometry.x[:, :2] = self._moved_coordinates()[:, :2]
+        self.mesh.geometry.x[:, :2] = self.moved_coordinates()[:, :2]
 
 
 def _min_op():

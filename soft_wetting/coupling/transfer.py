@@ -65,6 +65,8 @@ def interpolation_matrix(s_source: np.ndarray, degree: int,
                          f"inside the source interface [{left[0]:g}, {right[-1]:g}]")
     e = np.clip(np.searchsorted(right, s_target - tol), 0, len(elems) - 1)
     t = np.clip((s_target - left[e]) / (right[e] - left[e]), 0.0, 1.0)  # local coordinate
+    for node in (0.0, 0.5, 1.0) if degree == 2 else (0.0, 1.0):  # coincident dofs: exact weights
+        t[np.abs(t - node) < 1e-9] = node
     if degree == 1:
         weights = np.stack([1 - t, t], axis=1)
     else:
@@ -72,7 +74,6 @@ def interpolation_matrix(s_source: np.ndarray, degree: int,
     rows = np.repeat(np.arange(len(s_target)), elems.shape[1])
     cols = elems[e].ravel()
     mat = sparse.csr_matrix((weights.ravel(), (rows, cols)), shape=(len(s_target), len(s_source)))
-    mat.data[np.abs(mat.data) < 1e-14] = 0.0
     mat.eliminate_zeros()
     return mat
 

@@ -1,0 +1,228 @@
+"""The coupled soft-wetting system: fluid + Kelvin–Voigt wall + transfer + ALE mesh + coupler.
+
+One time step t → t + Δt (geometry explicit, MODEL §12):
+
+1. the Dirichlet–Neumann coupler iterates on the fixed fluid mesh Ω^n: the fluid takes the wall
+   velocity and returns its nodal wall force (capillary stress included), the solid takes that
+   force and returns the interface velocity, until the interface residual meets the tolerances;
+2. the solid's new wall displacement is extended harmonically into the fluid and the candidate
+   mesh is checked (no crushed or inverted cell) — still inside the trial step, so a bad step is
+   retried with a smaller Δt before anything is committed;
+3. on acceptance both modules advance and the fluid mesh moves to X_ref + m^{n+1}; the mesh
+   velocity (X^{n+1} − X^n)/Δt enters the next step's transport terms.
+
+The fluid and the solid live on the two submeshes of one conforming tube mesh (`mesh.conforming`);
+their interface dofs are paired by their reference wall coordinate z.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+
+from soft_wetting.config.scales import derived_groups
+from soft_wetting.config.schema import Scene
+from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
+from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
+from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
+from soft_wetting.errors import NotYetImplemented, SolverError
+from soft_wetting.io.timeloop import StepResult
+from soft_wetting.mesh.tags import FacetTag
+
+LOG = logging.getLogger(__name__)
+WALL_AXIS = 1  # the reference wall coordinate is z = x[1] in the tube
+
+
+def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
+    """The wall coordinate of each interface node from rows that may repeat per component."""
+    rows = coords[::per_node]
+    if per_node > 1 and not np.allclose(coords.reshape(-1, per_node, coords.shape[1]),
+                                        rows[:, None, :]):
+        raise ValueError("interface coordinates do not repeat per component as expected")
+    return rows[:, WALL_AXIS].copy()
+
+
+@dataclass
+class CoupledParts:
+    fluid_problem: object  # soft_wetting.fluid.driver.Problem
+    solid: object  # soft_wetting.solid.kelvin_voigt.KelvinVoigtLayer
+    mesh_motion: HarmonicMeshMotion
+    force_transfer: LineInterfaceTransfer  # solid P2 trace <-> fluid P2 wall dofs
+    mesh_transfer: LineInterfaceTransfer  # solid P2 trace -> fluid P1 wall nodes (mesh motion)
+
+
+def build_parts(scene: Scene, comm) -> CoupledParts:
+    """Mesh the tube and build both modules, the transfers and the mesh motion."""
+    if scene.geometry.kind != "axisymmetric":
+        raise NotYetImplemented("the coupled run supports geometry.kind = 'axisymmetric' (the "
+                                "paper's tube); the planar channel needs the solid module's "
+                                "planar layer oriented along the channel wall")
+    if not scene.mesh.conforming:
+        raise NotYetImplemented("the coupled run needs mesh.conforming = true (separate fluid "
+                                "and solid meshes are supported by the transfer but not wired)")
+    from soft_wetting.fluid.driver import build_problem
+    from soft_wetting.mesh import tube_from_scene
+    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, SolidParameters
+
+    g = derived_groups(scene)
+    mesh = tube_from_scene(scene, comm)
+    fluid_part, solid_part = mesh.parts["fluid"], mesh.parts["solid"]
+    problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
+    params = SolidParameters(
+        kind="axisymmetric",
+        viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
+        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell))
+    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags, params,
+                             scheme=scene.time.scheme, interface_load="force",
+                             petsc_options=dict(scene.petsc.get("solid", {})))
+    s_solid = _node_coordinate(solid.interface_coordinates(), 2)
+    s_fluid = _node_coordinate(problem.solver.interface_coordinates(), 1)
+    force_transfer = LineInterfaceTransfer(s_solid, s_fluid, 2, comm)
+    if not force_transfer.is_permutation:
+        raise SolverError("the fluid and solid wall dofs of the conforming tube do not coincide")
+    motion = HarmonicMeshMotion(fluid_part.mesh, fluid_part.facet_tags,
+                                wall_tags=[FacetTag.INTERFACE], axis_tags=[FacetTag.AXIS],
+                                end_tags=[FacetTag.INLET, FacetTag.OUTLET])
+    mesh_transfer = LineInterfaceTransfer(s_solid, motion.wall_coordinates()[:, WALL_AXIS], 2,
+                                          comm)
+    return CoupledParts(problem, solid, motion, force_transfer, mesh_transfer)
+
+
+class CoupledSoftWetting:
+    """The `Stepper` of the coupled run (see `soft_wetting.io.timeloop`)."""
+
+    def __init__(self, scene: Scene, comm, parts: CoupledParts | None = None):
+        from soft_wetting.fluid.driver import Observer
+
+        self.scene = scene
+        self.comm = comm
+        self.parts = parts or build_parts(scene, comm)
+        self.fluid = self.parts.fluid_problem.solver
+        self.solid = self.parts.solid
+        self.motion = self.parts.mesh_motion
+        self.observer = Observer(self.parts.fluid_problem)
+        self.coupler = coupler_from_config(scene.coupling, self.fluid,
+                                           SolidSeenFromFluid(self.solid,
+                                                              self.parts.force_transfer),
+                                           comm)
+        self._candidate: np.ndarray | None = None
+        self._dt: float | None = None
+        self.eps = self.parts.fluid_problem.coeffs.width
+        self.writers = None
+
+    # ------------------------------------------------------------------ the step
+    def try_step(self, t: float, dt: float) -> StepResult:
+        self.fluid.dt.value = dt
+        self.solid.set_time_step(dt)
+        report = self.coupler.step(dt, accept=False)
+        # the mesh this step's wall displacement asks for, checked before anything is committed
+        d_wall = self.parts.mesh_transfer.values_to_fluid(
+            self.solid.interface_displacement().reshape(-1, 2))
+        self.motion.extend(d_wall)
+        quality = self.motion.candidate_quality()
+        if quality < self.motion.min_area_ratio:
+            raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
+                              "reference area")
+        self._candidate = self.motion.moved_coordinates()
+        self._dt = dt
+        dc = self._phase_change()
+        target = max(1, self.scene.coupling.max_iterations // 3)
+        difficulty = max(report.iterations / target, dc / 0.1)
+        return StepResult({"coupling_iterations": report.iterations,
+                           "coupling_residual": report.final_residual,
+                           "mesh_quality": quality, "max_phase_change": dc},
+                          difficulty=difficulty)
+
+    def _phase_change(self) -> float:
+        s = self.fluid
+        idx = s.maps[0][: s.V_c.dofmap.index_map.size_local]
+        local = np.abs(s.x.x.array[idx] - s.x_old.x.array[idx])
+        return s.comm.allreduce(float(local.max()) if local.size else 0.0, op=_max())
+
+    def accept(self) -> None:
+        self.observer.accepted(self._dt)
+        self.coupler.accept()
+        self.fluid.set_geometry(self._candidate, self._dt)
+        self.motion.m_old.x.array[:] = self.motion.m.x.array
+        self._candidate = None
+
+    # --------------------------------------------------------------- observables
+    def observables(self) -> dict[str, float]:
+        from soft_wetting.solid.observables import ridge_maximum, slope_at
+
+        row = self.observer.row()
+        out = {k: row[k] for k in ("z_cl", "v_cl", "phi_iso_deg", "phi_force_deg", "apex",
+                                   "mass_drift", "c_min", "c_max", "max_speed") if k in row}
+        surface = self.solid.surface
+        s, H = surface.s, surface.values(self.solid.d_n)
+        z_cl = row.get("z_cl", math.nan)
+        if math.isfinite(z_cl) and s[0] < z_cl < s[-1]:
+            out["phi_ridge_tip_deg"] = math.degrees(-slope_at(s, H, z_cl))
+        else:
+            out["phi_ridge_tip_deg"] = math.nan
+        z_top, h_top = ridge_maximum(s, H)
+        out["ridge_height_over_ell"] = h_top
+        out["ridge_lag_over_ell"] = z_top - z_cl if math.isfinite(z_cl) else math.nan
+        return {k: float(v) for k, v in out.items()}
+
+    # --------------------------------------------------------------- state, output
+    def save_state(self) -> dict:
+        return {"fluid": self.fluid.save_state(), "solid": self.solid.save_state(),
+                "coupler": self.coupler.save_state(), "mesh_motion": self.motion.state(),
+                "observer": {"mass0": self.observer.mass0, "outflow": self.observer.outflow,
+                             "last_cl": _nan_if_none(self.observer.last_cl),
+                             "last_t": _nan_if_none(self.observer.last_t)}}
+
+    def restore_state(self, state: dict) -> None:
+        self.fluid.restore_state(state["fluid"])
+        self.solid.restore_state(state["solid"])
+        self.coupler.restore_state(state["coupler"])
+        self.motion.m.x.array[:] = state["mesh_motion"]["m"]
+        self.motion.m_old.x.array[:] = state["mesh_motion"]["m_old"]
+        ob = state["observer"]
+        self.observer.mass0, self.observer.outflow = ob["mass0"], ob["outflow"]
+        self.observer.last_cl = None if math.isnan(ob["last_cl"]) else ob["last_cl"]
+        self.observer.last_t = None if math.isnan(ob["last_t"]) else ob["last_t"]
+
+    def open_writers(self, rundir) -> None:
+        from soft_wetting.fluid.driver import _field_writers as fluid_writers
+        from soft_wetting.solid.driver import _field_writers as solid_writers
+
+        self.writers = (fluid_writers(self.fluid, rundir, True),
+                        solid_writers(self.solid, rundir, self.comm))
+
+    def write_fields(self, t: float) -> None:
+        if self.writers is None:
+            return
+        from soft_wetting.fluid.driver import _write_fields as write_fluid
+        from soft_wetting.solid.driver import _write_fields as write_solid
+
+        write_fluid(self.writers[0], self.fluid, t)
+        write_solid(self.writers[1], self.solid)
+
+    def close(self) -> None:
+        if self.writers is not None:
+            for w in (*self.writers[0], *self.writers[1]):
+                w.close()
+            self.writers = None
+
+    def dofs(self) -> dict[str, int]:
+        W = self.fluid.W
+        return {"fluid_dofs": W.dofmap.index_map.size_global * W.dofmap.index_map_bs,
+                "solid_dofs": self.solid.dofs_global(),
+                "interface_dofs": int(self.comm.allreduce(len(self.solid.interface_dofs())))}
+
+
+def _nan_if_none(x) -> float:
+    return math.nan if x is None else float(x)
+
+
+def _max():
+    from mpi4py import MPI
+
+    return MPI.MAX
