@@ -9,6 +9,7 @@ package lists. No dolfinx needed.
 from __future__ import annotations
 
 import re
+import subprocess
 import tomllib
 from pathlib import Path
 
@@ -146,3 +147,55 @@ def test_both_recipes_run_the_same_provision_steps():
     apptainer = steps.findall(apptainer_section((DOCKER / "apptainer.def").read_text(), "post"))
     assert docker == apptainer == ["system", "project", "report"]
     assert (DOCKER / "provision.sh").is_file()
+
+
+def apptainer_sources(definition: str, root: str = "/opt/soft_wetting/src/") -> set[str]:
+    """Repository paths that the %files section copies into the project folder `root`."""
+    pairs = (line.split() for line in apptainer_section(definition, "files").splitlines())
+    return {pair[0] for pair in pairs if len(pair) == 2 and pair[1] == root + pair[0]}
+
+
+def project_entries(tracked_files: list[str]) -> set[str]:
+    """What the project copy must hold: non-dot top-level entries, docker/ file by file."""
+    entries = set()
+    for path in tracked_files:
+        parts = path.split("/")
+        if parts[0].startswith("."):
+            continue
+        entries.add("/".join(parts[:2]) if parts[0] == "docker" else parts[0])
+    return entries
+
+
+def tracked_files() -> list[str]:
+    """The repository's tracked files, or (in a container's copy, without .git) the files there."""
+    try:
+        listing = subprocess.run(
+            ["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True
+        ).stdout.split()
+    except (OSError, subprocess.CalledProcessError):
+        listing = []
+    if listing:
+        return listing
+    ignored = {"build", "results", "docker/rootfs"}
+    return [
+        p.relative_to(REPO).as_posix()
+        for p in REPO.rglob("*")
+        if p.is_file()
+        and not any(p.relative_to(REPO).as_posix().startswith(i + "/") for i in ignored)
+        and not p.relative_to(REPO).parts[0].endswith(".egg-info")
+    ]
+
+
+def test_apptainer_copies_the_whole_project():
+    copied = apptainer_sources((DOCKER / "apptainer.def").read_text())
+    assert copied == project_entries(tracked_files())
+
+
+def test_a_missing_project_entry_is_detected():
+    definition = (
+        (DOCKER / "apptainer.def")
+        .read_text()
+        .replace("    demos /opt/soft_wetting/src/demos\n", "")
+    )
+    missing = project_entries(tracked_files()) - apptainer_sources(definition)
+    assert missing == {"demos"}
