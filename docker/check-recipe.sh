@@ -65,7 +65,7 @@ else
     say "reusing the sid root in $rootfs"
 fi
 
-# --- 2. mounts (/proc, /sys read-only, /dev/shm), undone on any exit ---------------------------------------------------------
+# --- 2. mounts (/proc, /sys read-only, /dev/shm), undone on any exit --------------------
 cleanup() {
     for m in "$rootfs/dev/shm" "$rootfs/sys" "$rootfs/proc"; do
         if mountpoint -q "$m"; then umount "$m" || umount -l "$m" || true; fi
