@@ -1,0 +1,100 @@
+"""Planar drops on a rigid wall at θ = 30°, 60°, 120°, 150° (VALIDATION fluid rung 4): the relaxed
+cap's fitted radius against R of A = R²(θ - sinθ cosθ), and its fitted angle.
+
+Half drop (symmetry x = 0) on the wall y = 0 of the box [0, 1.5] × [0, 1], started as a half
+disc of radius 0.5 (90°); γ = η = 1, ε = 0.04, l_D = ε; adaptive linearised steps to t = 40.
+
+    .venv/bin/python benchmarks/fluid_wetting.py [--h 0.04,0.02] [--theta 30,60,120,150]
+
+Prints a table and writes benchmarks/results/fluid_wetting.csv.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import time
+from pathlib import Path
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+from mpi4py import MPI
+
+from soft_wetting.fluid import forms
+from soft_wetting.fluid import observables as obs
+from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
+from soft_wetting.fluid.structured import tube_rectangle
+from soft_wetting.fluid.timestep import StepController
+from soft_wetting.mesh.tags import FacetTag
+
+ROOT = Path(__file__).resolve().parent.parent
+W, H, R0, EPS, T_END = 1.5, 1.0, 0.5, 0.04, 40.0
+
+
+def relax(theta: float, h: float) -> dict:
+    msh, ft = tube_rectangle(MPI.COMM_WORLD, W, H, round(W / h), round(H / h), diagonal="right")
+    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=EPS**2,
+                                     viscosity_liquid=1.0, viscosity_ambient=1.0,
+                                     axisymmetric=False, contact_angle_deg=theta)
+    bnd = Boundaries(ft, wall=(FacetTag.INLET,), axis=(FacetTag.AXIS,),
+                     no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET))
+    s = FluidSolver(msh, coeffs, bnd, dt=0.01, newton=NewtonSettings(mode="linearised"))
+    s.set_initial(lambda x: np.tanh((R0 - np.hypot(x[0], x[1])) / (math.sqrt(2.0) * EPS)))
+    mass0 = s.mass()
+    ctrl = StepController(dt=0.01, dt_min=1e-6, dt_max=0.5)
+    idx = s.maps[0]
+    start, steps = time.perf_counter(), 0
+    while s.t < T_END - 1e-12:
+        while True:
+            s.solve(min(ctrl.dt, T_END - s.t))
+            dc = s.comm.allreduce(float(np.abs(s.x.x.array[idx] - s.x_old.x.array[idx]).max()),
+                                  op=MPI.MAX)
+            if ctrl.accept(dc):
+                break
+            ctrl.reject()
+        s.advance()
+        steps += 1
+        ctrl.next_dt(dc, s.report.iterations)
+    iso = obs.isoline_points(s)
+    _, yc, radius = obs.fit_circle(np.vstack([iso, iso * [-1.0, 1.0]]))
+    fitted = math.degrees(math.acos(max(-1.0, min(1.0, -yc / radius))))
+    area = 2.0 * obs.phase_body(s, 1, normalise=True).size
+    expected = obs.cap_radius_planar(area, math.radians(theta))
+    row = {"theta_deg": theta, "h": h, "h_over_eps": h / EPS, "steps": steps,
+           "cap_radius": radius, "expected_radius": expected,
+           "radius_error": radius / expected - 1.0, "fitted_angle_deg": fitted,
+           "angle_error_deg": fitted - theta, "max_speed": obs.max_speed(s),
+           "mass_drift": s.mass() - mass0, "wall_s": time.perf_counter() - start}
+    s.destroy()
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--h", default="0.04,0.02")
+    parser.add_argument("--theta", default="30,60,120,150")
+    args = parser.parse_args()
+    rows = [relax(float(t), float(h)) for h in args.h.split(",")
+            for t in args.theta.split(",")]
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    out = ROOT / "benchmarks/results"
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "fluid_wetting.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    print("| θ | h/ε | steps | fitted R | expected R | R error | fitted θ | θ error | max|u| | "
+          "mass drift | wall s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['theta_deg']:g}° | {r['h_over_eps']:.2f} | {r['steps']} | "
+              f"{r['cap_radius']:.4f} | {r['expected_radius']:.4f} | {r['radius_error']:+.2%} | "
+              f"{r['fitted_angle_deg']:.2f}° | {r['angle_error_deg']:+.2f}° | "
+              f"{r['max_speed']:.1e} | {r['mass_drift']:.1e} | {r['wall_s']:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
