@@ -19,6 +19,8 @@ from soft_wetting.io.timeloop import run_time_loop
 
 LOG = logging.getLogger("soft_wetting")
 STEADY_KEYS = ("v_cl", "phi_iso_deg", "ridge_height_over_ell")
+LOG_KEYS = ("coupling_iterations", "coupling_residual", "z_cl", "v_cl", "phi_iso_deg",
+            "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell", "mesh_quality")
 
 
 def analytic_reference(scene: Scene) -> dict[str, float]:
@@ -43,7 +45,7 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
         system.open_writers(rundir)
     try:
         loop = run_time_loop(system, scene, rundir, comm, restart=restart,
-                             steady_keys=STEADY_KEYS)
+                             steady_keys=STEADY_KEYS, log_keys=LOG_KEYS)
     finally:
         system.close()
     summary: dict[str, Any] = {"driver": "coupled", **loop, **system.dofs(),

@@ -85,8 +85,13 @@ def _truncate_metrics(rundir: RunDirectory, step: int) -> None:
 
 def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                   restart: bool = False, steady_keys: tuple[str, ...] = (),
-                  growth: float = 1.5) -> dict[str, Any]:
-    """Advance `stepper` to the end time (or steady state); return the run's summary."""
+                  growth: float = 1.5, log_keys: tuple[str, ...] | None = None
+                  ) -> dict[str, Any]:
+    """Advance `stepper` to the end time (or steady state); return the run's summary.
+
+    `steady_keys` are the observables the "steady" stop rule watches; `log_keys` those shown in
+    the one-line progress log of each step (None: all; metrics.csv always has all).
+    """
     tc, oc = scene.time, scene.output
     checkpointer = Checkpointer(rundir.checkpoint_dir, comm)
     loop = LoopState(dt=tc.dt_over_tau)
@@ -133,9 +138,10 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
         row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
                **obs, "wall_time_s": wallclock.perf_counter() - started}
         metrics.append(row)
+        shown = {k: v for k, v in {**result.metrics, **obs}.items()
+                 if isinstance(v, (int, float)) and (log_keys is None or k in log_keys)}
         LOG.info("step %5d  t = %.5g τ  dt = %.3g τ  %s", loop.step, loop.t, dt,
-                 "  ".join(f"{k} = {v:.4g}" for k, v in {**result.metrics, **obs}.items()
-                           if isinstance(v, (int, float)))[:300])
+                 "  ".join(f"{k} = {v:.4g}" for k, v in shown.items()))
         if tc.adaptive:
             if result.difficulty <= 0.5:
                 loop.dt = min(tc.dt_max_over_tau, max(dt, loop.dt) * growth)
