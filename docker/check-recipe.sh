@@ -86,7 +86,8 @@ chmod +x "$rootfs/usr/sbin/policy-rc.d"
 # Instructions with their continuation lines joined, comments dropped.
 mapfile -t instructions < <(
     sed -e 's/^[[:space:]]*#.*$//' "$dockerfile" |
-        awk '{ if (sub(/\\[[:space:]]*$/, "")) { line = line $0 " " } else { print line $0; line = "" } }' |
+        awk '{ if (sub(/\\[[:space:]]*$/, "")) { line = line $0 " " }
+               else { print line $0; line = "" } }' |
         sed -e 's/^[[:space:]]*//' -e '/^$/d'
 )
 
@@ -126,8 +127,9 @@ copy_into_root() {  # copy_into_root SRC... DEST (Docker COPY semantics for file
 }
 
 in_root() {  # in_root COMMAND: as root inside the chroot, with the Dockerfile's ENV so far
-    chroot "$rootfs" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
-        HOME=/root DEBIAN_FRONTEND=noninteractive "${env_vars[@]}" /bin/sh -c "cd $workdir && $1"
+    chroot "$rootfs" /usr/bin/env -i \
+        PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/root \
+        DEBIAN_FRONTEND=noninteractive "${env_vars[@]}" /bin/sh -c "cd $workdir && $1"
 }
 
 for instruction in "${instructions[@]}"; do
@@ -135,7 +137,8 @@ for instruction in "${instructions[@]}"; do
     rest="${instruction#* }"
     case "${keyword^^}" in
     FROM)
-        [ "$rest" = "debian:sid" ] || die "the Dockerfile is FROM '$rest'; this check only makes debian:sid"
+        [ "$rest" = "debian:sid" ] ||
+            die "the Dockerfile is FROM '$rest'; this check only makes debian:sid"
         ;;
     COPY)
         # shellcheck disable=SC2086  # COPY's arguments are whitespace-separated paths
@@ -178,7 +181,8 @@ timed "poisson P2, mpirun --allow-run-as-root (root)" \
     in_root "mpirun --allow-run-as-root -n $np $smoke --ranks $np"
 
 # pytest: the Dockerfile's CMD, or the same with the targets replaced by the arguments.
-cmd="$(chroot "$rootfs" python3 -c 'import json, shlex, sys; print(shlex.join(json.loads(sys.argv[1])))' "$cmd_json")"
+json_to_shell='import json, shlex, sys; print(shlex.join(json.loads(sys.argv[1])))'
+cmd="$(chroot "$rootfs" python3 -c "$json_to_shell" "$cmd_json")"
 if [ $# -gt 0 ]; then
     targets="$(printf '%q ' "$@")"
     cmd="cd $src && python3 -m pytest -x -q -p no:cacheprovider $targets"
@@ -187,8 +191,8 @@ else
 fi
 timed "pytest, serial: ${cmd:0:50}" as_user "$cmd"
 if [ "${SW_SKIP_MPI_TESTS:-0}" != 1 ]; then
-    timed "pytest, mpirun -n $np" as_user "cd $src && mpirun -n $np python3 -m mpi4py -m pytest -x -q \
--p no:cacheprovider -m 'not serial and not slow' $targets"
+    timed "pytest, mpirun -n $np" as_user "cd $src && mpirun -n $np python3 -m mpi4py -m pytest \
+-x -q -p no:cacheprovider -m 'not serial and not slow' $targets"
 fi
 
 summary

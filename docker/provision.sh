@@ -1,12 +1,13 @@
 #!/bin/sh
 # Build steps shared by docker/Dockerfile, docker/apptainer.def and docker/check-recipe.sh.
 #   provision.sh system PACKAGE_LIST   apt-get the Debian packages listed (comments stripped)
-#   provision.sh project SOURCE_DIR    pip-install soft_wetting without dependencies (Debian's dolfinx)
+#   provision.sh project SOURCE_DIR    pip-install soft_wetting, no dependencies (Debian's dolfinx)
 #   provision.sh report                print the versions of the installed stack
 set -eu
 
 # The build mirror's sid index may be past its Valid-Until date; harmless on a fresh mirror.
-APT_OPTS="-o Acquire::Check-Valid-Until=false -o Acquire::Retries=3 -o APT::Install-Recommends=false"
+APT_OPTS="-o Acquire::Check-Valid-Until=false -o Acquire::Retries=3"
+APT_OPTS="$APT_OPTS -o APT::Install-Recommends=false"
 
 packages() {
     sed -e 's/#.*//' "$1" | tr -s ' \t\r\n' ' '
