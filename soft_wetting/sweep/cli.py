@@ -64,8 +64,8 @@ def cmd_run(args) -> int:
             for o in outcomes]
     print(format_table(rows))
     failed = [o.index for o in outcomes if o.result == "failed"]
-    counts = {r: sum(o.result == r for o in outcomes) for r in ("done", "skipped", "busy",
-                                                                "failed")}
+    counts = {r: sum(o.result == r for o in outcomes) for r in ("done", "stopped", "skipped",
+                                                                "busy", "failed")}
     print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {r}" for r, n in counts.items())
           + f" in {time.perf_counter() - started:.1f} s; logs in {sweep.logs_dir}")
     if failed:
@@ -96,7 +96,7 @@ def cmd_task(args) -> int:
     point = sweep.points[index]
     outcome = execute_point(sweep, point, force=args.force)
     print(f"point {index} ({point.label()}) {outcome.result}"
-          + (f" after {outcome.seconds:.1f} s" if outcome.result in ("done", "failed") else "")
+          + (f" after {outcome.seconds:.1f} s" if outcome.seconds else "")
           + (f": {outcome.message}" if outcome.message else "")
           + f"; run_id {point.run_id}")
     return outcome.exit_code

@@ -39,7 +39,7 @@ LOG = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Outcome:
-    """What happened to one point: done (ran, exit 0), skipped, busy or failed."""
+    """What happened to one point: done, stopped (early, on purpose), skipped, busy or failed."""
 
     index: int
     run_id: str
@@ -209,8 +209,13 @@ def execute_point(sweep: Sweep, point: Point, force: bool = False,
         ended = time.time()
         _record(sweep, point, state="finished", exit_code=exit_code, ended=ended,
                 wall_time_s=ended - started, **info)
-        result = "done" if exit_code == 0 else "failed"
-        message = "" if exit_code == 0 else f"exit {exit_code}, see {log}"
+        result, message = "done", ""
+        if exit_code != 0:
+            result, message = "failed", f"exit {exit_code}, see {log}"
+        else:  # exit 0: the run may still have stopped early, or not written its summary
+            after = point_state(sweep, point, probe_lock=False)
+            if after.state in ("stopped", "failed"):
+                result, message = after.state, after.detail
         return Outcome(point.index, point.run_id, result, exit_code, ended - started, restart,
                        message)
     finally:

@@ -28,7 +28,9 @@ MODES = ("grid", "zip")
 COMMANDS = ("run", "validate")
 LAUNCHERS = ("mpiexec", "srun")
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-DEFAULT_REPORT = ("status", "steps", "t_over_tau", "wall_time_s")
+# summary.json keys that `status` shows by default (columns no point has are left out)
+DEFAULT_REPORT = ("status", "steps", "t_over_tau", "t_end_over_tau", "final_t_over_tau",
+                  "wall_time_s")
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,12 @@ from typing import Any
 from soft_wetting.sweep.spec import Point, Sweep
 
 STATES = ("pending", "running", "done", "stopped", "failed")
-UNFINISHED_STATUSES = ("wall_time_limit", "stop_file")
+# summary.json "status" values of the drivers (io.timeloop, fluid, solid): a final one means done,
+# an unfinished one means the run ended early on purpose and continues from its checkpoint; any
+# other value ("failed", or one this code does not know) counts as failed.
+FINAL_STATUSES = ("end_time", "steady", "completed")
+UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "stopped")
+TIME_KEYS = ("t_over_tau", "t_end_over_tau", "final_t_over_tau")
 LOCK_WAIT_S = 2.0  # how long a starting task waits for a point's lock before calling it busy
 
 
@@ -132,8 +137,8 @@ def checkpoint_info(run_dir: Path) -> dict[str, Any] | None:
     return read_json(run_dir / "checkpoint" / "latest.json")
 
 
-def summary_is_final(summary: dict[str, Any]) -> bool:
-    return summary.get("status") not in UNFINISHED_STATUSES
+def _summary_time(summary: dict[str, Any]) -> Any:
+    return next((summary[k] for k in TIME_KEYS if k in summary), "?")
 
 
 def point_state(sweep: Sweep, point: Point, probe_lock: bool = True) -> PointState:
@@ -159,14 +164,21 @@ def point_state(sweep: Sweep, point: Point, probe_lock: bool = True) -> PointSta
                 detail += f", checkpoint at step {checkpoint.get('step')}"
             return PointState("failed", detail, restartable, summary, record)
     if summary is not None:
-        if summary_is_final(summary):
-            return PointState("done", str(summary.get("status", "")), restartable, summary,
-                              record)
-        return PointState("stopped", f"{summary.get('status')} at t = "
-                          f"{summary.get('t_over_tau', '?')} τ", restartable, summary, record)
+        status = summary.get("status", "")
+        if status in FINAL_STATUSES or status == "":
+            return PointState("done", str(status), restartable, summary, record)
+        if status in UNFINISHED_STATUSES:
+            return PointState("stopped", f"{status} at t = {_summary_time(summary)} τ",
+                              restartable, summary, record)
+        message = str(summary.get("message", ""))[:120]
+        return PointState("failed", f"summary status '{status}'" + (f": {message}" if message
+                                                                    else ""),
+                          restartable, summary, record)
     if record and record.get("state") == "running":
-        return PointState("failed", "interrupted (the task vanished without finishing: killed "
-                          "or out of time?)", restartable, summary, record)
+        detail = "interrupted (the task vanished without finishing: killed or out of time?)"
+        if restartable:
+            detail += f", checkpoint at step {checkpoint.get('step')}"
+        return PointState("failed", detail, restartable, summary, record)
     if record and record.get("state") == "finished" and not uses_run_dir:
         return PointState("done", "validated", False, None, record)
     if restartable:

@@ -191,7 +191,7 @@ def test_local_run_of_tiny_then_status_and_collect(tmp_path, repo_root, capsys):
     assert main(["status", tiny, *out]) == 0
     assert "3 pending of 3 points" in capsys.readouterr().out
     assert main(["run", tiny, *out, "--jobs", "3"]) == 0
-    assert "3 done, 0 skipped" in capsys.readouterr().out
+    assert "3 done, 0 stopped, 0 skipped" in capsys.readouterr().out
     root = tmp_path / "tiny"
     for i in range(3):
         log = (root / "logs" / f"point_{i}.log").read_text()
@@ -201,7 +201,7 @@ def test_local_run_of_tiny_then_status_and_collect(tmp_path, repo_root, capsys):
     assert [ln.split()[3] for ln in table.splitlines()[1:4]] == ["done"] * 3
     assert "3 done of 3 points" in table
     assert main(["run", tiny, *out]) == 0  # done points are skipped, not run again
-    assert "0 done, 3 skipped" in capsys.readouterr().out
+    assert "0 done, 0 stopped, 3 skipped" in capsys.readouterr().out
     csv_path = tmp_path / "table.csv"
     assert main(["collect", tiny, *out, "--out", str(csv_path)]) == 0
     rows = list(csv.DictReader(csv_path.open()))
@@ -233,7 +233,8 @@ def test_task_refuses_a_sweep_edited_after_expand(tmp_path, scene, capsys):
 
 def test_one_failing_point_does_not_stop_the_others(tmp_path, scene, fake_python):
     exe, args = fake_python
-    path = write_sweep(tmp_path, scene, '[parameters]\n"forcing.speed_ratio" = [0.1, 0.3, 1.0]\n')
+    body = '[parameters]\n"forcing.speed_ratio" = [0.1, 0.3, 1.0]\n'
+    path = write_sweep(tmp_path, scene, body + '[run]\ncommand = "validate"\n')
     sweep = load_sweep(path, out=tmp_path / "out")
     outcomes = run_points(sweep, [0, 1, 2], jobs=2, python=str(exe))
     assert [(o.result, o.exit_code) for o in outcomes] == [("done", 0), ("failed", 7),
@@ -241,8 +242,11 @@ def test_one_failing_point_does_not_stop_the_others(tmp_path, scene, fake_python
     assert len(args.read_text().splitlines()) == 3
     state = point_state(sweep, sweep.points[1])
     assert (state.state, state.detail) == ("failed", "exit 7")
-    # command = run with exit 0 but no summary.json is not done either
-    assert point_state(sweep, sweep.points[0]).state == "failed"
+    # command = run: exit 0 without a summary.json is not done either
+    run_sweep = load_sweep(write_sweep(tmp_path, scene, body, name="r"), out=tmp_path / "out")
+    outcome = execute_point(run_sweep, run_sweep.points[0], python=str(exe))
+    assert (outcome.result, outcome.exit_code) == ("failed", 0)
+    assert outcome.message == "exit 0 but no summary.json"
 
 
 def _fake_run(sweep, point, summary=None, checkpoint=None, stop=False):
@@ -336,3 +340,14 @@ def test_demo_sweeps_expand(repo_root, name, count):
         groups = [derived_groups(p.scene) for p in sweep.points[::7]]
         assert [round(g.alpha_s, 4) for g in groups] == [0.0127, 0.038, 0.114]
         assert all(abs(g.eps_over_ell - 0.125) < 1e-3 for g in groups)
+
+
+@pytest.mark.parametrize("status, state", [
+    ("end_time", "done"), ("steady", "done"), ("completed", "done"),  # timeloop, solid, fluid
+    ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("stopped", "stopped"),
+    ("failed", "failed"), ("diverged", "failed")])  # an unknown status is not taken as done
+def test_summary_status_of_each_driver(tmp_path, scene, status, state):
+    body = '[parameters]\n"forcing.speed_ratio" = [1.0]\n'
+    sweep = load_sweep(write_sweep(tmp_path, scene, body), out=tmp_path / "out")
+    _fake_run(sweep, sweep.points[0], summary={"status": status, "message": "why"})
+    assert point_state(sweep, sweep.points[0]).state == state
