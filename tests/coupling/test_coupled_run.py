@@ -1,0 +1,143 @@
+"""The coupled soft-wetting run on a tiny tube: what is built, restarts, ranks, resting meniscus."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from soft_wetting.config import load_scene
+from soft_wetting.run import run_scene
+
+ELL = 38e-6
+
+# A 4ℓ × 12ℓ tube with a 4ℓ wall (α_s ≈ 0.25), ε = 0.125ℓ resolved by one cell of 0.125ℓ at
+# the meniscus: coarse, but every module, the coupler and the mesh motion take part.
+TINY = [
+    f"geometry.radius={4 * ELL!r}", f"geometry.wall_thickness={4 * ELL!r}",
+    f"geometry.length={12 * ELL!r}",
+    "mesh.contact_line_size_over_ell=0.125", "mesh.interface_size_over_ell=0.125",
+    "mesh.wall_size_over_ell=0.5", "mesh.bulk_size_over_ell=1.5",
+    "mesh.refine_radius_over_ell=0.75",
+    "time.adaptive=false", "time.dt_over_tau=0.05", "time.dt_max_over_tau=0.05",
+    "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
+]
+
+
+def tiny(*extra):
+    return load_scene(overrides=[*TINY, *extra])
+
+
+def rows(path):
+    with open(path / "metrics.csv") as fh:
+        return list(csv.DictReader(fh))
+
+
+def numeric(r, skip=("wall_time_s",)):
+    return {k: float(v) for k, v in r.items() if k not in skip}
+
+
+@pytest.mark.serial
+def test_the_plan_decides_what_is_built(tmp_path):
+    """A rigid-wall scene imports no solid, coupler or mesh motion; the soft one imports all."""
+    code = """
+import sys
+from soft_wetting.config import load_scene
+from soft_wetting.run import run_scene
+overrides = {overrides!r}
+run_scene(load_scene(overrides=overrides), out={out!r})
+mods = [m for m in ("soft_wetting.solid.kelvin_voigt", "soft_wetting.coupling.dirichlet_neumann",
+                    "soft_wetting.coupling.mesh_motion") if m in sys.modules]
+print("BUILT", ",".join(mods))
+"""
+    built = {}
+    for name, solid in (("rigid", "rigid"), ("soft", "kelvin_voigt")):
+        ov = [*TINY, f"solid.model={solid}", "forcing.speed_ratio=0.3",
+              "time.end_time_over_tau=0.05", f"name={name!r}".replace("'", '"')]
+        done = subprocess.run([sys.executable, "-c", code.format(overrides=ov,
+                                                                  out=str(tmp_path))],
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr[-2000:]
+        line = [ln for ln in done.stdout.splitlines() if ln.startswith("BUILT")][0]
+        built[name] = set(filter(None, line.split(" ", 1)[1].split(",")))
+    assert built["rigid"] == set()
+    assert built["soft"] == {"soft_wetting.solid.kelvin_voigt",
+                             "soft_wetting.coupling.dirichlet_neumann",
+                             "soft_wetting.coupling.mesh_motion"}
+
+
+def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm):
+    scene = tiny("forcing.speed_ratio=0.3", "time.end_time_over_tau=0.2")
+    full = run_scene(scene, out=mpi_tmp_path / "full", comm=comm)
+    # the same run, stopped by a STOP file after its first step, then restarted
+    part_dir = mpi_tmp_path / "part" / full["run_directory"].split("/")[-1]
+    if comm.rank == 0:
+        part_dir.mkdir(parents=True)
+        (part_dir / "STOP").write_text("")
+    comm.barrier()
+    first = run_scene(scene, out=mpi_tmp_path / "part", comm=comm)
+    assert first["status"] == "stop_file" and first["steps"] == 1
+    comm.barrier()
+    if comm.rank == 0:
+        (part_dir / "STOP").unlink()
+    comm.barrier()
+    second = run_scene(scene, out=mpi_tmp_path / "part", restart=True, comm=comm)
+    assert second["steps"] == full["steps"] == 4
+    a = [numeric(r) for r in rows(mpi_tmp_path / "full" / part_dir.name)]
+    b = [numeric(r) for r in rows(part_dir)]
+    assert [r["step"] for r in a] == [r["step"] for r in b]
+    # same arrays restored, same factorisations: equal far below the coupling tolerance 1e-6
+    for ra, rb in zip(a, b, strict=True):
+        for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg"):
+            assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9), key
+
+
+@pytest.mark.serial
+def test_one_and_two_ranks_give_the_same_trajectory(tmp_path):
+    scene_args = [*TINY, "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.15",
+                  'name="ranks"']
+    serial = run_scene(load_scene(overrides=scene_args), out=tmp_path / "one")
+    mpiexec = str(Path(sys.executable).with_name("mpiexec"))
+    cmd = [mpiexec, "-n", "2", sys.executable, "-m", "soft_wetting", "run", "--out",
+           str(tmp_path / "two")]
+    for a in scene_args:
+        cmd += ["--set", a]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    name = serial["run_directory"].split("/")[-1]
+    one, two = rows(tmp_path / "one" / name), rows(tmp_path / "two" / name)
+    assert len(one) == len(two) == 3
+    for ra, rb in zip(one, two, strict=True):
+        ra, rb = numeric(ra), numeric(rb)
+        assert rb["coupling_iterations"] == ra["coupling_iterations"]
+        # a different partition changes only round-off and the coupling residual (rel 1e-6)
+        for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell"):
+            assert rb[key] == pytest.approx(ra[key], rel=1e-5, abs=1e-8), key
+    summary = json.loads((tmp_path / "two" / name / "summary.json").read_text())
+    assert summary["ranks"] == 2
+
+
+@pytest.mark.serial
+def test_dirichlet_neumann_contracts_and_aitken_helps(tmp_path):
+    """Plain DN (ω = 1) converges without relaxation, and Aitken does not need more iterations.
+
+    MODEL §12 predicted a contraction ≈ η/η_s ≈ 3e-4 per iteration from the viscous coupling
+    alone. With the capillary wall term the contact line is advected by the wall velocity inside
+    the fluid step, which feeds back into the wall force: measured here 1e-2 (first step) to
+    8e-2 per iteration at Δt = 0.05 τ, V̄ = 1 (benchmarks/coupling.py). From a first residual of
+    O(1) that is ≤ log(1e-6)/log(0.1) = 6 iterations to the relative tolerance 1e-6, +1 to see it.
+    """
+    its = {}
+    for scheme in ("constant", "aitken"):
+        out = run_scene(tiny("forcing.speed_ratio=1.0", "time.end_time_over_tau=0.15",
+                             f"coupling.scheme={scheme}", f'name="{scheme}"'), out=tmp_path)
+        metrics = rows(tmp_path / out["run_directory"].split("/")[-1])
+        its[scheme] = [int(r["coupling_iterations"]) for r in metrics]
+        assert np.all(np.isfinite([float(r["coupling_residual"]) for r in metrics]))
+    assert max(its["constant"]) <= 7, its
+    assert sum(its["aitken"]) <= sum(its["constant"]), its
