@@ -234,9 +234,13 @@ class Observer:
         return {k: (float(v) if not isinstance(v, int) else v) for k, v in row.items()}
 
 
-def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, case: FluidCase | None = None,
-        mesh_and_tags=None) -> dict:
-    """Run a rigid-wall fluid scene to its end time; returns (and writes) the summary."""
+def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = False,
+        case: FluidCase | None = None, mesh_and_tags=None) -> dict:
+    """Run a rigid-wall fluid scene to its end time; returns (and writes) the summary.
+
+    With `restart` the accepted state of the last checkpoint (same number of ranks) is restored
+    and metrics.csv is appended to.
+    """
     started = time.perf_counter()
     problem = build_problem(scene, comm, case, mesh_and_tags)
     solver = problem.solver
@@ -244,10 +248,15 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, case: FluidCase |
     ctrl = StepController(dt=t_cfg.dt_over_tau, dt_min=t_cfg.dt_min_over_tau,
                           dt_max=t_cfg.dt_max_over_tau, adaptive=t_cfg.adaptive)
     observer = Observer(problem)
-    metrics = rundir.metrics()
+    resumed = restart and read_checkpoint(solver, observer, rundir)
+    if resumed:
+        ctrl.dt = getattr(observer, "next_dt", float(solver.dt.value))
+        LOG.info("fluid: restarted from the checkpoint at t = %.6g", solver.t)
+    metrics = rundir.metrics(resume=resumed)
     writers = _field_writers(solver, rundir, scene.output.fields_every > 0)
-    metrics.append({**observer.row(), "wall_time": 0.0, "rejected": 0})
-    _write_fields(writers, solver, 0.0)
+    if not resumed:
+        metrics.append({**observer.row(), "wall_time": 0.0, "rejected": 0})
+        _write_fields(writers, solver, 0.0)
     end = t_cfg.end_time_over_tau
     status, message, rejected_total, steps = "completed", "", 0, 0
     bounds = [1.0, -1.0]
@@ -294,10 +303,10 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, case: FluidCase |
             if scene.output.fields_every and steps % scene.output.fields_every == 0:
                 _write_fields(writers, solver, solver.t)
             if scene.output.checkpoint_every and steps % scene.output.checkpoint_every == 0:
-                write_checkpoint(solver, rundir)
+                write_checkpoint(solver, rundir, observer, ctrl.dt)
     except SolverError as exc:
         status, message = "failed", str(exc)
-        write_checkpoint(solver, rundir)
+        write_checkpoint(solver, rundir, observer, ctrl.dt)
         LOG.error("fluid run failed: %s (checkpoint written)", exc)
     finally:
         for w in writers:
@@ -315,6 +324,8 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, case: FluidCase |
         "dofs": solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs,
         "ranks": comm.size, "wall_time_s": time.perf_counter() - started,
     }
+    if status in ("stopped", "wall_time_limit"):
+        write_checkpoint(solver, rundir, observer, ctrl.dt)
     if scene.output.figures:
         _figures(rundir, problem)
     rundir.write_summary(summary)
@@ -363,12 +374,37 @@ def _write_fields(writers, solver: FluidSolver, t: float) -> None:
         w.write(t)
 
 
-def write_checkpoint(solver: FluidSolver, rundir) -> None:
-    """The accepted state per rank (npz; a restart needs the same partition)."""
+def write_checkpoint(solver: FluidSolver, rundir, observer: Observer | None = None,
+                     next_dt: float | None = None) -> None:
+    """The accepted state per rank (npz; a restart needs the same number of ranks)."""
     state = solver.save_state()
+    if observer is not None:
+        state.update(observer_mass0=observer.mass0, observer_outflow=observer.outflow)
+    if next_dt is not None:
+        state["next_dt"] = next_dt
     path = rundir.checkpoint_dir / f"fluid_rank{solver.comm.rank}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **{k: np.asarray(v) for k, v in state.items()})
+    np.savez(path, ranks=solver.comm.size, **{k: np.asarray(v) for k, v in state.items()})
+
+
+def read_checkpoint(solver: FluidSolver, observer: Observer, rundir) -> bool:
+    """Restore the state written by `write_checkpoint`; False (on all ranks) if there is none."""
+    path = rundir.checkpoint_dir / f"fluid_rank{solver.comm.rank}.npz"
+    found = solver.comm.allreduce(int(path.is_file()), op=MPI.MIN) == 1
+    if not found:
+        return False
+    data = dict(np.load(path))
+    if int(data.pop("ranks")) != solver.comm.size:
+        raise SolverError(f"fluid: the checkpoint in {rundir.checkpoint_dir} was written on a "
+                          f"different number of ranks; restart with that number")
+    observer.mass0 = float(data.pop("observer_mass0", observer.mass0))
+    observer.outflow = float(data.pop("observer_outflow", 0.0))
+    if "next_dt" in data:
+        observer.next_dt = float(data.pop("next_dt"))
+    state = {k: (v.item() if v.ndim == 0 else v) for k, v in data.items()}
+    state["step"] = int(state["step"])
+    solver.restore_state(state)
+    return True
 
 
 def _figures(rundir, problem: Problem) -> None:

@@ -83,3 +83,24 @@ def test_same_numbers_on_one_and_all_ranks():
     alone = _moving_meniscus(MPI.COMM_SELF)
     scale = np.maximum(np.abs(alone), 1e-12)
     assert np.all(np.abs(distributed - alone) / scale < 1e-9), (distributed, alone)
+
+
+def test_restart_continues_the_run(repo_root, mpi_tmp_path):
+    """A run stopped at t = 0.02 (checkpoint every step) and restarted to t = 0.04 ends in the same
+    state as an uninterrupted run with the same fixed steps (Δt = 0.01τ): the checkpoint holds the
+    accepted state and the mass balance (same numbers to 1e-12, i.e. round-off)."""
+    common = SMALL[:-2] + [f'output.directory="{mpi_tmp_path}"', "output.fields_every=0",
+                           "output.figures=false", "output.checkpoint_every=1",
+                           "time.adaptive=false", "time.dt_over_tau=0.01"]
+    path = repo_root / "demos/scenes/rigid_tube_meniscus.toml"
+    results = {}
+    for label, pieces in (("whole", [0.04]), ("split", [0.02, 0.04])):
+        for k, t_end in enumerate(pieces):
+            scene = load_scene(path, overrides=common + [f"time.end_time_over_tau={t_end}",
+                                                         f'output.run_id="{label}"'])
+            rundir = RunDirectory.create(scene, MPI.COMM_WORLD, resume=k > 0)
+            results[label] = driver.run(scene, rundir, MPI.COMM_WORLD, restart=k > 0)
+            rundir.close()
+    whole, split = results["whole"]["final"], results["split"]["final"]
+    for key in ("t", "z_cl", "apex", "mass", "mass_drift", "max_speed"):
+        assert abs(whole[key] - split[key]) <= 1e-12 * max(1.0, abs(whole[key])), key
