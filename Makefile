@@ -31,10 +31,10 @@ DEMO_OUT   := results/demo
 
 demo: setup
 	$(SW) validate $(DEMO_SCENE)
-	$(MPI) -n $(NP) $(SW) mesh $(DEMO_SCENE) --out $(DEMO_OUT)/mesh
 	$(SW) analytic curve --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
 	$(SW) analytic profile --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
-	@echo "demo: outputs in $(DEMO_OUT)/"
+	$(MPI) -n $(NP) $(SW) run $(DEMO_SCENE) --out $(DEMO_OUT)
+	$(VENV)/bin/python demos/summarize.py $(DEMO_OUT)
 
 test: setup
 	@$(MAKE) --no-print-directory test-serial test-mpi

@@ -91,6 +91,7 @@ def draw_figures(rundir, summary: dict[str, Any]) -> None:
     fig.tight_layout()
     fig.savefig(rundir.figures_dir / "rotation_and_contact_line.png", dpi=120)
     plt.close(fig)
+    _profile_figure(rundir, summary, plt)
     pairs = [(v, p) for v, p in zip(col["v_cl"], col["phi_iso_deg"], strict=True)
              if v > 0 and p > 0 and math.isfinite(v) and math.isfinite(p)]
     if pairs:
@@ -102,3 +103,35 @@ def draw_figures(rundir, summary: dict[str, Any]) -> None:
         fig.tight_layout()
         fig.savefig(rundir.figures_dir / "phase_portrait.png", dpi=120)
         plt.close(fig)
+
+
+def _profile_figure(rundir, summary: dict[str, Any], plt) -> None:
+    """Ridge snapshots around the contact line against the analytical moving ridge."""
+    path = rundir.path / "ridge_profiles.csv"
+    if not path.exists():
+        return
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return
+    import numpy as np
+
+    from soft_wetting.analytic import ridge
+
+    times = sorted({float(r["t_over_tau"]) for r in rows})
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for t in sorted(set(times[:: max(1, len(times) // 6)]) | {times[-1]}):
+        sel = [r for r in rows if float(r["t_over_tau"]) == t]
+        xi = np.array([float(r["z_minus_z_cl_over_ell"]) for r in sel])
+        ax.plot(xi, [float(r["H_over_ell"]) for r in sel], lw=1, label=f"t = {t:.2f} τ")
+    xi = np.linspace(-6, 6, 241)
+    ax.plot(xi, ridge.profile(xi, summary["speed_ratio"], summary["alpha_s"],
+                              summary["eps_over_ell"]), "k--", lw=1,
+            label=f"plane-strain model, V = {summary['speed_ratio']:.3g}")
+    ax.set_xlim(-6, 6)
+    ax.set_xlabel("(z − z_cl) / ℓ   (liquid at < 0)")
+    ax.set_ylabel("H / ℓ")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(rundir.figures_dir / "ridge_profiles.png", dpi=120)
+    plt.close(fig)

@@ -190,11 +190,13 @@ class CoupledSoftWetting:
         self.observer.last_t = None if math.isnan(ob["last_t"]) else ob["last_t"]
 
     def open_writers(self, rundir) -> None:
+        """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""
         from soft_wetting.fluid.driver import _field_writers as fluid_writers
         from soft_wetting.solid.driver import _field_writers as solid_writers
 
         self.writers = (fluid_writers(self.fluid, rundir, True),
                         solid_writers(self.solid, rundir, self.comm))
+        self._profiles = rundir.metrics("ridge_profiles.csv", resume=True)
 
     def write_fields(self, t: float) -> None:
         if self.writers is None:
@@ -204,6 +206,13 @@ class CoupledSoftWetting:
 
         write_fluid(self.writers[0], self.fluid, t)
         write_solid(self.writers[1], self.solid)
+        surface = self.solid.surface
+        H = surface.values(self.solid.d_n)
+        z_cl = self.observables().get("z_cl", math.nan)
+        for z, h in zip(surface.s, H, strict=True):
+            self._profiles.append({"t_over_tau": t, "z_over_ell": float(z),
+                                   "z_minus_z_cl_over_ell": float(z - z_cl),
+                                   "H_over_ell": float(h)})
 
     def close(self) -> None:
         if self.writers is not None:
