@@ -147,6 +147,8 @@ def point_state(sweep: Sweep, point: Point, probe_lock: bool = True) -> PointSta
     `probe_lock=False` is for the task that holds the lock itself.
     """
     record = read_json(record_path(sweep, point))
+    if record is not None and record.get("run_id") != point.run_id:
+        record = None  # the record of another scene at this index (the sweep was edited)
     run_dir = sweep.run_dir(point)
     uses_run_dir = sweep.run.command == "run"
     summary = read_json(run_dir / "summary.json") if uses_run_dir else None

@@ -351,3 +351,26 @@ def test_summary_status_of_each_driver(tmp_path, scene, status, state):
     sweep = load_sweep(write_sweep(tmp_path, scene, body), out=tmp_path / "out")
     _fake_run(sweep, sweep.points[0], summary={"status": status, "message": "why"})
     assert point_state(sweep, sweep.points[0]).state == state
+
+
+def test_a_record_of_another_scene_at_the_same_index_is_ignored(tmp_path, scene):
+    path = write_sweep(tmp_path, scene, '[parameters]\n"forcing.speed_ratio" = [0.1]\n')
+    sweep = load_sweep(path, out=tmp_path / "out")
+    sweep.tasks_dir.mkdir(parents=True)
+    (sweep.tasks_dir / "0.json").write_text(json.dumps(
+        {"index": 0, "run_id": "demo-00000000", "state": "finished", "exit_code": 3}))
+    assert point_state(sweep, sweep.points[0]).state == "pending"
+
+
+def test_register_adds_the_sweep_command_to_a_main_parser(tmp_path, repo_root, capsys):
+    import argparse
+
+    from soft_wetting.sweep.cli import register
+
+    parser = argparse.ArgumentParser(prog="soft-wetting")
+    register(parser.add_subparsers(dest="command", required=True))
+    tiny = str(repo_root / "demos" / "sweeps" / "tiny.toml")
+    for sub in ("expand", "run", "task", "submit", "status", "collect"):
+        assert parser.parse_args(["sweep", sub, tiny]).func.__name__ == f"cmd_{sub}"
+    args = parser.parse_args(["sweep", "expand", tiny, "--directory", str(tmp_path)])
+    assert args.func(args) == 0 and (tmp_path / "tiny" / "sweep.json").exists()
