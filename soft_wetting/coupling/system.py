@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import logging
 import math
+import time
+from collections import defaultdict
 from dataclasses import dataclass
 
 import soft_wetting._petsc  # noqa: F401
@@ -93,8 +95,44 @@ def build_parts(scene: Scene, comm) -> CoupledParts:
     return CoupledParts(problem, solid, motion, force_transfer, mesh_transfer)
 
 
+class Timed:
+    """Wraps a coupled module so that the time of each of its calls is booked under a name."""
+
+    def __init__(self, inner, name: str, timings: dict[str, float]):
+        self.inner, self.name, self.timings = inner, name, timings
+
+    def _timed(self, what: str, *args):
+        t0 = time.perf_counter()
+        out = getattr(self.inner, what)(*args)
+        self.timings[f"{self.name} {what}"] += time.perf_counter() - t0
+        return out
+
+    def read(self, values):
+        return self._timed("read", values)
+
+    def solve(self):
+        return self._timed("solve")
+
+    def write(self):
+        return self._timed("write")
+
+    def save_state(self):
+        return self.inner.save_state()
+
+    def restore_state(self, state):
+        self.inner.restore_state(state)
+
+    def advance(self):
+        return self._timed("advance")
+
+
 class CoupledSoftWetting:
-    """The `Stepper` of the coupled run (see `soft_wetting.io.timeloop`)."""
+    """The `Stepper` of the coupled run (see `soft_wetting.io.timeloop`).
+
+    `timings` accumulates wall time per part: "fluid solve", "fluid write" (the wall-force
+    assembly), "solid read"/"solid write" (transfer + solid I/O), "solid solve", "mesh motion",
+    "step" (the whole trial step) — what `benchmarks/coupling.py` reports.
+    """
 
     def __init__(self, scene: Scene, comm, parts: CoupledParts | None = None):
         from soft_wetting.fluid.driver import Observer
@@ -106,10 +144,12 @@ class CoupledSoftWetting:
         self.solid = self.parts.solid
         self.motion = self.parts.mesh_motion
         self.observer = Observer(self.parts.fluid_problem)
-        self.coupler = coupler_from_config(scene.coupling, self.fluid,
-                                           SolidSeenFromFluid(self.solid,
-                                                              self.parts.force_transfer),
-                                           comm)
+        self.timings: dict[str, float] = defaultdict(float)
+        solid_side = SolidSeenFromFluid(Timed(self.solid, "solid", self.timings),
+                                        self.parts.force_transfer)
+        self.coupler = coupler_from_config(scene.coupling,
+                                           Timed(self.fluid, "fluid", self.timings),
+                                           Timed(solid_side, "interface", self.timings), comm)
         self._candidate: np.ndarray | None = None
         self._dt: float | None = None
         self.eps = self.parts.fluid_problem.coeffs.width
@@ -117,14 +157,20 @@ class CoupledSoftWetting:
 
     # ------------------------------------------------------------------ the step
     def try_step(self, t: float, dt: float) -> StepResult:
+        t0 = time.perf_counter()
         self.fluid.dt.value = dt
         self.solid.set_time_step(dt)
         report = self.coupler.step(dt, accept=False)
         # the mesh this step's wall displacement asks for, checked before anything is committed
+        t1 = time.perf_counter()
         d_wall = self.parts.mesh_transfer.values_to_fluid(
             self.solid.interface_displacement().reshape(-1, 2))
         self.motion.extend(d_wall)
         quality = self.motion.candidate_quality()
+        self.timings["mesh motion"] += time.perf_counter() - t1
+        self.timings["step"] += time.perf_counter() - t0
+        self.timings["steps"] += 1
+        self.timings["coupling iterations"] += report.iterations
         if quality < self.motion.min_area_ratio:
             raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
                               "reference area")
