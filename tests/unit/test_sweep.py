@@ -23,8 +23,12 @@ pytestmark = pytest.mark.serial  # subprocesses and files; nothing to share betw
 
 
 @pytest.fixture
-def scene(repo_root) -> Path:
-    return repo_root / "demos" / "scenes" / "demo.toml"
+def scene(tmp_path) -> Path:
+    """A scene of our own (the demos change): the schema's paper defaults plus a few values."""
+    path = tmp_path / "scene.toml"
+    path.write_text('name = "sweeptest"\n[forcing]\nspeed_ratio = 0.3\n'
+                    '[time]\nend_time_over_tau = 1.0\ndt_over_tau = 0.02\n')
+    return path
 
 
 def write_sweep(tmp_path: Path, scene: Path, body: str, name: str = "s") -> Path:
@@ -71,7 +75,7 @@ def test_zip_pairs_the_lists_and_needs_equal_lengths(tmp_path, scene):
 
 
 def test_precedence_scene_file_base_parameters_set(tmp_path, scene):
-    # demo.toml: speed_ratio 0.3, end_time_over_tau 1.0, dt_over_tau 0.02, viscosity default 3.0
+    # the scene file: speed_ratio 0.3, end_time_over_tau 1.0, dt_over_tau 0.02
     body = ('[base]\nforcing.speed_ratio = 0.5\ntime.end_time_over_tau = 2.0\n'
             '[base.solid]\nviscosity = 5.0\n'
             '[parameters]\n"solid.viscosity" = [7.0]\n')
@@ -131,7 +135,7 @@ def test_run_ids_are_unique_stable_and_follow_the_physics(tmp_path, scene):
     body = '[parameters]\n"forcing.speed_ratio" = [0.1, 0.3, 1.0]\n"solid.viscosity" = [1.0, 3.0]\n'
     path = write_sweep(tmp_path, scene, body)
     ids = [p.run_id for p in load_sweep(path).points]
-    assert len(set(ids)) == 6 and all(i.startswith("demo-") for i in ids)
+    assert len(set(ids)) == 6 and all(i.startswith("sweeptest-") for i in ids)
     assert ids == [p.run_id for p in load_sweep(path, out=tmp_path / "elsewhere").points]
     changed = write_sweep(tmp_path, scene, "[base]\ntime.dt_over_tau = 0.01\n" + body, name="t")
     assert not set(ids) & {p.run_id for p in load_sweep(changed).points}
@@ -358,7 +362,7 @@ def test_a_record_of_another_scene_at_the_same_index_is_ignored(tmp_path, scene)
     sweep = load_sweep(path, out=tmp_path / "out")
     sweep.tasks_dir.mkdir(parents=True)
     (sweep.tasks_dir / "0.json").write_text(json.dumps(
-        {"index": 0, "run_id": "demo-00000000", "state": "finished", "exit_code": 3}))
+        {"index": 0, "run_id": "sweeptest-00000000", "state": "finished", "exit_code": 3}))
     assert point_state(sweep, sweep.points[0]).state == "pending"
 
 
