@@ -3,7 +3,7 @@ rotation φ_iso against Ca, compared in trend with Cox-Voinov for equal viscosit
 φ ≈ 4.28 Ca ln(δ/λ) (MODEL §6), and the effective λ it implies.
 
 Axisymmetric tube R = 1, γ = η = 1 (so Ca = V̄), ε = 0.05, l_D = √(Mη) = ε, Poiseuille inflow; the
-meniscus travels 2R through a band refined to h = ε/2; φ_iso is fitted over δ ∈ [4ε, 8ε] from the
+meniscus travels R through a band refined to h ≈ ε/2; φ_iso is fitted over δ ∈ [4ε, 8ε] from the
 contact point (MODEL §8) and averaged over the last quarter of the run (steady by then).
 
     .venv/bin/python benchmarks/fluid_cox_voinov.py [--ca 0.01,0.03,0.1]
@@ -31,12 +31,12 @@ from soft_wetting.fluid.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 ROOT = Path(__file__).resolve().parent.parent
-R, L, Z0, TRAVEL, EPS = 1.0, 5.0, 1.2, 2.0, 0.05
+R, L, Z0, TRAVEL, EPS = 1.0, 4.0, 1.2, 1.0, 0.05
 WINDOW = (4.0 * EPS, 8.0 * EPS)
 
 
 def run(ca: float) -> dict:
-    n_x, n_y = 24, 150
+    n_x, n_y = 24, 100
     # 80 % of the z-cells in the travel band [Z0 - 0.3, Z0 + TRAVEL + 0.3]
     lo, hi = (Z0 - 0.3) / L, (Z0 + TRAVEL + 0.3) / L
     msh, ft = tube_rectangle(MPI.COMM_WORLD, R, L, n_x, n_y, diagonal="right",
@@ -47,7 +47,7 @@ def run(ca: float) -> dict:
                                      axisymmetric=True)
     bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
                      inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
-    dt = 0.2 * EPS / ca  # the mean flow moves 0.2ε per step
+    dt = 0.25 * EPS / ca  # the mean flow moves ε/4 per step
     s = FluidSolver(msh, coeffs, bnd, dt=dt, inflow_speed=ca,
                     newton=NewtonSettings(mode="linearised"))
     s.set_initial(lambda x: np.tanh((Z0 - x[1]) / (math.sqrt(2.0) * EPS)))
