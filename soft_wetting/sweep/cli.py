@@ -22,7 +22,14 @@ from soft_wetting.sweep.report import (
     status_rows,
     write_csv,
 )
-from soft_wetting.sweep.runner import check_manifest, execute_point, run_points, write_manifest
+from soft_wetting.sweep.runner import (
+    Children,
+    check_manifest,
+    execute_point,
+    run_points,
+    stop_children_on_signals,
+    write_manifest,
+)
 from soft_wetting.sweep.slurm import submit, write_script
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices
 
@@ -63,13 +70,13 @@ def cmd_run(args) -> int:
              "seconds": round(o.seconds, 2), "restarted": o.restarted, "message": o.message}
             for o in outcomes]
     print(format_table(rows))
-    failed = [o.index for o in outcomes if o.result == "failed"]
-    counts = {r: sum(o.result == r for o in outcomes) for r in ("done", "stopped", "skipped",
-                                                                "busy", "failed")}
+    failed = [o.index for o in outcomes if o.result in ("failed", "cancelled")]
+    counts = {r: sum(o.result == r for o in outcomes)
+              for r in ("done", "stopped", "skipped", "busy", "cancelled", "failed")}
     print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {r}" for r, n in counts.items())
           + f" in {time.perf_counter() - started:.1f} s; logs in {sweep.logs_dir}")
     if failed:
-        print(f"failed points: {','.join(map(str, failed))} (retry with --only "
+        print(f"failed or not started: {','.join(map(str, failed))} (retry with --only "
               f"{','.join(map(str, failed))})", file=sys.stderr)
         return 1
     return 0
@@ -94,7 +101,9 @@ def cmd_task(args) -> int:
     if not sweep.manifest_path.exists():
         write_manifest(sweep)
     point = sweep.points[index]
-    outcome = execute_point(sweep, point, force=args.force)
+    children = Children()
+    with stop_children_on_signals(children):
+        outcome = execute_point(sweep, point, force=args.force, children=children)
     print(f"point {index} ({point.label()}) {outcome.result}"
           + (f" after {outcome.seconds:.1f} s" if outcome.seconds else "")
           + (f": {outcome.message}" if outcome.message else "")

@@ -11,12 +11,14 @@ from __future__ import annotations
 import logging
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,7 +41,8 @@ LOG = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Outcome:
-    """What happened to one point: done, stopped (early, on purpose), skipped, busy or failed."""
+    """What happened to one point: done, stopped (early, on purpose), skipped, busy, cancelled
+    (not started because the sweep was stopped) or failed."""
 
     index: int
     run_id: str
@@ -108,16 +111,23 @@ def _record(sweep: Sweep, point: Point, **data) -> None:
                                                   **data})
 
 
-class _Children:
-    """Running child processes, so that an interrupted pool can stop them."""
+class Children:
+    """The running points' processes, so that a signal to the sweep can stop them.
+
+    After `terminate()` no new point starts (`stopping`), and one that starts at that moment is
+    stopped as soon as it is added.
+    """
 
     def __init__(self):
         self._lock = threading.Lock()
         self._procs: set[subprocess.Popen] = set()
+        self.stopping = False
 
     def add(self, proc: subprocess.Popen) -> None:
         with self._lock:
             self._procs.add(proc)
+            if self.stopping:
+                proc.terminate()
 
     def discard(self, proc: subprocess.Popen) -> None:
         with self._lock:
@@ -125,8 +135,33 @@ class _Children:
 
     def terminate(self) -> None:
         with self._lock:
+            self.stopping = True
             for proc in self._procs:
                 proc.terminate()
+
+
+@contextmanager
+def stop_children_on_signals(children: Children):
+    """SIGINT/SIGTERM to the sweep (Ctrl-C, scancel, Slurm's time limit) stop its points.
+
+    The points get SIGTERM and the sweep waits for them, so every task record is completed and
+    each run keeps its last checkpoint. Only the main thread can install handlers; elsewhere
+    this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        LOG.warning("signal %d: stopping the running points (their checkpoints stay)", signum)
+        children.terminate()
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 @dataclass(frozen=True)
@@ -167,7 +202,7 @@ def decide(sweep: Sweep, point: Point, force: bool = False) -> Decision:
 
 
 def execute_point(sweep: Sweep, point: Point, force: bool = False,
-                  children: _Children | None = None, python: str | None = None) -> Outcome:
+                  children: Children | None = None, python: str | None = None) -> Outcome:
     """Run one point unless it is done (or running elsewhere); never raises for a failed run."""
     started = time.time()
     try:
@@ -182,6 +217,9 @@ def execute_point(sweep: Sweep, point: Point, force: bool = False,
                            message=decision.message)
         if decision.action == "refuse":
             return Outcome(point.index, point.run_id, "failed", 1, 0.0, message=decision.message)
+        if children is not None and children.stopping:
+            return Outcome(point.index, point.run_id, "cancelled", 0, 0.0,
+                           message="not started: the sweep was stopped")
         restart = decision.restart
         cmd = point_command(sweep, point, restart, python)
         log = log_path(sweep, point)
@@ -235,13 +273,17 @@ def _slurm_job() -> str | None:
 
 def run_points(sweep: Sweep, indices: list[int], jobs: int = 1, force: bool = False,
                python: str | None = None) -> list[Outcome]:
-    """Run the points `indices` with up to `jobs` at a time; one failure does not stop others."""
-    children = _Children()
+    """Run the points `indices` with up to `jobs` at a time; one failure does not stop others.
+
+    SIGINT/SIGTERM stop the running points and start no more (see `stop_children_on_signals`).
+    """
+    children = Children()
     outcomes: list[Outcome] = []
     points = [sweep.points[i] for i in indices]
-    pool = ThreadPoolExecutor(max_workers=max(1, jobs), thread_name_prefix="sweep")
-    try:
-        futures = {pool.submit(execute_point, sweep, p, force, children, python): p for p in points}
+    with stop_children_on_signals(children), \
+            ThreadPoolExecutor(max_workers=max(1, jobs), thread_name_prefix="sweep") as pool:
+        futures = {pool.submit(execute_point, sweep, p, force, children, python): p
+                   for p in points}
         for future in as_completed(futures):
             point = futures[future]
             try:
@@ -253,11 +295,4 @@ def run_points(sweep: Sweep, indices: list[int], jobs: int = 1, force: bool = Fa
                      f" ({outcome.message})" if outcome.message else
                      f" in {outcome.seconds:.1f} s")
             outcomes.append(outcome)
-    except KeyboardInterrupt:
-        LOG.warning("interrupted: stopping the running points (their checkpoints stay)")
-        pool.shutdown(wait=False, cancel_futures=True)
-        children.terminate()
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
     return sorted(outcomes, key=lambda o: o.index)

@@ -4,10 +4,14 @@ or with a stand-in interpreter that records its arguments."""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import os
+import signal
 import stat
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -195,7 +199,7 @@ def test_local_run_of_tiny_then_status_and_collect(tmp_path, repo_root, capsys):
     assert main(["status", tiny, *out]) == 0
     assert "3 pending of 3 points" in capsys.readouterr().out
     assert main(["run", tiny, *out, "--jobs", "3"]) == 0
-    assert "3 done, 0 stopped, 0 skipped" in capsys.readouterr().out
+    assert "3 done, 0 stopped, 0 skipped, 0 busy, 0 cancelled, 0 failed" in capsys.readouterr().out
     root = tmp_path / "tiny"
     for i in range(3):
         log = (root / "logs" / f"point_{i}.log").read_text()
@@ -367,8 +371,6 @@ def test_a_record_of_another_scene_at_the_same_index_is_ignored(tmp_path, scene)
 
 
 def test_register_adds_the_sweep_command_to_a_main_parser(tmp_path, repo_root, capsys):
-    import argparse
-
     from soft_wetting.sweep.cli import register
 
     parser = argparse.ArgumentParser(prog="soft-wetting")
@@ -378,3 +380,23 @@ def test_register_adds_the_sweep_command_to_a_main_parser(tmp_path, repo_root, c
         assert parser.parse_args(["sweep", sub, tiny]).func.__name__ == f"cmd_{sub}"
     args = parser.parse_args(["sweep", "expand", tiny, "--directory", str(tmp_path)])
     assert args.func(args) == 0 and (tmp_path / "tiny" / "sweep.json").exists()
+
+
+def test_sigterm_stops_the_running_points_and_starts_no_more(tmp_path, scene, monkeypatch):
+    exe = tmp_path / "slow_python"
+    exe.write_text("#!/bin/sh\nexec sleep 30\n")
+    exe.chmod(exe.stat().st_mode | stat.S_IEXEC)
+    body = '[parameters]\n"forcing.speed_ratio" = [0.1, 0.2, 0.4]\n[run]\ncommand = "validate"\n'
+    sweep = load_sweep(write_sweep(tmp_path, scene, body), out=tmp_path / "out")
+    before = signal.getsignal(signal.SIGTERM)
+    timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM))
+    timer.start()
+    started = time.monotonic()
+    outcomes = run_points(sweep, [0, 1, 2], jobs=2, python=str(exe))
+    timer.join()
+    # the sleeps would take 30 s; the signal ends them after ~1 s (generous bound for a busy host)
+    assert time.monotonic() - started < 15
+    assert [(o.result, o.exit_code) for o in outcomes] == [
+        ("failed", -signal.SIGTERM), ("failed", -signal.SIGTERM), ("cancelled", 0)]
+    assert signal.getsignal(signal.SIGTERM) == before  # the handler is put back
+    assert point_state(sweep, sweep.points[0]).detail == f"exit {-signal.SIGTERM}"
