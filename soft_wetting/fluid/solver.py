@@ -147,6 +147,7 @@ class FluidSolver:
         self.mesh_velocity = fem.Function(
             fem.functionspace(mesh, basix.ufl.element("Lagrange", cell, 1, shape=(gdim,))),
             name="mesh_velocity")
+        self._velocity_to_node = None
         self.wall_velocity = fem.Function(self.V_u, name="wall_velocity")
         self.inflow = fem.Function(self.V_u, name="inflow")
 
@@ -360,12 +361,12 @@ class FluidSolver:
         geom[:, :2] = np.asarray(new_coordinates)[:, :2]
 
     def _set_mesh_velocity_from_displacement(self, disp: np.ndarray, dt: float) -> None:
-        V = self.mesh_velocity.function_space
-        # P1 vector space on a P1 mesh: dof i of the mesh velocity sits on geometry node i'
-        coords = V.tabulate_dof_coordinates()[:, :2]
-        geom = self.mesh.geometry.x[:, :2]
-        order = _match_points(coords, geom)
-        vals = disp[order] / dt
+        if self._velocity_to_node is None:
+            # P1 vector dofs sit on the (P1) geometry nodes; the pairing is fixed by the topology,
+            # so it is found once, by position, before the first move
+            coords = self.mesh_velocity.function_space.tabulate_dof_coordinates()[:, :2]
+            self._velocity_to_node = _match_points(coords, self.mesh.geometry.x[:, :2])
+        vals = disp[self._velocity_to_node] / dt
         self.mesh_velocity.x.array[:] = vals.ravel()
         self.mesh_velocity.x.scatter_forward()
 
