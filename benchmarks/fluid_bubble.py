@@ -68,10 +68,16 @@ def main() -> None:
         return
     keys = ["h", "eps", "dofs", "steps", "max_rise_velocity", "t_max_rise", "min_circularity",
             "t_min_circularity", "centre_y_end", "t_end", "mass_drift_max", "wall_time_s", "ranks"]
-    with open(out / "fluid_bubble.csv", "w", newline="") as fh:
+    path = out / "fluid_bubble.csv"
+    kept = []  # rows of other levels from earlier invocations stay in the table
+    if path.exists():
+        with open(path) as fh:
+            done = {float(r["h"]) for r in results}
+            kept = [r for r in csv.DictReader(fh) if float(r["h"]) not in done]
+    with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, keys, extrasaction="ignore")
         w.writeheader()
-        w.writerows(results)
+        w.writerows(kept + results)
     (out / "fluid_bubble_series.json").write_text(json.dumps(
         [{"h": r["h"], "series": r["series"]} for r in results]))
     print("| h = ε | dofs | steps | v_max (ref 0.2417) | t(v_max) | circ_min (ref 0.9013) | "
