@@ -7,9 +7,9 @@ What a run does, in scaled units (ℓ, τ, G0):
 2. if the load moves at constant speed (or is static), solves the **co-moving steady ridge** once
    — the cheap steady answer, written to ``summary.json`` as ``steady_*``;
 3. steps the lab frame from rest (``time.scheme``, fixed ``time.dt_over_tau``) to
-   ``time.end_time_over_tau`` (or earlier, ``time.stop_rule = "steady"``, once the observables
-   change by less than ``time.steady_tolerance`` per τ), one ``metrics.csv`` row per step, VTX
-   fields every ``output.fields_every`` steps;
+   ``time.end_time_over_tau`` (or earlier, ``time.stop_rule = "steady"``, once H(0) and the
+   ridge height change by less than ``time.steady_tolerance`` ℓ per τ), one ``metrics.csv`` row
+   per step, VTX fields every ``output.fields_every`` steps;
 4. draws the final and the co-moving profiles against the analytical plane-strain model.
 
 The solid has no error estimator, so ``time.adaptive`` is not used here (logged).
@@ -153,8 +153,10 @@ def run(scene: Scene, rundir, comm) -> dict[str, Any]:
             log.info("step %d t = %.4g τ φ = %.4f° H(0) = %.5f ℓ max H = %.5f ℓ", step, model.t,
                      row["phi_deg"], obs.height_at_centre, obs.ridge_height)
         if scene.time.stop_rule == "steady" and previous is not None and model.t > 1.0:
+            # H(0) and the ridge height are smooth in time; φ wobbles by up to ~1 % with the
+            # load's position inside an edge (see `observables`), so it is not a steady signal.
             change = max(abs(obs.height_at_centre - previous.height_at_centre),
-                         abs(obs.phi_rad - previous.phi_rad)) / dt_step
+                         abs(obs.ridge_height - previous.ridge_height)) / dt_step
             if change < scene.time.steady_tolerance:
                 status = "steady"
                 break
