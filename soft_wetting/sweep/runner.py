@@ -119,7 +119,8 @@ class Children:
     """
 
     def __init__(self):
-        self._lock = threading.Lock()
+        # re-entrant: the signal handler runs in the main thread, which may hold it (sweep task)
+        self._lock = threading.RLock()
         self._procs: set[subprocess.Popen] = set()
         self.stopping = False
 
@@ -136,7 +137,7 @@ class Children:
     def terminate(self) -> None:
         with self._lock:
             self.stopping = True
-            for proc in self._procs:
+            for proc in list(self._procs):
                 proc.terminate()
 
 
