@@ -16,7 +16,9 @@ from pathlib import Path
 
 import pytest
 
+from soft_wetting.config import load_scene
 from soft_wetting.errors import SceneError
+from soft_wetting.io.rundir import run_id_for
 from soft_wetting.sweep.cli import main
 from soft_wetting.sweep.runner import decide, execute_point, run_points, write_manifest
 from soft_wetting.sweep.slurm import array_ranges, array_script
@@ -342,6 +344,11 @@ def test_linked_keys_take_their_values_together(tmp_path, scene):
 def test_demo_sweeps_expand(repo_root, name, count):
     sweep = load_sweep(repo_root / "demos" / "sweeps" / f"{name}.toml")
     assert len(sweep.points) == count
+    # what a point's subprocess resolves from its --set arguments is the scene the sweep expects
+    for point in sweep.points:
+        args = sweep.set_arguments(point)
+        scene = load_scene(sweep.scene_path, args[1::2])
+        assert run_id_for(scene) == point.run_id, point.label()
     if name == "phase_diagram":  # α_s = γ_s/(G0 h_s) spans the rows; ε/ℓ stays the paper's
         from soft_wetting.config import derived_groups
 
