@@ -175,3 +175,17 @@ def test_lab_frame_reaches_comoving_steady_state(comm, V, dt):
     assert moving.height_at_centre == pytest.approx(steady.height_at_centre, rel=0.01)
     assert moving.phi_rad == pytest.approx(steady.phi_rad, rel=0.03)
     assert moving.ridge_lag == pytest.approx(steady.ridge_lag, abs=0.1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("V", [0.1, 0.3, 0.86, 2.0, 5.0])
+def test_lab_frame_all_speeds(comm, V):
+    """The issue's speed list in the lab frame: Δt = min(0.1τ, 0.025ℓ/V) (the load moves at most
+    0.025ℓ per step, the 1 % setting of docs/solid.md), h = 0.1ℓ along the path, 7τ from rest.
+    Same tolerances as above (1 % H(0), 3 % φ against the co-moving solve on the same mesh) and
+    φ within 3 % of MODEL §5.4 (the co-moving φ error at h = 0.1ℓ is ≤ 1.4 %)."""
+    steady, moving = _lab_vs_comoving(comm, V, min(0.1, 0.025 / V), 7.0)
+    assert moving.height_at_centre == pytest.approx(steady.height_at_centre, rel=0.01)
+    assert moving.phi_rad == pytest.approx(steady.phi_rad, rel=0.03)
+    phi_model = {0.1: 3.86, 0.3: 10.08, 0.86: 15.09, 2.0: 12.07, 5.0: 6.89}[V]
+    assert math.degrees(moving.phi_rad) == pytest.approx(phi_model, rel=0.03)
