@@ -31,13 +31,27 @@ from soft_wetting.sweep.runner import (
     write_manifest,
 )
 from soft_wetting.sweep.slurm import submit, write_script
-from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices
+from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
+from soft_wetting.sweep.state import read_json
 
 LOG = logging.getLogger(__name__)
 
 
-def _load(args) -> Sweep:
-    return load_sweep(args.sweep, args.overrides, args.directory)
+def _load(args, sticky: bool = True) -> Sweep:
+    """Load the sweep; without --set, `sticky` commands reuse the --set recorded in sweep.json.
+
+    `expand` and `submit` record their --set; `run`, `task`, `status` and `collect` given none
+    then see the same points (the overrides change the run_ids).
+    """
+    overrides = list(args.overrides)
+    if sticky and not overrides:
+        root = sweep_root(args.sweep, args.directory)
+        manifest = read_json(root / "sweep.json") if root is not None else None
+        recorded = (manifest or {}).get("overrides") or []
+        if recorded and all(isinstance(item, str) for item in recorded):
+            LOG.info("using the --set of %s: %s", root / "sweep.json", " ".join(recorded))
+            overrides = recorded
+    return load_sweep(args.sweep, overrides, args.directory)
 
 
 def _indices(args, sweep: Sweep) -> list[int]:
@@ -47,7 +61,7 @@ def _indices(args, sweep: Sweep) -> list[int]:
 
 
 def cmd_expand(args) -> int:
-    sweep = _load(args)
+    sweep = _load(args, sticky=False)
     path = write_manifest(sweep)
     print(f"sweep '{sweep.name}': {len(sweep.points)} points ({sweep.mode}) of "
           f"{sweep.scene_path.name}, every one valid")
@@ -112,7 +126,7 @@ def cmd_task(args) -> int:
 
 
 def cmd_submit(args) -> int:
-    sweep = _load(args)
+    sweep = _load(args, sticky=False)
     write_manifest(sweep)
     indices = _indices(args, sweep)
     script = write_script(sweep, indices)
@@ -153,7 +167,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="parent of the sweep's folder (replaces [run] directory)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VAL",
                    help="override a scene key in every point (last, after the parameters); "
-                        "it changes the run_ids, so give it to status/collect too")
+                        "expand/submit record it in sweep.json and the other commands reuse it "
+                        "when given none")
 
 
 def add_sweep_commands(sub) -> None:

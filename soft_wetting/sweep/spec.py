@@ -376,6 +376,21 @@ def _combinations(parameters: dict[str, list[Any]], mode: str) -> list[dict[str,
     return points
 
 
+def sweep_root(path: str | Path, out: str | Path | None = None) -> Path | None:
+    """The sweep's folder (<directory>/<name>) from the file alone, or None if unreadable."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return None
+    name = data.get("name", Path(path).stem)
+    run = data.get("run", {})
+    directory = out if out is not None else (run.get("directory", RunOptions.directory)
+                                             if isinstance(run, dict) else None)
+    if not isinstance(name, str) or not isinstance(directory, (str, Path)):
+        return None
+    return Path(directory).resolve() / name
+
+
 def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = (),
                out: str | Path | None = None) -> Sweep:
     """Read and validate a sweep file; resolve and validate every point's scene.

@@ -407,3 +407,18 @@ def test_sigterm_stops_the_running_points_and_starts_no_more(tmp_path, scene, mo
         ("failed", -signal.SIGTERM), ("failed", -signal.SIGTERM), ("cancelled", 0)]
     assert signal.getsignal(signal.SIGTERM) == before  # the handler is put back
     assert point_state(sweep, sweep.points[0]).detail == f"exit {-signal.SIGTERM}"
+
+
+def test_set_given_to_expand_is_reused_by_status_and_run(tmp_path, scene, capsys):
+    body = '[parameters]\n"forcing.speed_ratio" = [0.1, 0.3]\n[run]\ncommand = "validate"\n'
+    path = str(write_sweep(tmp_path, scene, body))
+    out = ["--directory", str(tmp_path / "out")]
+    assert main(["expand", path, *out, "--set", "time.dt_over_tau=0.01"]) == 0
+    expanded = [ln.split()[-1] for ln in capsys.readouterr().out.splitlines()[2:4]]
+    assert main(["status", path, *out]) == 0  # no --set: the recorded one
+    assert [ln.split()[2] for ln in capsys.readouterr().out.splitlines()[1:3]] == expanded
+    plain = load_sweep(path, out=tmp_path / "out")
+    assert not {p.run_id for p in plain.points} & set(expanded)  # --set did change them
+    # a different --set is refused by run (its points are not the expanded ones)
+    assert main(["run", path, *out, "--set", "time.dt_over_tau=0.04"]) == 2
+    assert "lists other points" in capsys.readouterr().err
