@@ -1,0 +1,201 @@
+"""VALIDATION "Coupled soft wetting" rung 1: steady braking at V̄ = 0.1 and 0.3 against MODEL §5.4.
+
+Two sub-commands:
+
+    .venv/bin/python benchmarks/coupled_validation.py run --speed 0.3 [--end 6 --wall 1200]
+    .venv/bin/python benchmarks/coupled_validation.py analyse
+
+`run` drives one coupled run (`soft_wetting.run.run_scene`) into
+``results/coupled_validation/`` (untracked: fields and checkpoints are large). `analyse` reads
+every run there, averages the observables over the last `--window` τ of each run (the "steady"
+part, with its spread), compares them with the plane-strain model at the run's own α_s and ε/ℓ
+(φ_iso and φ_F with φ_w, the ridge-tip slope with −H'(0), MODEL §5.4, §8; both at the measured
+mean contact-line speed and at the imposed V̄), prints a table, writes
+``benchmarks/results/coupled_validation.csv`` and draws ``docs/figures/coupled_validation_*.png``.
+
+The geometry approaches the plane-strain model (R ≫ h_s) as far as two shared cores allow:
+R = 15ℓ, h_s = 5ℓ (α_s = h_s ... see `derived_groups`), L = 30ℓ with the meniscus in the middle,
+so it stays ≥ 2 h_s from both ends; 0.1ℓ cells within 3ℓ of the initial contact line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "results" / "coupled_validation"
+CSV_OUT = ROOT / "benchmarks" / "results" / "coupled_validation.csv"
+FIGURES = ROOT / "docs" / "figures"
+ELL = 38e-6  # ℓ = γ_s/G0 of the paper's materials (the scene file's SI values)
+
+
+def scene_overrides(speed: float, end: float, wall: float, radius: float, thickness: float,
+                    length: float, h_cl: float, dt: float) -> list[str]:
+    """The validation scene: the paper's materials (the defaults) in a wide, long tube."""
+    return [
+        f'name="validation_v{speed:g}"', f'output.run_id="v{speed:g}_R{radius:g}_h{h_cl:g}"',
+        f"geometry.radius={radius * ELL!r}", f"geometry.wall_thickness={thickness * ELL!r}",
+        f"geometry.length={length * ELL!r}", f"forcing.speed_ratio={speed!r}",
+        f"mesh.contact_line_size_over_ell={h_cl!r}", f"mesh.interface_size_over_ell={h_cl!r}",
+        "mesh.wall_size_over_ell=0.3", "mesh.bulk_size_over_ell=2.0",
+        "mesh.refine_radius_over_ell=3.0",
+        f"time.end_time_over_tau={end!r}", f"time.dt_over_tau={dt!r}",
+        f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
+        f"time.wall_time_limit={wall!r}",
+        "output.fields_every=0", "output.checkpoint_every=20", "output.figures=true",
+    ]
+
+
+def cmd_run(args: argparse.Namespace) -> None:
+    import logging
+
+    from soft_wetting.config import load_scene
+    from soft_wetting.run import run_scene
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    scene = load_scene(overrides=scene_overrides(args.speed, args.end, args.wall, args.radius,
+                                                 args.thickness, args.length, args.h_cl,
+                                                 args.dt))
+    summary = run_scene(scene, out=RUNS, restart=args.restart)
+    print(json.dumps({k: summary[k] for k in ("status", "steps", "t_over_tau", "fluid_dofs",
+                                              "solid_dofs", "loop_wall_time_s")}, default=str))
+
+
+def _rows(path: Path) -> list[dict[str, float]]:
+    with open(path) as fh:
+        out = []
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                try:
+                    row[k] = float(v)
+                except (TypeError, ValueError):
+                    row[k] = math.nan
+            out.append(row)
+        return out
+
+
+def _stats(values: list[float]) -> tuple[float, float, float]:
+    """Mean, min, max of the finite values."""
+    v = [x for x in values if math.isfinite(x)]
+    if not v:
+        return math.nan, math.nan, math.nan
+    return sum(v) / len(v), min(v), max(v)
+
+
+def analyse_run(run: Path, window: float) -> dict[str, float]:
+    """Late-time means of one run against the plane-strain model at the run's own α_s, ε/ℓ."""
+    from soft_wetting.analytic import ridge
+
+    summary = json.loads((run / "summary.json").read_text())
+    rows = _rows(run / "metrics.csv")
+    t_end = rows[-1]["t_over_tau"]
+    late = [r for r in rows if r["t_over_tau"] >= t_end - window]
+    alpha_s, eps, speed = summary["alpha_s"], summary["eps_over_ell"], summary["speed_ratio"]
+    # the mean contact-line speed over the window from z_cl (v_cl is noisy: cell hopping)
+    v_mean = (late[-1]["z_cl"] - late[0]["z_cl"]) / max(late[-1]["t_over_tau"]
+                                                       - late[0]["t_over_tau"], 1e-12)
+    out: dict[str, float] = {
+        "run": run.name, "V_bar": speed, "alpha_s": alpha_s, "eps_over_ell": eps,
+        "fluid_dofs": summary.get("fluid_dofs"), "solid_dofs": summary.get("solid_dofs"),
+        "t_end_over_tau": t_end, "window_over_tau": window, "steps": summary.get("steps"),
+        "wall_time_s": summary.get("loop_wall_time_s"), "V_measured": v_mean,
+    }
+    for key in ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell",
+                "ridge_lag_over_ell", "coupling_iterations"):
+        mean, lo, hi = _stats([r.get(key, math.nan) for r in late])
+        out[f"{key}_mean"], out[f"{key}_min"], out[f"{key}_max"] = mean, lo, hi
+    # drift of the isoline angle over the window: is the motion steady?
+    first = _stats([r["phi_iso_deg"] for r in late[: max(1, len(late) // 3)]])[0]
+    last = _stats([r["phi_iso_deg"] for r in late[-max(1, len(late) // 3):]])[0]
+    out["phi_iso_drift_deg"] = last - first
+    for label, V in (("Vbar", speed), ("Vmeas", v_mean)):
+        out[f"phi_w_deg_at_{label}"] = math.degrees(float(ridge.interface_rotation(
+            V, alpha_s, eps)))
+        out[f"phi_tip_deg_at_{label}"] = math.degrees(float(ridge.rotation(V, alpha_s, eps)))
+    ref_w, ref_tip = out["phi_w_deg_at_Vbar"], out["phi_tip_deg_at_Vbar"]
+    out["err_iso_vs_phi_w"] = out["phi_iso_deg_mean"] / ref_w - 1.0
+    out["err_force_vs_phi_w"] = out["phi_force_deg_mean"] / ref_w - 1.0
+    out["err_tip_vs_H0"] = out["phi_ridge_tip_deg_mean"] / ref_tip - 1.0
+    out["static_height_analytic"] = float(ridge.profile([0.0], 0.0, alpha_s, eps, 1.0)[0])
+    return out
+
+
+def draw(runs: list[Path], results: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.8), squeeze=False)
+    for ax, run, res in zip(axes[0], runs, results, strict=True):
+        rows = _rows(run / "metrics.csv")
+        t = [r["t_over_tau"] for r in rows]
+        for key, label, colour in (("phi_iso_deg", "isoline φ_iso", "C0"),
+                                   ("phi_force_deg", "force φ_F", "C1"),
+                                   ("phi_ridge_tip_deg", "ridge tip −H′(z_cl)", "C2")):
+            ax.plot(t, [r.get(key, math.nan) for r in rows], color=colour, lw=1, label=label)
+        ax.axhline(res["phi_w_deg_at_Vbar"], color="C0", ls="--", lw=1, label="φ_w (model)")
+        ax.axhline(res["phi_tip_deg_at_Vbar"], color="C2", ls="--", lw=1, label="−H′(0) (model)")
+        ax.axvspan(res["t_end_over_tau"] - res["window_over_tau"], res["t_end_over_tau"],
+                   color="0.9", zorder=0)
+        ax.set_title(f"V̄ = {res['V_bar']:g}, α_s = {res['alpha_s']:.3g}, "
+                     f"ε/ℓ = {res['eps_over_ell']:.3g}", fontsize=9)
+        ax.set_xlabel("t / τ")
+        ax.set_ylabel("rotation [deg]")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    fig.savefig(FIGURES / "coupled_validation_phi.png", dpi=90)
+    plt.close(fig)
+
+
+def cmd_analyse(args: argparse.Namespace) -> None:
+    runs = sorted(p for p in RUNS.iterdir() if (p / "summary.json").exists()) \
+        if RUNS.exists() else []
+    if not runs:
+        sys.exit(f"no finished runs in {RUNS}")
+    results = [analyse_run(run, args.window) for run in runs]
+    CSV_OUT.parent.mkdir(parents=True, exist_ok=True)
+    with open(CSV_OUT, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(results[0]))
+        writer.writeheader()
+        writer.writerows(results)
+    cols = ("V_bar", "V_measured", "phi_iso_deg_mean", "phi_force_deg_mean", "phi_w_deg_at_Vbar",
+            "phi_ridge_tip_deg_mean", "phi_ridge_tip_deg_min", "phi_ridge_tip_deg_max",
+            "phi_tip_deg_at_Vbar", "err_iso_vs_phi_w", "err_force_vs_phi_w", "err_tip_vs_H0",
+            "phi_iso_drift_deg", "ridge_height_over_ell_mean", "ridge_lag_over_ell_mean")
+    print(" ".join(f"{c:>12.12s}" for c in ("run", *cols)))
+    for r in results:
+        print(" ".join([f"{r['run']:>12.12s}"] + [f"{r[c]:12.4g}" for c in cols]))
+    draw(runs, results)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="one coupled run")
+    run.add_argument("--speed", type=float, required=True, help="V̄")
+    run.add_argument("--end", type=float, default=6.0, help="simulated time [τ]")
+    run.add_argument("--wall", type=float, default=1200.0, help="wall-time limit [s]")
+    run.add_argument("--radius", type=float, default=15.0, help="R [ℓ]")
+    run.add_argument("--thickness", type=float, default=5.0, help="h_s [ℓ]")
+    run.add_argument("--length", type=float, default=30.0, help="L [ℓ]")
+    run.add_argument("--h-cl", type=float, default=0.1, help="cell size at the contact line [ℓ]")
+    run.add_argument("--dt", type=float, default=0.05, help="fixed time step [τ]")
+    run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
+    run.set_defaults(func=cmd_run)
+    ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")
+    ana.add_argument("--window", type=float, default=1.5, help="averaging window [τ]")
+    ana.set_defaults(func=cmd_analyse)
+    args = parser.parse_args(argv)
+    args.func(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,225 @@
+"""Cost and convergence of the coupled soft-wetting step (issue 6 "Speed").
+
+Drives `CoupledSoftWetting` directly (no run directory) on the paper's materials in a short
+R = h_s = 5ℓ, L = 20ℓ tube (the demo scene's geometry), fixed Δt, rel tol 1e-6:
+
+* ``schemes``: for each mesh (cell size at the contact line) and each coupling scheme ×
+  predictor, a start-up of `--startup` steps, then `--steps` measured steps: coupling iterations
+  (mean, max), the wall time of one step split into fluid solve, wall force (fluid write), solid
+  solve, transfer (the interface adapter minus the solid's own read/write), mesh motion and the
+  coupler (step minus all of those), the partitioned ideal (one fluid solve + one solid solve,
+  each at its mean cost per call) and the ratio step/ideal, dofs and the peak RSS;
+* ``dt``: plain Dirichlet–Neumann (constant, ω = 1, no predictor) at several Δt; the measured
+  contraction per iteration ρ = geometric mean of ‖r_{k+1}‖/‖r_k‖ over each step's history.
+
+    .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06
+    .venv/bin/mpiexec -n 2 .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06 \
+        --schemes iqn_ils --predictors linear
+    .venv/bin/python benchmarks/coupling.py dt --h-cl 0.12
+
+Tables are printed (rank 0) and written to ``benchmarks/results/coupling_<mode>_<n>ranks.csv``
+(rows are appended per invocation's configurations; the file is rewritten each invocation).
+Wall times are measured on a shared 2-core machine: ratios are more robust than seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import logging
+import math
+import resource
+import time
+from pathlib import Path
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+from mpi4py import MPI
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+ELL = 38e-6  # ℓ = γ_s/G0 of the paper's materials, the scene's SI unit of length
+
+
+def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
+              max_iterations: int = 30):
+    from soft_wetting.config import load_scene
+
+    return load_scene(overrides=[
+        f"geometry.radius={5 * ELL!r}", f"geometry.wall_thickness={5 * ELL!r}",
+        f"geometry.length={20 * ELL!r}", f"forcing.speed_ratio={speed!r}",
+        f"mesh.contact_line_size_over_ell={h_cl!r}", f"mesh.interface_size_over_ell={h_cl!r}",
+        "mesh.wall_size_over_ell=0.5", "mesh.bulk_size_over_ell=2.0",
+        "mesh.refine_radius_over_ell=1.0",
+        f"coupling.scheme={scheme}", f"coupling.predictor={predictor}",
+        "coupling.rel_tolerance=1e-6", f"coupling.max_iterations={max_iterations}",
+        f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
+        "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
+    ])
+
+
+class ReportRecorder:
+    """Keeps the `CouplingReport` of every coupler step (try_step returns only a summary)."""
+
+    def __init__(self, coupler):
+        self.reports = []
+        self._step = coupler.step
+
+        def step(*args, **kwargs):
+            report = self._step(*args, **kwargs)
+            self.reports.append(report)
+            return report
+
+        coupler.step = step
+
+
+def contraction(report) -> float:
+    """Geometric mean of ‖r_{k+1}‖/‖r_k‖ over one step's residual history (NaN if < 2)."""
+    r = np.asarray(report.residual_norms, dtype=float)
+    if r.size < 2 or np.any(r <= 0.0):
+        return math.nan
+    return float(np.exp(np.mean(np.log(r[1:] / r[:-1]))))
+
+
+def peak_rss_mb(comm) -> float:
+    """Peak resident memory of the largest rank, MB (ru_maxrss is in kB on Linux)."""
+    local = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return comm.allreduce(local, op=MPI.MAX)
+
+
+def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
+               startup: int, steps: int) -> dict:
+    """Build the coupled system, step it, and return iterations and the per-part cost."""
+    from soft_wetting.coupling.system import CoupledSoftWetting
+    from soft_wetting.errors import SolverError
+
+    t_build = time.perf_counter()
+    system = CoupledSoftWetting(scene_for(h_cl, scheme, predictor, dt, speed), comm)
+    t_build = time.perf_counter() - t_build
+    recorder = ReportRecorder(system.coupler)
+    row = {"ranks": comm.size, "h_cl_over_ell": h_cl, "scheme": scheme, "predictor": predictor,
+           "dt_over_tau": dt, "speed_ratio": speed, **system.dofs(), "build_s": t_build,
+           "status": "ok"}
+    t = 0.0
+    try:
+        for n in range(startup + steps):
+            if n == startup:
+                system.timings.clear()
+                recorder.reports.clear()
+            system.try_step(t, dt)
+            system.accept()
+            t += dt
+    except SolverError as exc:
+        row["status"] = f"failed at step {n + 1}: {type(exc).__name__}"
+        logging.getLogger(__name__).warning("%s", exc)
+    its = [r.iterations for r in recorder.reports]
+    tm = dict(system.timings)
+    n_steps = max(int(tm.get("steps", 0)), 1)
+    calls = max(sum(its), 1)
+    fluid_solve, solid_solve = tm.get("fluid solve", 0.0), tm.get("solid solve", 0.0)
+    wall_force = tm.get("fluid write", 0.0) + tm.get("fluid read", 0.0)
+    solid_io = tm.get("solid read", 0.0) + tm.get("solid write", 0.0)
+    transfer = (tm.get("interface read", 0.0) + tm.get("interface write", 0.0)
+                + tm.get("interface solve", 0.0) - solid_io - solid_solve)
+    mesh_motion, step = tm.get("mesh motion", 0.0), tm.get("step", 0.0)
+    coupler = step - fluid_solve - wall_force - solid_solve - solid_io - transfer - mesh_motion
+    ideal = fluid_solve / calls + solid_solve / calls
+    rates = [contraction(r) for r in recorder.reports]
+    first = [r.relative_residuals[0] for r in recorder.reports if r.relative_residuals]
+    row.update({
+        "steps_measured": len(its),
+        "iterations_mean": float(np.mean(its)) if its else math.nan,
+        "iterations_max": int(max(its)) if its else -1,
+        "first_rel_residual_mean": float(np.mean(first)) if first else math.nan,
+        "contraction_median": float(np.nanmedian(rates)) if np.any(np.isfinite(rates))
+        else math.nan,
+        "step_s": step / n_steps, "fluid_solve_s": fluid_solve / n_steps,
+        "wall_force_s": wall_force / n_steps, "solid_solve_s": solid_solve / n_steps,
+        "solid_io_s": solid_io / n_steps, "transfer_s": transfer / n_steps,
+        "mesh_motion_s": mesh_motion / n_steps, "coupler_s": coupler / n_steps,
+        "fluid_solve_per_call_s": fluid_solve / calls, "solid_solve_per_call_s": solid_solve / calls,
+        "ideal_s": ideal, "step_over_ideal": (step / n_steps) / ideal if ideal > 0 else math.nan,
+        "peak_rss_mb": peak_rss_mb(comm),
+    })
+    row["residual_histories"] = " | ".join(
+        ",".join(f"{x:.2e}" for x in r.relative_residuals) for r in recorder.reports)
+    system.close()
+    del system
+    return row
+
+
+SCHEME_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "solid_dofs", "scheme", "predictor",
+                  "iterations_mean", "iterations_max", "contraction_median", "step_s",
+                  "fluid_solve_s", "wall_force_s", "solid_solve_s", "transfer_s",
+                  "mesh_motion_s", "coupler_s", "ideal_s", "step_over_ideal", "peak_rss_mb",
+                  "status")
+DT_COLUMNS = ("ranks", "h_cl_over_ell", "dt_over_tau", "iterations_mean", "iterations_max",
+              "first_rel_residual_mean", "contraction_median", "status")
+
+
+def print_table(rows: list[dict], columns: tuple[str, ...]) -> None:
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return str(v)
+
+    widths = [max(len(c), *(len(fmt(r.get(c, ""))) for r in rows)) for c in columns]
+    print("  ".join(c.rjust(w) for c, w in zip(columns, widths, strict=True)))
+    for r in rows:
+        print("  ".join(fmt(r.get(c, "")).rjust(w) for c, w in zip(columns, widths, strict=True)))
+
+
+def write_csv(rows: list[dict], name: str) -> Path:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / name
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("mode", choices=("schemes", "dt"))
+    parser.add_argument("--h-cl", type=float, nargs="+", default=[0.12, 0.06],
+                        help="cell sizes at the contact line [ℓ]")
+    parser.add_argument("--schemes", nargs="+", default=["constant", "aitken", "iqn_ils"])
+    parser.add_argument("--predictors", nargs="+", default=["none", "linear"])
+    parser.add_argument("--dts", type=float, nargs="+", default=[0.01, 0.02, 0.05, 0.1])
+    parser.add_argument("--dt", type=float, default=0.05, help="Δt of the schemes mode [τ]")
+    parser.add_argument("--speed", type=float, default=1.0, help="V̄ (1: the paper's scene)")
+    parser.add_argument("--startup", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--tag", default="", help="suffix of the CSV name")
+    args = parser.parse_args(argv)
+    comm = MPI.COMM_WORLD
+    logging.basicConfig(level=logging.WARNING)
+    rows = []
+    if args.mode == "schemes":
+        for h in args.h_cl:
+            for scheme in args.schemes:
+                for predictor in args.predictors:
+                    rows.append(run_config(comm, h, scheme, predictor, args.dt, args.speed,
+                                           args.startup, args.steps))
+                    if comm.rank == 0:
+                        print_table(rows[-1:], SCHEME_COLUMNS, )
+        columns = SCHEME_COLUMNS
+    else:
+        for h in args.h_cl:
+            for dt in args.dts:
+                rows.append(run_config(comm, h, "constant", "none", dt, args.speed,
+                                       args.startup, args.steps))
+                if comm.rank == 0:
+                    print_table(rows[-1:], DT_COLUMNS)
+        columns = DT_COLUMNS
+    if comm.rank == 0:
+        print()
+        print_table(rows, columns)
+        path = write_csv(rows, f"coupling_{args.mode}_{comm.size}ranks{args.tag}.csv")
+        print(f"\nwritten {path.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
