@@ -142,7 +142,8 @@ def cmd_later(args) -> int:
                             f"{args.later_reason}")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The full parser; `argv` tells which heavy sub-command modules are worth importing."""
     parser = argparse.ArgumentParser(
         prog="soft-wetting",
         description="Dynamic soft wetting: a phase-field meniscus on a Kelvin-Voigt solid "
@@ -169,18 +170,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=cmd_mesh)
 
-    try:
+    if "analytic" in (argv or ()):
         from soft_wetting.analytic.cli import register as register_analytic
-    except ImportError as exc:  # the analytic module is optional only while it is being written
-        p = sub.add_parser("analytic", help="the analytical ridge model (unavailable)")
-        p.set_defaults(func=cmd_later, later_reason=f"soft_wetting.analytic failed: {exc}")
-    else:
-        register_analytic(sub)
 
-    p = sub.add_parser("sweep", help="parameter sweeps (local pool or Slurm array)")
-    p.add_argument("rest", nargs=argparse.REMAINDER)
-    p.set_defaults(func=cmd_later, later_reason="sweeps come with the phase-diagram work "
-                                                "(after issue 6)")
+        register_analytic(sub)
+    else:  # scipy's start-up (≈1 s) only for the command that needs it
+        sub.add_parser("analytic", help="analytical ridge model (MODEL §5): curve, profile",
+                       add_help=False)
+
+    from soft_wetting.sweep.cli import register as register_sweep
+
+    register_sweep(sub)
     p = sub.add_parser("post", help="post-processing of run directories (regimes, plots)")
     p.add_argument("rest", nargs=argparse.REMAINDER)
     p.set_defaults(func=cmd_later, later_reason="regime classification comes with the "
@@ -229,7 +229,7 @@ def _is_number(tok: str) -> bool:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ours, petsc_flags = split_petsc_flags(argv)
-    parser = build_parser()
+    parser = build_parser(ours)
     args = parser.parse_args(ours)
     setup_logging(args.verbose, args.log_all_ranks)
     if petsc_flags:

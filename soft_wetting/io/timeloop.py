@@ -7,6 +7,7 @@ on a cluster needs and what no physics module should re-implement:
   step; below `time.dt_min_over_tau` the run stops with a checkpoint and a message naming the cause;
 - with `time.adaptive`, easy steps (difficulty ≤ 0.5) let the step grow by 1.5×, hard ones
   (difficulty > 1) shrink it, up to `time.dt_max_over_tau`;
+- SIGTERM (Slurm's time limit, `scancel`) ends the run after the current step like a STOP file;
 - `metrics.csv` gets one row per accepted step, flushed at once; a checkpoint every
   `output.checkpoint_every` steps, and at every clean stop (end time, steady state, wall-time limit,
   a STOP file in the run directory);
@@ -19,6 +20,8 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
+import threading
 import time as wallclock
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -113,6 +116,7 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
 
     if not restart:
         stepper.write_fields(loop.t)
+    terminated = TerminationFlag()  # SIGTERM (Slurm's time limit, scancel) ends like STOP
     while loop.t < tc.end_time_over_tau * (1 - 1e-12):
         dt = min(loop.dt, tc.end_time_over_tau - loop.t)
         while True:
@@ -158,14 +162,20 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
             status = "steady"
             break
         previous = obs
+        if loop.t >= tc.end_time_over_tau * (1 - 1e-12):
+            break  # done: a stop request now would only cost a restart
         elapsed = wallclock.perf_counter() - started
         stop_file = comm.bcast(rundir.stop_requested() if comm.rank == 0 else None, root=0)
         if stop_file:
             status = "stop_file"
             break
+        if comm.allreduce(terminated.is_set(), op=_lor()):
+            status = "terminated"
+            break
         if comm.bcast(elapsed > tc.wall_time_limit, root=0):
             status = "wall_time_limit"
             break
+    terminated.restore()
     checkpoint()
     if oc.fields_every and loop.step % oc.fields_every:
         stepper.write_fields(loop.t)
@@ -174,6 +184,34 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     return {"status": status, "steps": loop.step, "t_over_tau": loop.t, "retries": loop.retries,
             "loop_wall_time_s": wallclock.perf_counter() - started,
             "final": stepper.observables(), "ranks": comm.size}
+
+
+class TerminationFlag:
+    """Set by SIGTERM while a run is in its loop; the previous handler is restored after."""
+
+    def __init__(self):
+        self._set = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        self._set = True
+        LOG.warning("SIGTERM received: stopping after this step with a checkpoint")
+
+    def is_set(self) -> bool:
+        return self._set
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+            self._previous = None
+
+
+def _lor():
+    from mpi4py import MPI
+
+    return MPI.LOR
 
 
 def _is_steady(prev: dict, now: dict, keys: tuple[str, ...], dt: float, tol: float) -> bool:

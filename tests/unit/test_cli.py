@@ -23,7 +23,7 @@ def test_python_dash_m_is_the_same_command():
     assert done.returncode == 0 and "soft_wetting" in done.stdout
 
 
-@pytest.mark.parametrize("command", ["sweep", "post"])
+@pytest.mark.parametrize("command", ["post"])
 def test_later_commands_say_so_and_fail(command, capsys):
     status = main([command])
     assert status != 0
@@ -31,7 +31,7 @@ def test_later_commands_say_so_and_fail(command, capsys):
 
 
 def test_all_documented_commands_exist():
-    parser = build_parser()
+    parser = build_parser(["analytic"])
     sub = next(a for a in parser._actions if a.dest == "command")
     assert {"run", "validate", "mesh", "analytic", "sweep", "post", "info"} <= set(sub.choices)
 

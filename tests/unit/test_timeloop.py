@@ -127,3 +127,23 @@ def test_wall_time_limit_and_steady_rule(mpi_tmp_path, comm):
     assert summary["status"] == "steady" and summary["t_over_tau"] < 100
     assert 1 - toy.x < 1e-2
     rd.close()
+
+
+def test_sigterm_ends_the_run_cleanly_with_a_checkpoint(mpi_tmp_path, comm):
+    import os
+    import signal
+
+    class Terminating(Creep):
+        def accept(self):
+            super().accept()
+            if comm.rank == 0 and self.x > 0.1:
+                os.kill(os.getpid(), signal.SIGTERM)  # as Slurm does at its time limit
+
+    sc = scene()
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
+    before = signal.getsignal(signal.SIGTERM)
+    summary = run_time_loop(Terminating(), sc, rd, comm)
+    assert summary["status"] == "terminated" and summary["t_over_tau"] < 2
+    assert (rd.checkpoint_dir / "latest.json").exists() or comm.rank != 0
+    assert signal.getsignal(signal.SIGTERM) == before
+    rd.close()
