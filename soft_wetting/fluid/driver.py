@@ -220,8 +220,8 @@ class Observer:
             row["rise_velocity"] = body.velocity[1]
             if case.setup == "bubble":
                 # half domain (symmetry x[0] = 0): the whole bubble has twice area and perimeter
-                row["circularity"] = obs.circularity(2.0 * obs.level_set_area(s, phase),
-                                                     2.0 * perimeter)
+                area, _, row["centre_y_level_set"] = obs.level_set_moments(s, phase)
+                row["circularity"] = obs.circularity(2.0 * area, 2.0 * perimeter)
             else:
                 pts = obs.contact_points(s)
                 row["contact_x"] = pts[-1][0] if pts else float("nan")

@@ -89,27 +89,44 @@ def isoline_segments(c_fun, level: float = 0.0) -> np.ndarray:
     return np.array(segs).reshape(-1, 4)
 
 
-def level_set_area(solver, phase: int = -1) -> float:
-    """Planar area of {phase·c > 0} for the P1 field c, exact per triangle (no diffuse bias:
-    ∫(1 ± c)/2 over-counts a curved interface by O(ε²))."""
+def level_set_moments(solver, phase: int = -1) -> tuple[float, float, float]:
+    """Planar area and centroid (A, x_c, y_c) of {phase·c > 0} for the P1 field c, exact per
+    triangle: no diffuse bias (∫(1 ± c)/2 over-counts a curved interface by O(ε²) and weighs the
+    far field's bulk shift of c into the centroid)."""
     c_fun = solver.field("c")
     V = c_fun.function_space
     n_cells = solver.mesh.topology.index_map(solver.mesh.topology.dim).size_local
     dofs = V.dofmap.list[:n_cells]
     xy = V.tabulate_dof_coordinates()[:, :2][dofs]
     v = phase * c_fun.x.array[dofs]
-    area = 0.5 * np.abs((xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1])
-                        - (xy[:, 2, 0] - xy[:, 0, 0]) * (xy[:, 1, 1] - xy[:, 0, 1]))
+
+    def tri_area(p):
+        return 0.5 * np.abs((p[..., 1, 0] - p[..., 0, 0]) * (p[..., 2, 1] - p[..., 0, 1])
+                            - (p[..., 2, 0] - p[..., 0, 0]) * (p[..., 1, 1] - p[..., 0, 1]))
+
+    area = tri_area(xy)
     positive = v > 0.0
     count = positive.sum(axis=1)
-    total = float(area[count == 3].sum())
+    full = count == 3
+    moments = np.array([area[full].sum(), *(area[full, None] * xy[full].mean(axis=1)).sum(axis=0)])
     for k in np.flatnonzero((count == 1) | (count == 2)):
         lone = int(np.flatnonzero(positive[k] == (count[k] == 1))[0])
-        others = [j for j in range(3) if j != lone]
-        vi = v[k, lone]
-        corner = area[k] * vi**2 / ((vi - v[k, others[0]]) * (vi - v[k, others[1]]))
-        total += corner if count[k] == 1 else area[k] - corner
-    return solver.comm.allreduce(total, op=MPI.SUM)
+        corner = [xy[k, lone]]
+        for j in (j for j in range(3) if j != lone):
+            t = v[k, lone] / (v[k, lone] - v[k, j])
+            corner.append(xy[k, lone] + t * (xy[k, j] - xy[k, lone]))
+        corner = np.array(corner)
+        small = np.array([tri_area(corner), *(tri_area(corner) * corner.mean(axis=0))])
+        whole = np.array([area[k], *(area[k] * xy[k].mean(axis=0))])
+        moments += small if count[k] == 1 else whole - small
+    total = np.empty(3)
+    solver.comm.Allreduce(moments, total, op=MPI.SUM)
+    return float(total[0]), float(total[1] / total[0]), float(total[2] / total[0])
+
+
+def level_set_area(solver, phase: int = -1) -> float:
+    """Planar area of {phase·c > 0} (see `level_set_moments`)."""
+    return level_set_moments(solver, phase)[0]
 
 
 def isoline_points(solver, level: float = 0.0) -> np.ndarray:
