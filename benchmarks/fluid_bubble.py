@@ -69,7 +69,8 @@ def main() -> None:
     if MPI.COMM_WORLD.rank != 0:
         return
     keys = ["h", "eps", "dofs", "steps", "max_rise_velocity", "t_max_rise", "min_circularity",
-            "t_min_circularity", "centre_y_end", "centre_y_level_set_end", "t_end", "mass_drift_max", "wall_time_s", "ranks"]
+            "t_min_circularity", "centre_y_end", "centre_y_level_set_end", "t_end",
+            "mass_drift_max", "wall_time_s", "ranks"]
     path = out / "fluid_bubble.csv"
     kept = []  # rows of other levels from earlier invocations stay in the table
     if path.exists():
