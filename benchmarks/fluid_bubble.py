@@ -115,6 +115,24 @@ def main() -> None:
     figs = ROOT / "docs/figures"
     figs.mkdir(parents=True, exist_ok=True)
     fig.savefig(figs / "fluid_bubble.png", dpi=120)
+    plt.close(fig)
+    # what accuracy costs: every level in the CSV (this and earlier invocations)
+    with open(path) as fh:
+        table = sorted(csv.DictReader(fh), key=lambda r: float(r["wall_time_s"]))
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for key, label in (("max_rise_velocity", "v_max"), ("min_circularity", "circ_min")):
+        ax.loglog([float(r["wall_time_s"]) for r in table],
+                  [abs(float(r[key]) / REFERENCE[key] - 1.0) for r in table], "o-", label=label)
+    for r in table:
+        ax.annotate(f"h = {float(r['h']):g}", (float(r["wall_time_s"]),
+                                               abs(float(r["max_rise_velocity"])
+                                                   / REFERENCE["max_rise_velocity"] - 1.0)),
+                    fontsize=7)
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("relative error vs Hysing et al.")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(figs / "fluid_bubble_cost.png", dpi=120)
 
 
 if __name__ == "__main__":
