@@ -138,7 +138,8 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
         "wall_force_s": wall_force / n_steps, "solid_solve_s": solid_solve / n_steps,
         "solid_io_s": solid_io / n_steps, "transfer_s": transfer / n_steps,
         "mesh_motion_s": mesh_motion / n_steps, "coupler_s": coupler / n_steps,
-        "fluid_solve_per_call_s": fluid_solve / calls, "solid_solve_per_call_s": solid_solve / calls,
+        "fluid_solve_per_call_s": fluid_solve / calls,
+        "solid_solve_per_call_s": solid_solve / calls,
         "ideal_s": ideal, "step_over_ideal": (step / n_steps) / ideal if ideal > 0 else math.nan,
         "peak_rss_mb": peak_rss_mb(comm),
     })
@@ -204,7 +205,7 @@ def main(argv: list[str] | None = None) -> None:
                     rows.append(run_config(comm, h, scheme, predictor, args.dt, args.speed,
                                            args.startup, args.steps))
                     if comm.rank == 0:
-                        print_table(rows[-1:], SCHEME_COLUMNS, )
+                        print_table(rows[-1:], SCHEME_COLUMNS)
         columns = SCHEME_COLUMNS
     else:
         for h in args.h_cl:

@@ -1,0 +1,149 @@
+"""Physics of the coupled run on the tiny tube (VALIDATION coupler rungs 2–3, coupled rung 1 signs).
+
+(a) a meniscus at rest on the soft wall makes the ridge of the solid module alone under the
+    prescribed phase-field traction T(z − z_m), and no rotation;
+(b) the force the solid receives is the fluid's wall force, to round-off;
+(c) a meniscus pushed at V̄ = 0.3 brakes: positive rotations, ridge maximum behind the contact line.
+
+Each runs the real modules (`CoupledSoftWetting`) on the tiny scene of `test_coupled_run.py`
+(4ℓ × 12ℓ tube, 4ℓ wall, 0.125ℓ = ε at the meniscus), Δt = 0.1 τ, for about one τ.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_coupled_run import TINY  # the same tiny tube (pytest puts this folder on sys.path)
+
+from soft_wetting.config import load_scene
+
+DT = 0.1  # τ
+RADIUS = 4.0  # ℓ, the tiny tube
+MENISCUS_Z = 6.0  # ℓ: geometry.meniscus_position = 0.5 of L = 12ℓ
+
+
+def coupled(speed: float, comm):
+    from soft_wetting.coupling.system import CoupledSoftWetting
+
+    scene = load_scene(overrides=[*TINY, f"forcing.speed_ratio={speed!r}",
+                                  f"time.dt_over_tau={DT!r}", f"time.dt_max_over_tau={DT!r}"])
+    return CoupledSoftWetting(scene, comm)
+
+
+def owned_sum(values: np.ndarray, comm) -> np.ndarray:
+    """Σ over owned interface dofs of (r, z) force pairs, over all ranks."""
+    local = np.reshape(values, (-1, 2)).sum(axis=0)
+    return np.array(comm.allreduce(local))
+
+
+@pytest.fixture(scope="module")
+def resting(request):
+    """Six steps of a meniscus at rest (V̄ = 0) beside the solid alone under T(z − z_m)."""
+    from mpi4py import MPI
+
+    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec
+
+    comm = MPI.COMM_WORLD
+    system = coupled(0.0, comm)
+    solid = system.solid
+    reference = KelvinVoigtLayer(solid.mesh, solid.facet_tags, solid.params,
+                                 load=LoadSpec(kind="phase_field", start=MENISCUS_Z, speed=0.0,
+                                               eps_over_ell=system.eps),
+                                 scheme=system.scene.time.scheme, interface_load="force")
+    t = 0.0
+    history = []
+    for _ in range(6):
+        system.try_step(t, DT)
+        # the force handed to the solid in the converged iteration, before anything advances
+        handed = (owned_sum(system.fluid.write(), comm), owned_sum(solid.force_ext, comm))
+        system.accept()
+        reference.step(DT)
+        t += DT
+        history.append({"obs": system.observables(), "handed": handed,
+                        "H": solid.surface.values(solid.d_n).copy(),
+                        "H_ref": reference.surface.values(reference.d_n).copy()})
+    yield {"system": system, "history": history, "eps": system.eps}
+    system.close()
+
+
+def test_resting_meniscus_makes_the_static_ridge_of_the_solid_alone(resting):
+    """VALIDATION coupler rung 3: the fluid's capillary wall force acts as T(z − z_m).
+
+    The solid is linear, so its ridge error is the load error propagated by a bounded operator.
+    Load error: the fluid developer measured the resting meniscus's wall traction to integrate
+    to γ and to match T(x) within 2 % at 0.05ℓ; on this mesh (0.125ℓ = ε) the total radial force
+    exceeds γR by 2.0 % on the flat wall (measured, first step) and approaches γR as the wall
+    deforms: tolerance 3 %. The ridge follows its load: measured max|H − H_ref| = 1.4 % of the
+    ridge height after the first step (the 2 % force error), ≤ 1 % afterwards; tolerance 3 %
+    on every step of the transient.
+    """
+    for k, row in enumerate(resting["history"]):
+        fluid_force = row["handed"][0]
+        assert fluid_force[0] == pytest.approx(-RADIUS, rel=0.03), k  # ∫ r T dz = γR, toward -r
+        H, H_ref = row["H"], row["H_ref"]
+        assert H.max() > 0.02  # a ridge has grown (0.04ℓ after one step)
+        assert np.max(np.abs(H - H_ref)) <= 0.03 * H_ref.max(), k
+
+
+def test_resting_meniscus_has_no_rotation(resting):
+    """φ = 0 by symmetry about z_m; only the unstructured (asymmetric) mesh breaks it.
+
+    Isoline and force angle: 0.5° is < 10 % of φ_w(V̄ = 0.3) ≈ 8°, the accuracy aimed at in
+    coupled rung 1 (measured 0.16° and 0.03°). The mesh also shifts the resting contact line by
+    δ = |z_cl − z_m| (measured 0.0018ℓ = 0.015ε; asserted < 0.05ε), and the ridge follows it.
+    Slopes near the ridge tip are hypersensitive to such a shift (MODEL §8): the transient tip
+    here has |H″| ≈ 6/ℓ (measured from the slopes at z_cl and z_m, −0.37° and +0.32°, 0.0018ℓ
+    apart), so the ridge-tip rotation at z_cl and the slope at z_m may each be off by up to
+    |H″| δ; bound 1.5 |H″| δ + 0.1°.
+    """
+    from soft_wetting.solid.observables import slope_at
+
+    system = resting["system"]
+    obs = resting["history"][-1]["obs"]
+    assert abs(obs["phi_iso_deg"]) < 0.5
+    assert abs(obs["phi_force_deg"]) < 0.5
+    offset = abs(obs["z_cl"] - MENISCUS_Z)
+    assert offset < 0.05 * resting["eps"]  # the contact line stays put
+    bound = math.degrees(1.5 * 6.0 * offset) + 0.1
+    surface = system.solid.surface
+    H = surface.values(system.solid.d_n)
+    assert abs(math.degrees(slope_at(surface.s, H, MENISCUS_Z))) <= bound
+    assert abs(obs["phi_ridge_tip_deg"]) <= bound
+
+
+def test_transfer_conserves_the_total_force(resting):
+    """Σ (nodal forces the solid receives) = Σ (fluid wall forces): the conforming transfer is a
+    permutation, so equal up to summation-order round-off (1e-12 relative to γR)."""
+    for fluid_force, solid_force in (row["handed"] for row in resting["history"]):
+        np.testing.assert_allclose(solid_force, fluid_force, rtol=0.0, atol=1e-12 * RADIUS)
+        assert abs(fluid_force[0]) > 0.5 * RADIUS  # a real load, not zeros on both sides
+
+
+def test_moving_meniscus_brakes(comm):
+    """V̄ = 0.3 from a flat wall: after the transient the liquid interface leans back and the
+    ridge maximum trails the contact line (MODEL §5.3, §8 signs).
+
+    Measured on this mesh at t = 0.8–1 τ: φ_iso ≈ 3–4°, φ_F ≈ 3–4°, ridge tip ≈ 7–9°, lag ≈
+    −0.05ℓ. The bounds are signs with margins above the resting meniscus's mesh noise (0.5°):
+    φ > 1°, and a lag below −ε/10 on each of the last three steps.
+    """
+    system = coupled(0.3, comm)
+    t, rows = 0.0, []
+    for _ in range(10):
+        system.try_step(t, DT)
+        system.accept()
+        t += DT
+        rows.append(system.observables())
+    system.close()
+    eps = system.eps
+    for row in rows[-3:]:
+        assert row["phi_iso_deg"] > 1.0
+        assert row["phi_force_deg"] > 1.0
+        assert row["phi_ridge_tip_deg"] > 1.0
+        assert row["ridge_lag_over_ell"] < -0.1 * eps
+    # the contact line moves forward, but slower than the imposed mean speed (it is braked and
+    # starts from rest): 0 < Δz_cl < V̄ t
+    advance = rows[-1]["z_cl"] - MENISCUS_Z
+    assert 0.0 < advance < 0.3 * t
