@@ -199,7 +199,7 @@ class CoupledSoftWetting:
 
     # --------------------------------------------------------------- observables
     def observables(self) -> dict[str, float]:
-        from soft_wetting.solid.observables import ridge_maximum, slope_at
+        from soft_wetting.solid.observables import central_slope, ridge_maximum
 
         row = self.observer.row()
         out = {k: row[k] for k in ("z_cl", "v_cl", "phi_iso_deg", "phi_force_deg", "apex",
@@ -207,8 +207,9 @@ class CoupledSoftWetting:
         surface = self.solid.surface
         s, H = surface.s, surface.values(self.solid.d_n)
         z_cl = row.get("z_cl", math.nan)
-        if math.isfinite(z_cl) and s[0] < z_cl < s[-1]:
-            out["phi_ridge_tip_deg"] = math.degrees(-slope_at(s, H, z_cl))
+        step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
+        if math.isfinite(z_cl) and s[0] + 2 * step < z_cl < s[-1] - 2 * step:
+            out["phi_ridge_tip_deg"] = math.degrees(-central_slope(s, H, z_cl, step))
         else:
             out["phi_ridge_tip_deg"] = math.nan
         z_top, h_top = ridge_maximum(s, H)
