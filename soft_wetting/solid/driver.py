@@ -18,17 +18,18 @@ The solid has no error estimator, so ``time.adaptive`` is not used here (logged)
 from __future__ import annotations
 
 import logging
-import math
 import time
 from typing import Any
 
 import soft_wetting._petsc  # noqa: F401
 
 import numpy as np
+from mpi4py import MPI
 
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SceneError
+from soft_wetting.io.timeloop import StepResult, run_time_loop
 from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
 from soft_wetting.solid.layer_mesh import LayerMeshSpec, build_layer_mesh
 
@@ -105,7 +106,46 @@ def _analytic(load: LoadSpec, alpha_s: float, xi: np.ndarray) -> dict[str, Any] 
             "profile": ridge.profile(xi, V, alpha_s, load.eps_over_ell, load.gamma_ratio)}
 
 
-def run(scene: Scene, rundir, comm) -> dict[str, Any]:
+class LabFrameSolid:
+    """The lab-frame layer as a `Stepper` of the shared time loop (checkpoints, restart, stops).
+
+    The solid has no error estimator: every step reports a neutral difficulty, so the loop keeps
+    Δt = ``time.dt_over_tau`` (the lab frame's accuracy is set by VΔt, docs/solid.md).
+    """
+
+    def __init__(self, model: KelvinVoigtLayer, load: LoadSpec, comm, writers=None):
+        self.model, self.load, self.comm, self.writers = model, load, comm, writers
+
+    def try_step(self, t: float, dt: float) -> StepResult:
+        self.model.set_time_step(dt)
+        self.model.solve()
+        return StepResult(difficulty=0.75)
+
+    def accept(self) -> None:
+        self.model.advance()
+
+    def observables(self) -> dict[str, float]:
+        local_max = float(np.max(np.abs(self.model.d_n.x.array), initial=0.0))
+        return {"load_centre_over_ell": self.load.centre(self.model.t),
+                **self.model.observables().as_metrics(),
+                "max_displacement_over_ell": self.comm.allreduce(local_max, op=MPI.MAX)}
+
+    def save_state(self) -> dict[str, Any]:
+        return self.model.save_state()
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        self.model.restore_state(state)
+
+    def write_fields(self, t: float) -> None:
+        if self.writers:
+            _write_fields(self.writers, self.model)
+
+    def close(self) -> None:
+        for w in self.writers or ():
+            w.close()
+
+
+def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
     """Run a solid-only scene into ``rundir`` (a `RunDirectory`); returns the summary."""
     wall0 = time.perf_counter()
     params, load, spec = solid_setup(scene)
@@ -115,7 +155,7 @@ def run(scene: Scene, rundir, comm) -> dict[str, Any]:
              "load %s, V = %g", spec.kind, spec.length, spec.thickness, spec.h_fine,
              spec.fine_from, spec.fine_to, load.kind, load.speed)
     if scene.time.adaptive:
-        log.info("time.adaptive is ignored by the solid-only driver: fixed Δt = %g τ",
+        log.info("the solid-only driver keeps Δt = %g τ (no error estimator for adaptivity)",
                  scene.time.dt_over_tau)
     summary: dict[str, Any] = {"driver": "solid_only", "ranks": comm.size,
                                "speed_ratio": load.speed, "alpha_s": groups.alpha_s,
@@ -131,43 +171,18 @@ def run(scene: Scene, rundir, comm) -> dict[str, Any]:
     model = KelvinVoigtLayer(msh, tags, params, load, scheme=scene.time.scheme,
                              petsc_options=dict(scene.petsc.get("solid", {})))
     summary["dofs"] = model.dofs_global()
-    metrics = rundir.metrics()
-    writers = _field_writers(model, rundir, comm) if scene.output.fields_every > 0 else None
-    dt, t_end = scene.time.dt_over_tau, scene.time.end_time_over_tau
-    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
-    previous = None
-    status = "end_time"
-    obs = None
-    for step in range(1, n_steps + 1):
-        dt_step = min(dt, t_end - model.t) if step == n_steps else dt
-        model.step(dt_step)
-        obs = model.observables()
-        local_max = float(np.max(np.abs(model.d_n.x.array), initial=0.0))
-        row = {"step": step, "t_over_tau": model.t, "dt_over_tau": dt_step,
-               "load_centre_over_ell": load.centre(model.t), **obs.as_metrics(),
-               "max_displacement_over_ell": comm.allreduce(local_max, op=max)}
-        metrics.append(row)
-        if writers and step % scene.output.fields_every == 0:
-            _write_fields(writers, model)
-        if step % max(1, n_steps // 20) == 0 or step == n_steps:
-            log.info("step %d t = %.4g τ φ = %.4f° H(0) = %.5f ℓ max H = %.5f ℓ", step, model.t,
-                     row["phi_deg"], obs.height_at_centre, obs.ridge_height)
-        if scene.time.stop_rule == "steady" and previous is not None and model.t > 1.0:
-            # H(0) and the ridge height are smooth in time; φ wobbles by up to ~1 % with the
-            # load's position inside an edge (see `observables`), so it is not a steady signal.
-            change = max(abs(obs.height_at_centre - previous.height_at_centre),
-                         abs(obs.ridge_height - previous.ridge_height)) / dt_step
-            if change < scene.time.steady_tolerance:
-                status = "steady"
-                break
-        previous = obs
-        if rundir.stop_requested() or time.perf_counter() - wall0 > scene.time.wall_time_limit:
-            status = "stopped"
-            break
-    if writers:
-        _write_fields(writers, model)
-        for w in writers:
-            w.close()
+    stepper = LabFrameSolid(model, load, comm,
+                            _field_writers(model, rundir, comm)
+                            if scene.output.fields_every > 0 else None)
+    try:
+        loop = run_time_loop(stepper, scene, rundir, comm, restart=restart,
+                             steady_keys=("height_at_centre_over_ell", "phi_rad"),
+                             log_keys=("phi_deg", "height_at_centre_over_ell",
+                                       "ridge_height_over_ell"))
+    finally:
+        stepper.close()
+    status = loop["status"]
+    obs = model.observables()
     summary.update({f"final_{k}": v for k, v in obs.as_metrics().items()})
     summary.update({"final_t_over_tau": model.t, "steps": model.steps, "status": status,
                     "factorisations": model.solver.factorisations})

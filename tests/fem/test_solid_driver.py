@@ -49,3 +49,27 @@ def test_load_leaving_the_layer_is_a_scene_error():
     scene = load_scene(SCENE, overrides=("forcing.speed_ratio=30", "time.end_time_over_tau=8"))
     with pytest.raises(SceneError, match="geometry.length"):
         solid_setup(scene)
+
+
+def test_solid_run_restarts_on_the_same_trajectory(comm, mpi_tmp_path):
+    """Stopped by a STOP file after one step and restarted, the run ends where an uninterrupted
+    one does (same state arrays restored, same factorisations: equal to round-off)."""
+    from soft_wetting.run import run_scene
+
+    scene = load_scene(SCENE, overrides=(*COARSE, "output.fields_every=0",
+                                         "output.figures=false"))
+    full = run_scene(scene, out=mpi_tmp_path / "full", comm=comm)
+    name = full["run_directory"].split("/")[-1]
+    part = mpi_tmp_path / "part" / name
+    if comm.rank == 0:
+        part.mkdir(parents=True)
+        (part / "STOP").write_text("")
+    comm.barrier()
+    assert run_scene(scene, out=mpi_tmp_path / "part", comm=comm)["steps"] == 1
+    if comm.rank == 0:
+        (part / "STOP").unlink()
+    comm.barrier()
+    again = run_scene(scene, out=mpi_tmp_path / "part", restart=True, comm=comm)
+    assert again["steps"] == full["steps"] == 4
+    for key in ("final_phi_rad", "final_height_at_centre_over_ell", "final_ridge_height_over_ell"):
+        assert again[key] == pytest.approx(full[key], rel=1e-10, abs=1e-14), key
