@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 NP    ?= 2
 PYTEST_FLAGS ?=
 
-.PHONY: setup demo test test-serial test-mpi lint clean-venv
+.PHONY: setup demo test test-serial test-mpi test-slurm lint clean-venv
 
 setup: $(STAMP)
 
@@ -44,6 +44,9 @@ test-serial: setup
 
 test-mpi: setup
 	$(VENV)/bin/mpiexec -n $(NP) $(PY) -m mpi4py -m pytest -m "not serial and not slow" -p no:cacheprovider $(PYTEST_FLAGS)
+
+test-slurm: setup
+	$(PY) -m pytest -m slow tests/regression/test_slurm.py
 
 lint: setup
 	$(VENV)/bin/ruff check soft_wetting tests benchmarks demos
