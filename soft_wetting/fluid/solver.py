@@ -219,7 +219,8 @@ class FluidSolver:
             return 0.0
         return self.comm.allreduce(fem.assemble_scalar(self._flux_form), op=MPI.SUM)
 
-    def _facets(self, tags) -> np.ndarray:
+    def facets(self, tags) -> np.ndarray:
+        """Local facets carrying any of the facet tags `tags`."""
         ft = self.boundaries.facet_tags
         if not tags:
             return np.zeros(0, dtype=np.int32)
@@ -232,17 +233,17 @@ class FluidSolver:
         u_space = self.W.sub(2)
         zero_u = fem.Function(self.V_u)
         for tags, value in ((b.inlet, self.inflow), (b.no_slip, zero_u)):
-            facets = self._facets(tags)
+            facets = self.facets(tags)
             dofs = fem.locate_dofs_topological((u_space, self.V_u), fdim, facets)
             bcs.append(fem.dirichletbc(value, dofs, u_space))
         components = [(b.axis, 0)] + [((tag,), comp) for tag, comp in b.free_slip.items()]
         for tags, comp in components:
-            facets = self._facets(tags)
+            facets = self.facets(tags)
             sub = u_space.sub(comp)
             sub_collapsed, _ = sub.collapse()
             dofs = fem.locate_dofs_topological((sub, sub_collapsed), fdim, facets)
             bcs.append(fem.dirichletbc(fem.Function(sub_collapsed), dofs, sub))
-        facets = self._facets(b.wall)
+        facets = self.facets(b.wall)
         dofs = fem.locate_dofs_topological((u_space, self.V_u), fdim, facets)
         bcs.append(fem.dirichletbc(self.wall_velocity, dofs, u_space))
         if not b.outlet:  # closed domain: the pressure is fixed up to a constant; pin one dof
@@ -278,7 +279,7 @@ class FluidSolver:
 
     def _interface_dofs(self):
         fdim = self.mesh.topology.dim - 1
-        facets = self._facets(self.boundaries.wall)
+        facets = self.facets(self.boundaries.wall)
         blocks = fem.locate_dofs_topological(self.V_u, fdim, facets)
         owned = np.sort(blocks[blocks < self.V_u.dofmap.index_map.size_local])
         bs = self.V_u.dofmap.index_map_bs
