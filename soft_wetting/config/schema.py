@@ -168,4 +168,4 @@ class Scene:
 
 
 SECTIONS = ("geometry", "fluid", "solid", "forcing", "mesh", "time", "coupling", "output")
-PETSC_SUBPROBLEMS = ("fluid", "ch", "solid", "mesh")
+PETSC_SUBPROBLEMS = ("fluid", "solid", "mesh")  # CH and Stokes are one monolithic solve

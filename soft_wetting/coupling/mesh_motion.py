@@ -46,10 +46,12 @@ class HarmonicMeshMotion:
         axis_tags: facets with m_r = 0 (the axis or a symmetry line at x[0] = 0).
         end_tags: facets with m_z = 0 (tube ends).
         min_area_ratio: a cell may shrink to this fraction of its reference area, no further.
+        petsc_options: options under `prefix` (default: MUMPS LU), below the command line's.
     """
 
     def __init__(self, mesh: dolfinx.mesh.Mesh, facet_tags, wall_tags, axis_tags=(),
-                 end_tags=(), min_area_ratio: float = 0.05, prefix: str = "sw_mesh_"):
+                 end_tags=(), min_area_ratio: float = 0.05, prefix: str = "sw_mesh_",
+                 petsc_options: dict | None = None):
         if mesh.topology.cell_type != dolfinx.mesh.CellType.triangle:
             raise ValueError("HarmonicMeshMotion supports triangle meshes")
         self.mesh = mesh
@@ -93,6 +95,10 @@ class HarmonicMeshMotion:
         self._A.assemble()
         self._b = self._A.createVecLeft()
         self._g = self._A.createVecRight()
+        opts = PETSc.Options()
+        for key, value in (petsc_options or {}).items():  # the scene's; command line wins
+            if not opts.hasName(prefix + key):
+                opts[prefix + key] = value
         self.ksp = PETSc.KSP().create(mesh.comm)
         self.ksp.setOptionsPrefix(prefix)
         self.ksp.setOperators(self._A)

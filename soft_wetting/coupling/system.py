@@ -89,7 +89,8 @@ def build_parts(scene: Scene, comm) -> CoupledParts:
         raise SolverError("the fluid and solid wall dofs of the conforming tube do not coincide")
     motion = HarmonicMeshMotion(fluid_part.mesh, fluid_part.facet_tags,
                                 wall_tags=[FacetTag.INTERFACE], axis_tags=[FacetTag.AXIS],
-                                end_tags=[FacetTag.INLET, FacetTag.OUTLET])
+                                end_tags=[FacetTag.INLET, FacetTag.OUTLET],
+                                petsc_options=scene.petsc.get("mesh", {}))
     mesh_transfer = LineInterfaceTransfer(s_solid, motion.wall_coordinates()[:, WALL_AXIS], 2,
                                           comm)
     return CoupledParts(problem, solid, motion, force_transfer, mesh_transfer)
