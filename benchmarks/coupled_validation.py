@@ -35,7 +35,7 @@ ELL = 38e-6  # ℓ = γ_s/G0 of the paper's materials (the scene file's SI value
 
 
 def scene_overrides(speed: float, end: float, wall: float, radius: float, thickness: float,
-                    length: float, h_cl: float, dt: float) -> list[str]:
+                    length: float, h_cl: float, dt: float, fields_every: int = 0) -> list[str]:
     """The validation scene: the paper's materials (the defaults) in a wide, long tube."""
     return [
         f'name="validation_v{speed:g}"', f'output.run_id="v{speed:g}_R{radius:g}_h{h_cl:g}"',
@@ -47,7 +47,8 @@ def scene_overrides(speed: float, end: float, wall: float, radius: float, thickn
         f"time.end_time_over_tau={end!r}", f"time.dt_over_tau={dt!r}",
         f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
         f"time.wall_time_limit={wall!r}",
-        "output.fields_every=0", "output.checkpoint_every=20", "output.figures=true",
+        f"output.fields_every={fields_every}", "output.checkpoint_every=20",
+        "output.figures=true",
     ]
 
 
@@ -60,7 +61,7 @@ def cmd_run(args: argparse.Namespace) -> None:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     scene = load_scene(overrides=scene_overrides(args.speed, args.end, args.wall, args.radius,
                                                  args.thickness, args.length, args.h_cl,
-                                                 args.dt))
+                                                 args.dt, args.fields_every))
     summary = run_scene(scene, out=RUNS, restart=args.restart)
     print(json.dumps({k: summary[k] for k in ("status", "steps", "t_over_tau", "fluid_dofs",
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
@@ -188,6 +189,8 @@ def main(argv: list[str] | None = None) -> None:
     run.add_argument("--length", type=float, default=30.0, help="L [ℓ]")
     run.add_argument("--h-cl", type=float, default=0.1, help="cell size at the contact line [ℓ]")
     run.add_argument("--dt", type=float, default=0.05, help="fixed time step [τ]")
+    run.add_argument("--fields-every", type=int, default=0,
+                     help="VTX fields and ridge profiles every N steps (0: never)")
     run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
     run.set_defaults(func=cmd_run)
     ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")

@@ -9,8 +9,17 @@ R = h_s = 5ℓ, L = 20ℓ tube (the demo scene's geometry), fixed Δt, rel tol 1
   solve, transfer (the interface adapter minus the solid's own read/write), mesh motion and the
   coupler (step minus all of those), the partitioned ideal (one fluid solve + one solid solve,
   each at its mean cost per call) and the ratio step/ideal, dofs and the peak RSS;
-* ``dt``: plain Dirichlet–Neumann (constant, ω = 1, no predictor) at several Δt; the measured
-  contraction per iteration ρ = geometric mean of ‖r_{k+1}‖/‖r_k‖ over each step's history.
+* ``reuse``: what one DN iteration would cost if the fluid kept its factorisation within a step
+  (the linearised fluid step's Jacobian does not depend on the wall velocity, which enters as
+  Dirichlet data only): after a few coupled steps (Aitken, linear predictor) the fluid's own
+  matrix assembly, factorisation + solve, a second back-substitution with the same factors and a
+  residual-vector assembly are timed separately (through the fluid solver's private PETSc
+  objects: a measurement, not a change), and the step is projected as one full fluid solve +
+  (k − 1) × (vector assembly + back-substitution) + the measured non-fluid parts;
+* ``dt``: plain Dirichlet–Neumann (constant, ω = 1, no predictor; or the `--dt-configs`
+  scheme:predictor pairs) at several Δt; the measured contraction per iteration ρ = geometric
+  mean of ‖r_{k+1}‖/‖r_k‖ over each step's history, and the first relative residual (what the
+  predictor leaves).
 
     .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06
     .venv/bin/mpiexec -n 2 .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06 \
@@ -150,13 +159,89 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     return row
 
 
+def reuse_estimate(comm, h_cl: float, dt: float, speed: float, startup: int, steps: int,
+                   repeats: int = 3) -> dict:
+    """Time the parts of one fluid solve and project a step with a reused factorisation."""
+    import dolfinx.fem.petsc as fem_petsc
+    from petsc4py import PETSc
+
+    from soft_wetting.coupling.system import CoupledSoftWetting
+
+    system = CoupledSoftWetting(scene_for(h_cl, "aitken", "linear", dt, speed), comm)
+    recorder = ReportRecorder(system.coupler)
+    t = 0.0
+    for n in range(startup + steps):
+        if n == startup:
+            system.timings.clear()
+            recorder.reports.clear()
+        system.try_step(t, dt)
+        system.accept()
+        t += dt
+    tm = dict(system.timings)
+    its = [r.iterations for r in recorder.reports]
+    k, n_steps = float(np.mean(its)), len(its)
+    fluid = system.fluid
+
+    def timed(fn) -> float:
+        best = math.inf
+        for _ in range(repeats):
+            comm.barrier()
+            t0 = time.perf_counter()
+            fn()
+            best = min(best, comm.allreduce(time.perf_counter() - t0, op=MPI.MAX))
+        return best
+
+    def assemble_matrix():
+        fluid._A.zeroEntries()
+        fem_petsc.assemble_matrix(fluid._A, fluid._J, bcs=fluid._bcs)
+        fluid._A.assemble()
+
+    def assemble_vector():
+        with fluid._b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(fluid._b, fluid._F)
+        fem_petsc.apply_lifting(fluid._b, [fluid._J], bcs=[fluid._bcs],
+                                x0=[fluid.x.x.petsc_vec], alpha=-1.0)
+        fluid._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(fluid._b, fluid._bcs, fluid.x.x.petsc_vec, -1.0)
+
+    def factor_and_solve():
+        assemble_matrix()  # a changed matrix state forces MUMPS to refactorise
+        fluid._ksp.setOperators(fluid._A)
+        fluid._ksp.solve(fluid._b, fluid._dx_vec)
+
+    t_matrix = timed(assemble_matrix)
+    t_vector = timed(assemble_vector)
+    t_factor = timed(factor_and_solve) - t_matrix
+    t_backsub = timed(lambda: fluid._ksp.solve(fluid._b, fluid._dx_vec))
+    fluid_full = tm["fluid solve"] / max(sum(its), 1)
+    step = tm["step"] / n_steps
+    non_fluid = step - tm["fluid solve"] / n_steps
+    projected = fluid_full + (k - 1.0) * (t_vector + t_backsub) + non_fluid
+    ideal = fluid_full + tm["solid solve"] / max(sum(its), 1)
+    row = {"ranks": comm.size, "h_cl_over_ell": h_cl, "dt_over_tau": dt, **system.dofs(),
+           "iterations_mean": k, "step_s": step, "fluid_solve_per_call_s": fluid_full,
+           "matrix_assembly_s": t_matrix, "factorise_and_solve_s": t_factor,
+           "vector_assembly_s": t_vector, "back_substitution_s": t_backsub,
+           "non_fluid_per_step_s": non_fluid, "ideal_s": ideal,
+           "step_over_ideal": step / ideal, "projected_step_s": projected,
+           "projected_over_ideal": projected / ideal, "peak_rss_mb": peak_rss_mb(comm)}
+    system.close()
+    return row
+
+
+REUSE_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "iterations_mean", "step_s",
+                 "fluid_solve_per_call_s", "matrix_assembly_s", "factorise_and_solve_s",
+                 "vector_assembly_s", "back_substitution_s", "non_fluid_per_step_s", "ideal_s",
+                 "step_over_ideal", "projected_step_s", "projected_over_ideal")
 SCHEME_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "solid_dofs", "scheme", "predictor",
                   "iterations_mean", "iterations_max", "contraction_median", "step_s",
                   "fluid_solve_s", "wall_force_s", "solid_solve_s", "transfer_s",
                   "mesh_motion_s", "coupler_s", "ideal_s", "step_over_ideal", "peak_rss_mb",
                   "status")
-DT_COLUMNS = ("ranks", "h_cl_over_ell", "dt_over_tau", "iterations_mean", "iterations_max",
-              "first_rel_residual_mean", "contraction_median", "status")
+DT_COLUMNS = ("ranks", "h_cl_over_ell", "dt_over_tau", "scheme", "predictor",
+              "iterations_mean", "iterations_max", "first_rel_residual_mean",
+              "contraction_median", "status")
 
 
 def print_table(rows: list[dict], columns: tuple[str, ...]) -> None:
@@ -183,12 +268,14 @@ def write_csv(rows: list[dict], name: str) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("mode", choices=("schemes", "dt"))
+    parser.add_argument("mode", choices=("schemes", "dt", "reuse"))
     parser.add_argument("--h-cl", type=float, nargs="+", default=[0.12, 0.06],
                         help="cell sizes at the contact line [ℓ]")
     parser.add_argument("--schemes", nargs="+", default=["constant", "aitken", "iqn_ils"])
     parser.add_argument("--predictors", nargs="+", default=["none", "linear"])
     parser.add_argument("--dts", type=float, nargs="+", default=[0.01, 0.02, 0.05, 0.1])
+    parser.add_argument("--dt-configs", nargs="+", default=["constant:none"],
+                        help="dt mode: scheme:predictor pairs")
     parser.add_argument("--dt", type=float, default=0.05, help="Δt of the schemes mode [τ]")
     parser.add_argument("--speed", type=float, default=1.0, help="V̄ (1: the paper's scene)")
     parser.add_argument("--startup", type=int, default=3)
@@ -207,11 +294,19 @@ def main(argv: list[str] | None = None) -> None:
                     if comm.rank == 0:
                         print_table(rows[-1:], SCHEME_COLUMNS)
         columns = SCHEME_COLUMNS
+    elif args.mode == "reuse":
+        for h in args.h_cl:
+            rows.append(reuse_estimate(comm, h, args.dt, args.speed, args.startup, args.steps))
+            if comm.rank == 0:
+                print_table(rows[-1:], REUSE_COLUMNS)
+        columns = REUSE_COLUMNS
     else:
         for h in args.h_cl:
             for dt in args.dts:
-                rows.append(run_config(comm, h, "constant", "none", dt, args.speed,
-                                       args.startup, args.steps))
+                for config in args.dt_configs:
+                    scheme, predictor = config.split(":")
+                    rows.append(run_config(comm, h, scheme, predictor, dt, args.speed,
+                                           args.startup, args.steps))
                 if comm.rank == 0:
                     print_table(rows[-1:], DT_COLUMNS)
         columns = DT_COLUMNS
