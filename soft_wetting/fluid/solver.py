@@ -4,7 +4,8 @@ Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable onl
 (MODEL §12); solving the four fields together removes that bound. Two modes share one Jacobian:
 
 * ``"newton"``: full Newton iterations until the residual meets the tolerances;
-* ``"linearised"``: exactly one Newton step from the accepted state (one factorisation per step).
+* ``"linearised"``: exactly one Newton step from the accepted state (one factorisation per step;
+  further solves of the same step with new wall or inflow data reuse it: one back-substitution).
 
 PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU); options the
 user has already put into the database win. Every KSP reason is checked and a failure raises
@@ -125,6 +126,10 @@ class FluidSolver:
         self.t = 0.0
         self.step_count = 0
         self.report = StepReport()
+        # the linearised step's Jacobian depends only on the accepted state, Δt and the geometry:
+        # repeated solves of one step (coupling iterations, new wall data) reuse its factorisation
+        self._factorised_for = None
+        self._state_version = 0
 
         cell = mesh.basix_cell()
         gdim = mesh.geometry.dim
@@ -291,6 +296,7 @@ class FluidSolver:
 
     def set_initial(self, c_expr, u_expr=None) -> None:
         """Set c (a callable of x) and optionally u, then μ by L2 projection of its definition."""
+        self._state_version += 1
         c_fun = fem.Function(self.V_c)
         c_fun.interpolate(c_expr)
         self._assign(self.x, 0, c_fun)
@@ -356,6 +362,7 @@ class FluidSolver:
     def set_geometry(self, new_coordinates: np.ndarray, dt: float) -> None:
         """Move the mesh nodes to `new_coordinates` (shape of mesh.geometry.x[:, :2]) over one
         step Δt; the mesh velocity w = Δx/Δt then enters the transport terms (ALE)."""
+        self._state_version += 1
         geom = self.mesh.geometry.x
         disp = np.asarray(new_coordinates)[:, :2] - geom[:, :2]
         self._set_mesh_velocity_from_displacement(disp, dt)
@@ -385,7 +392,10 @@ class FluidSolver:
         t0 = MPI.Wtime()
         for it in range(1, max_it + 1):
             ta = MPI.Wtime()
-            self._assemble()
+            key = (self._state_version, self.step_count, float(self.dt.value))
+            reuse = settings.mode == "linearised" and key == self._factorised_for
+            self._assemble(matrix=not reuse)
+            self._factorised_for = key if settings.mode == "linearised" else None
             report.assemble_time += MPI.Wtime() - ta
             norm = self._b.norm()
             if it == 1:
@@ -424,10 +434,11 @@ class FluidSolver:
                   report.residual_norm, MPI.Wtime() - t0)
         return report
 
-    def _assemble(self) -> None:
-        self._A.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(self._A, self._J, bcs=self._bcs)
-        self._A.assemble()
+    def _assemble(self, matrix: bool = True) -> None:
+        if matrix:
+            self._A.zeroEntries()
+            dolfinx.fem.petsc.assemble_matrix(self._A, self._J, bcs=self._bcs)
+            self._A.assemble()
         with self._b.localForm() as loc:
             loc.set(0.0)
         dolfinx.fem.petsc.assemble_vector(self._b, self._F)
@@ -438,7 +449,6 @@ class FluidSolver:
 
     def _linear_solve(self) -> None:
         try:
-            self._ksp.setOperators(self._A)
             self._ksp.solve(self._b, self._dx_vec)
         except PETSc.Error as exc:
             raise SolverError(f"fluid: the linear solver failed ({exc})") from exc
@@ -484,6 +494,7 @@ class FluidSolver:
                 "mesh_velocity": self.mesh_velocity.x.array.copy()}
 
     def restore_state(self, state: dict) -> None:
+        self._state_version += 1
         self.x_old.x.array[:] = state["x_old"]
         self.x.x.array[:] = state["x_old"]
         self.t = state["t"]
