@@ -25,6 +25,7 @@ R = h_s = 5ℓ, L = 20ℓ tube (the demo scene's geometry), fixed Δt, rel tol 1
     .venv/bin/mpiexec -n 2 .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06 \
         --schemes iqn_ils --predictors linear
     .venv/bin/python benchmarks/coupling.py dt --h-cl 0.12
+    .venv/bin/python benchmarks/coupling.py plot      # docs/figures/coupled_coupling.png
 
 Tables are printed (rank 0) and written to ``benchmarks/results/coupling_<mode>_<n>ranks.csv``
 (rows are appended per invocation's configurations; the file is rewritten each invocation).
@@ -266,9 +267,73 @@ def write_csv(rows: list[dict], name: str) -> Path:
     return path
 
 
+def _read(pattern: str) -> list[dict]:
+    rows = []
+    for path in sorted(RESULTS.glob(pattern)):
+        with open(path) as fh:
+            rows += list(csv.DictReader(fh))
+    return rows
+
+
+def plot(figure: Path) -> None:
+    """Iterations per scheme, the cost split of a step, and the contraction against Δt."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    schemes = [r for r in _read("coupling_schemes_1ranks*.csv") if r["status"] == "ok"]
+    labels = [f"{r['scheme']}\n{r['predictor']}\nh={float(r['h_cl_over_ell']):g}"
+              for r in schemes]
+    x = np.arange(len(schemes))
+    axes[0].bar(x, [float(r["iterations_mean"]) for r in schemes], color="C0", label="mean")
+    axes[0].plot(x, [float(r["iterations_max"]) for r in schemes], "k_", ms=14, label="max")
+    axes[0].axhline(3, color="C3", ls="--", lw=1, label="target 3")
+    axes[0].set_xticks(x, labels, fontsize=6)
+    axes[0].set_ylabel("DN iterations per step (rel 1e-6)")
+    axes[0].legend(fontsize=7)
+    parts = (("fluid_solve_s", "fluid solve"), ("wall_force_s", "wall force"),
+             ("solid_solve_s", "solid solve"), ("transfer_s", "transfer"),
+             ("mesh_motion_s", "mesh motion"), ("coupler_s", "coupler"))
+    picked = [r for r in schemes + _read("coupling_schemes_2ranks*.csv")
+              if r["predictor"] == "linear" and r["scheme"] in ("aitken", "iqn_ils")]
+    x = np.arange(len(picked))
+    bottom = np.zeros(len(picked))
+    for key, label in parts:
+        share = np.array([float(r[key]) / float(r["ideal_s"]) for r in picked])
+        axes[1].bar(x, share, bottom=bottom, label=label)
+        bottom += share
+    axes[1].axhline(1.2, color="C3", ls="--", lw=1, label="target 1.2× ideal")
+    axes[1].set_xticks(x, [f"{r['scheme']}\n{r['ranks']} rk\nh={float(r['h_cl_over_ell']):g}"
+                           for r in picked], fontsize=6)
+    axes[1].set_ylabel("step cost / (1 fluid + 1 solid solve)")
+    axes[1].legend(fontsize=6)
+    for r_set, marker in ((_read("coupling_dt_1ranks.csv"), "o"),
+                          (_read("coupling_dt_1ranks_predictor.csv"), "s")):
+        for config in sorted({(r.get("scheme", "constant"), r.get("predictor", "none"))
+                              for r in r_set}):
+            sel = [r for r in r_set if (r.get("scheme", "constant"),
+                                        r.get("predictor", "none")) == config]
+            axes[2].loglog([float(r["dt_over_tau"]) for r in sel],
+                           [float(r["contraction_median"]) for r in sel], marker=marker,
+                           label=f"ρ, {config[0]}/{config[1]}")
+            if config[1] == "linear":
+                axes[2].loglog([float(r["dt_over_tau"]) for r in sel],
+                               [float(r["first_rel_residual_mean"]) for r in sel], ls=":",
+                               marker=marker, label=f"first residual, {config[0]}/linear")
+    axes[2].axhline(3.7e-4, color="0.5", ls="--", lw=1, label="MODEL §12: 3.7e-4")
+    axes[2].set_xlabel("Δt / τ")
+    axes[2].set_ylabel("per-iteration contraction ρ")
+    axes[2].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(figure, dpi=80)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("mode", choices=("schemes", "dt", "reuse"))
+    parser.add_argument("mode", choices=("schemes", "dt", "reuse", "plot"))
     parser.add_argument("--h-cl", type=float, nargs="+", default=[0.12, 0.06],
                         help="cell sizes at the contact line [ℓ]")
     parser.add_argument("--schemes", nargs="+", default=["constant", "aitken", "iqn_ils"])
@@ -285,6 +350,12 @@ def main(argv: list[str] | None = None) -> None:
     comm = MPI.COMM_WORLD
     logging.basicConfig(level=logging.WARNING)
     rows = []
+    if args.mode == "plot":
+        if comm.rank == 0:
+            figure = ROOT / "docs" / "figures" / "coupled_coupling.png"
+            plot(figure)
+            print(f"written {figure.relative_to(ROOT)}")
+        return
     if args.mode == "schemes":
         for h in args.h_cl:
             for scheme in args.schemes:
