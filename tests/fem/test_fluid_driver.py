@@ -104,3 +104,36 @@ def test_restart_continues_the_run(repo_root, mpi_tmp_path):
     whole, split = results["whole"]["final"], results["split"]["final"]
     for key in ("t", "z_cl", "apex", "mass", "mass_drift", "max_speed"):
         assert abs(whole[key] - split[key]) <= 1e-12 * max(1.0, abs(whole[key])), key
+
+
+def test_failure_names_the_cause_and_leaves_a_checkpoint(repo_root, mpi_tmp_path, monkeypatch):
+    """A step that keeps failing is retried at halved Δt down to dt_min; then the run ends with a
+    SolverError naming the cause, a summary with status 'failed' and a checkpoint on every rank."""
+    import pytest
+
+    from soft_wetting.errors import SolverError
+    from soft_wetting.fluid.solver import FluidSolver
+
+    original = FluidSolver.solve
+    calls = {"n": 0}
+
+    def flaky(self, dt=None):
+        calls["n"] += 1
+        if calls["n"] > 1:  # the first step succeeds, every later attempt fails
+            raise SolverError("fluid: KSP diverged, reason -11 (injected)")
+        return original(self, dt)
+
+    monkeypatch.setattr(FluidSolver, "solve", flaky)
+    scene = load_scene(repo_root / "demos/scenes/rigid_tube_meniscus.toml",
+                       overrides=SMALL[:-2] + [f'output.directory="{mpi_tmp_path}"',
+                                               "output.fields_every=0", "output.figures=false",
+                                               "time.dt_min_over_tau=0.002"])
+    rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
+    with pytest.raises(SolverError, match="injected"):
+        driver.run(scene, rundir, MPI.COMM_WORLD)
+    rundir.close()
+    MPI.COMM_WORLD.barrier()
+    summary = json.loads((rundir.path / "summary.json").read_text())
+    assert summary["status"] == "failed" and "dt_min" in summary["message"]
+    assert summary["steps"] == 1
+    assert (rundir.path / "checkpoint" / f"fluid_rank{MPI.COMM_WORLD.rank}.npz").is_file()
