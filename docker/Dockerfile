@@ -23,10 +23,11 @@ RUN sh /opt/soft_wetting/docker/provision.sh project /opt/soft_wetting/src \
 # The JIT cache goes to /tmp so that `docker run --user $(id -u):$(id -g)` (to own the files
 # written into a mounted results folder) works with any uid.
 RUN (id sw >/dev/null 2>&1 || useradd --create-home --uid 1000 sw) \
-    && mkdir -p /work/results && chown -R sw:sw /work
+    && mkdir -p /work/results && chown -R sw:sw /work /opt/soft_wetting/src
 USER sw
 WORKDIR /work
 ENV XDG_CACHE_HOME=/tmp/cache \
     PYTHONDONTWRITEBYTECODE=1
 
-CMD ["python3", "-m", "pytest", "-q", "-p", "no:cacheprovider", "/opt/soft_wetting/src/tests"]
+# The tests run from the project folder, as `make test` does (some use repository-relative paths).
+CMD ["sh", "-c", "cd /opt/soft_wetting/src && exec python3 -m pytest -q -p no:cacheprovider tests"]

@@ -13,7 +13,8 @@
 #
 # Environment: SW_ROOTFS (default docker/rootfs/sid, git-ignored), SW_DEBIAN_MIRROR
 # (default http://deb.debian.org/debian), SW_NP (ranks for the MPI checks, default 2),
-# SW_SKIP_MPI_TESTS=1 (skip the 2-rank pytest run).
+# SW_SKIP_MPI_TESTS=1 (skip the 2-rank pytest run), SW_COPY_FROM=git (`COPY .` takes the last
+# commit, `git archive HEAD`, instead of the working tree: a consistent snapshot of a busy tree).
 # Needs root (debootstrap, chroot, mount) and about 4 GB of disk. Exits non-zero on any failure.
 set -euo pipefail
 
@@ -117,8 +118,12 @@ copy_into_root() {  # copy_into_root SRC... DEST (Docker COPY semantics for file
             target="$rootfs$dest"
             rm -rf "$target"
             mkdir -p "$target"
-            tar -C "$repo" --anchored --exclude=./docker/rootfs "${excludes[@]}" -cf - . |
-                tar -C "$target" -xf - || return 1
+            if [ "${SW_COPY_FROM:-tree}" = git ]; then  # the last commit, as a fresh clone has it
+                git -C "$repo" archive --format=tar HEAD | tar -C "$target" -xf - || return 1
+            else  # the working tree, as `docker build` sends it
+                tar -C "$repo" --anchored --exclude=./docker/rootfs "${excludes[@]}" -cf - . |
+                    tar -C "$target" -xf - || return 1
+            fi
         else
             mkdir -p "$rootfs$dest"
             cp -a "$repo/$src" "$rootfs$dest" || return 1
@@ -187,7 +192,7 @@ if [ $# -gt 0 ]; then
     targets="$(printf '%q ' "$@")"
     cmd="cd $src && python3 -m pytest -x -q -p no:cacheprovider $targets"
 else
-    targets="$src/tests"
+    targets=tests
 fi
 timed "pytest, serial: ${cmd:0:50}" as_user "$cmd"
 if [ "${SW_SKIP_MPI_TESTS:-0}" != 1 ]; then
