@@ -2,9 +2,11 @@
 cap's fitted radius against R of A = R²(θ - sinθ cosθ), and its fitted angle.
 
 Half drop (symmetry x = 0) on the wall y = 0 of the box [0, 1.5] × [0, 1], started as a half
-disc of radius 0.5 (90°); γ = η = 1, ε = 0.04, l_D = ε; adaptive linearised steps to t = 40.
+disc of radius 0.5 (90°); γ = η = 1, ε = 0.04, l_D = ε; adaptive linearised steps to t_end
+(default 40).
 
     .venv/bin/python benchmarks/fluid_wetting.py [--h 0.04,0.02] [--theta 30,60,120,150]
+        [--t-end 40] [--csv fluid_wetting.csv]
 
 Prints a table and writes benchmarks/results/fluid_wetting.csv.
 """
@@ -30,10 +32,10 @@ from soft_wetting.fluid.timestep import StepController
 from soft_wetting.mesh.tags import FacetTag
 
 ROOT = Path(__file__).resolve().parent.parent
-W, H, R0, EPS, T_END = 1.5, 1.0, 0.5, 0.04, 40.0
+W, H, R0, EPS = 1.5, 1.0, 0.5, 0.04
 
 
-def relax(theta: float, h: float) -> dict:
+def relax(theta: float, h: float, t_end: float) -> dict:
     msh, ft = tube_rectangle(MPI.COMM_WORLD, W, H, round(W / h), round(H / h), diagonal="right")
     coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=EPS**2,
                                      viscosity_liquid=1.0, viscosity_ambient=1.0,
@@ -46,9 +48,9 @@ def relax(theta: float, h: float) -> dict:
     ctrl = StepController(dt=0.01, dt_min=1e-6, dt_max=0.5)
     idx = s.maps[0]
     start, steps = time.perf_counter(), 0
-    while s.t < T_END - 1e-12:
+    while s.t < t_end - 1e-12:
         while True:
-            s.solve(min(ctrl.dt, T_END - s.t))
+            s.solve(min(ctrl.dt, t_end - s.t))
             dc = s.comm.allreduce(float(np.abs(s.x.x.array[idx] - s.x_old.x.array[idx]).max()),
                                   op=MPI.MAX)
             if ctrl.accept(dc):
@@ -62,7 +64,7 @@ def relax(theta: float, h: float) -> dict:
     fitted = math.degrees(math.acos(max(-1.0, min(1.0, -yc / radius))))
     area = 2.0 * obs.phase_body(s, 1, normalise=True).size
     expected = obs.cap_radius_planar(area, math.radians(theta))
-    row = {"theta_deg": theta, "h": h, "h_over_eps": h / EPS, "steps": steps,
+    row = {"theta_deg": theta, "h": h, "t_end": t_end, "h_over_eps": h / EPS, "steps": steps,
            "cap_radius": radius, "expected_radius": expected,
            "radius_error": radius / expected - 1.0, "fitted_angle_deg": fitted,
            "angle_error_deg": fitted - theta, "max_speed": obs.max_speed(s),
@@ -75,14 +77,16 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--h", default="0.04,0.02")
     parser.add_argument("--theta", default="30,60,120,150")
+    parser.add_argument("--t-end", type=float, default=40.0)
+    parser.add_argument("--csv", default="fluid_wetting.csv")
     args = parser.parse_args()
-    rows = [relax(float(t), float(h)) for h in args.h.split(",")
+    rows = [relax(float(t), float(h), args.t_end) for h in args.h.split(",")
             for t in args.theta.split(",")]
     if MPI.COMM_WORLD.rank != 0:
         return
     out = ROOT / "benchmarks/results"
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "fluid_wetting.csv", "w", newline="") as fh:
+    with open(out / args.csv, "w", newline="") as fh:
         w = csv.DictWriter(fh, list(rows[0]))
         w.writeheader()
         w.writerows(rows)
