@@ -46,6 +46,7 @@ DEFAULT_PETSC_OPTIONS = {
     "pc_factor_mat_solver_type": "mumps",
 }
 FIELDS = ("c", "mu", "u", "p")
+_OPTIONS_WE_SET: set[str] = set()  # database entries written by this module (not the user's)
 
 
 @dataclass(frozen=True)
@@ -270,12 +271,15 @@ class FluidSolver:
         dofs = [np.asarray(mixed, dtype=np.int32), local]
         return fem.dirichletbc(fem.Function(self.V_p), dofs, p_space)
 
-    def _make_ksp(self, user_options: dict) -> PETSc.KSP:
+    def _make_ksp(self, scene_options: dict) -> PETSc.KSP:
+        """KSP under the prefix: defaults < the scene's petsc.fluid < the command line."""
         opts = PETSc.Options()
-        for key, value in {**DEFAULT_PETSC_OPTIONS, **user_options}.items():
+        for key, value in {**DEFAULT_PETSC_OPTIONS, **scene_options}.items():
             full = f"{self.prefix}{key}"
-            if key in user_options or not opts.hasName(full):
+            from_command_line = opts.hasName(full) and full not in _OPTIONS_WE_SET
+            if not from_command_line:
                 opts[full] = value
+                _OPTIONS_WE_SET.add(full)
         ksp = PETSc.KSP().create(self.comm)
         ksp.setOptionsPrefix(self.prefix)
         ksp.setOperators(self._A)
