@@ -52,6 +52,27 @@ def scene_overrides(speed: float, end: float, wall: float, radius: float, thickn
     ]
 
 
+def widen_meniscus_band(half_width: float) -> None:
+    """Keep the meniscus-size band ±half_width (ℓ) around the initial meniscus, not ±0.5ℓ.
+
+    Work-around, not a fix: `soft_wetting.mesh.scene.sizes_from_scene` leaves
+    `MeshSizes.interface_band` at its default 0.5ℓ (the scene has no key for it), so a meniscus
+    that travels more than ~1ℓ leaves the refined band; at cells of 2.5–3ε the phase field
+    overshot (c_min = −4.7) and the run stopped with a crushed fluid cell (V̄ = 0.3, R = 15ℓ,
+    t = 5.65τ, travel 1.8ℓ). Patched here for the validation runs only.
+    """
+    import dataclasses
+
+    import soft_wetting.mesh.scene as mesh_scene
+
+    original = mesh_scene.sizes_from_scene
+
+    def sizes(scene):
+        return dataclasses.replace(original(scene), interface_band=half_width)
+
+    mesh_scene.sizes_from_scene = sizes
+
+
 def cmd_run(args: argparse.Namespace) -> None:
     import logging
 
@@ -59,9 +80,14 @@ def cmd_run(args: argparse.Namespace) -> None:
     from soft_wetting.run import run_scene
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
-    scene = load_scene(overrides=scene_overrides(args.speed, args.end, args.wall, args.radius,
-                                                 args.thickness, args.length, args.h_cl,
-                                                 args.dt, args.fields_every))
+    overrides = scene_overrides(args.speed, args.end, args.wall, args.radius, args.thickness,
+                                args.length, args.h_cl, args.dt, args.fields_every)
+    if args.band is not None:
+        widen_meniscus_band(args.band)
+        overrides += [f"mesh.interface_size_over_ell={args.interface_size!r}",
+                      f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
+                      f'_band{args.band:g}"']
+    scene = load_scene(overrides=overrides)
     summary = run_scene(scene, out=RUNS, restart=args.restart)
     print(json.dumps({k: summary[k] for k in ("status", "steps", "t_over_tau", "fluid_dofs",
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
@@ -191,6 +217,11 @@ def main(argv: list[str] | None = None) -> None:
     run.add_argument("--dt", type=float, default=0.05, help="fixed time step [τ]")
     run.add_argument("--fields-every", type=int, default=0,
                      help="VTX fields and ridge profiles every N steps (0: never)")
+    run.add_argument("--band", type=float, default=None,
+                     help="half-width [ℓ] of the meniscus band at --interface-size "
+                          "(default: the mesh module's 0.5ℓ)")
+    run.add_argument("--interface-size", type=float, default=0.125,
+                     help="cell size in the widened band [ℓ]")
     run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
     run.set_defaults(func=cmd_run)
     ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")

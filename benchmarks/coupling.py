@@ -14,8 +14,9 @@ R = h_s = 5ℓ, L = 20ℓ tube (the demo scene's geometry), fixed Δt, rel tol 1
   Dirichlet data only): after a few coupled steps (Aitken, linear predictor) the fluid's own
   matrix assembly, factorisation + solve, a second back-substitution with the same factors and a
   residual-vector assembly are timed separately (through the fluid solver's private PETSc
-  objects: a measurement, not a change), and the step is projected as one full fluid solve +
-  (k − 1) × (vector assembly + back-substitution) + the measured non-fluid parts;
+  objects: a measurement, not a change), and the step is projected as one full fluid solve ×
+  (1 + (k − 1) f) + the measured non-fluid parts, f = (vector assembly + back-substitution) /
+  (matrix assembly + factorisation + vector assembly) (a ratio: robust to the machine's load);
 * ``dt``: plain Dirichlet–Neumann (constant, ω = 1, no predictor; or the `--dt-configs`
   scheme:predictor pairs) at several Δt; the measured contraction per iteration ρ = geometric
   mean of ‖r_{k+1}‖/‖r_k‖ over each step's history, and the first relative residual (what the
@@ -218,13 +219,17 @@ def reuse_estimate(comm, h_cl: float, dt: float, speed: float, startup: int, ste
     fluid_full = tm["fluid solve"] / max(sum(its), 1)
     step = tm["step"] / n_steps
     non_fluid = step - tm["fluid solve"] / n_steps
-    projected = fluid_full + (k - 1.0) * (t_vector + t_backsub) + non_fluid
+    # the timed parts run after the steps, possibly at another load of the shared machine:
+    # project with the measured *fraction* of a fluid solve that a reused iteration costs
+    reused_fraction = (t_vector + t_backsub) / (t_matrix + t_factor + t_vector)
+    projected = fluid_full * (1.0 + (k - 1.0) * reused_fraction) + non_fluid
     ideal = fluid_full + tm["solid solve"] / max(sum(its), 1)
     row = {"ranks": comm.size, "h_cl_over_ell": h_cl, "dt_over_tau": dt, **system.dofs(),
            "iterations_mean": k, "step_s": step, "fluid_solve_per_call_s": fluid_full,
            "matrix_assembly_s": t_matrix, "factorise_and_solve_s": t_factor,
            "vector_assembly_s": t_vector, "back_substitution_s": t_backsub,
-           "non_fluid_per_step_s": non_fluid, "ideal_s": ideal,
+           "non_fluid_per_step_s": non_fluid, "reused_fraction": reused_fraction,
+           "ideal_s": ideal,
            "step_over_ideal": step / ideal, "projected_step_s": projected,
            "projected_over_ideal": projected / ideal, "peak_rss_mb": peak_rss_mb(comm)}
     system.close()
@@ -233,7 +238,8 @@ def reuse_estimate(comm, h_cl: float, dt: float, speed: float, startup: int, ste
 
 REUSE_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "iterations_mean", "step_s",
                  "fluid_solve_per_call_s", "matrix_assembly_s", "factorise_and_solve_s",
-                 "vector_assembly_s", "back_substitution_s", "non_fluid_per_step_s", "ideal_s",
+                 "vector_assembly_s", "back_substitution_s", "reused_fraction",
+                 "non_fluid_per_step_s", "ideal_s",
                  "step_over_ideal", "projected_step_s", "projected_over_ideal")
 SCHEME_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "solid_dofs", "scheme", "predictor",
                   "iterations_mean", "iterations_max", "contraction_median", "step_s",
