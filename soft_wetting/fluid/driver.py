@@ -187,7 +187,9 @@ class Observer:
         eps = self.p.coeffs.width
         lo, hi = s.c_bounds()
         row = {"t": s.t, "dt": float(s.dt.value), "iterations": s.report.iterations,
-               "residual": s.report.residual_norm, "c_min": lo, "c_max": hi,
+               "residual0": s.report.residual_norm0,  # at the accepted state (both modes)
+               "residual": s.report.residual_norm,  # after Newton (NaN: linearised, not formed)
+               "c_min": lo, "c_max": hi,
                "mass": s.mass(), "max_speed": obs.max_speed(s)}
         if case.setup == "meniscus":
             inflow = self.p.solver.inflow_speed * (2.0 if s.coeffs.axisymmetric else 1.5)
