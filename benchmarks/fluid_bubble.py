@@ -6,7 +6,9 @@ benchmarks/results/fluid_bubble.csv plus a figure docs/figures/fluid_bubble.png.
 
     .venv/bin/python benchmarks/fluid_bubble.py [--levels 0.03,0.02] [--t-end 3]
 
-Each level sets ε = h (uniform P2-P1 box mesh of size h, half domain).
+Each level sets ε = h (uniform P2-P1 box mesh of size h, half domain). Centre and rise velocity
+are taken over the bubble {c < 0} as the benchmark defines them (the diffuse (1 - c)/2 weights
+also count the wake and are reported beside).
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ def run_level(h: float, t_end: float, out: Path) -> dict:
             "max_rise_velocity": vmax["rise_velocity"], "t_max_rise": vmax["t"],
             "min_circularity": cmin["circularity"], "t_min_circularity": cmin["t"],
             "centre_y_end": rows[-1]["centre_y"],
-            "centre_y_level_set_end": rows[-1].get("centre_y_level_set", float("nan")),
+            "centre_y_diffuse_end": rows[-1].get("centre_y_diffuse", float("nan")),
             "t_end": rows[-1]["t"],
             "mass_drift_max": summary["mass_drift_max"], "wall_time_s": wall,
             "ranks": MPI.COMM_WORLD.size, "series": rows}
@@ -69,7 +71,7 @@ def main() -> None:
     if MPI.COMM_WORLD.rank != 0:
         return
     keys = ["h", "eps", "dofs", "steps", "max_rise_velocity", "t_max_rise", "min_circularity",
-            "t_min_circularity", "centre_y_end", "centre_y_level_set_end", "t_end",
+            "t_min_circularity", "centre_y_end", "centre_y_diffuse_end", "t_end",
             "mass_drift_max", "wall_time_s", "ranks"]
     path = out / "fluid_bubble.csv"
     kept = []  # rows of other levels from earlier invocations stay in the table
@@ -84,7 +86,7 @@ def main() -> None:
     (out / "fluid_bubble_series.json").write_text(json.dumps(
         [{"h": r["h"], "series": r["series"]} for r in results]))
     print("| h = ε | dofs | steps | v_max (ref 0.2417) | t(v_max) | circ_min (ref 0.9013) | "
-          "t(circ_min) | y_c(t_end) (ref 1.082 at 3) | y_c level set | mass drift | wall s |")
+          "t(circ_min) | y_c(t_end) (ref 1.082 at 3) | y_c of (1-c)/2 | mass drift | wall s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         print(f"| {r['h']:g} | {r['dofs']} | {r['steps']} | {r['max_rise_velocity']:.4f} "
@@ -93,7 +95,7 @@ def main() -> None:
               f"({r['min_circularity'] / REFERENCE['min_circularity'] - 1:+.1%}) | "
               f"{r['t_min_circularity']:.2f} | {r['centre_y_end']:.4f} "
               f"({r['centre_y_end'] / REFERENCE['centre_y_end'] - 1:+.1%}) | "
-              f"{r['centre_y_level_set_end']:.4f} | "
+              f"{r['centre_y_diffuse_end']:.4f} | "
               f"{r['mass_drift_max']:.1e} | {r['wall_time_s']:.0f} |")
     import matplotlib
 

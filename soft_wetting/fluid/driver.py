@@ -216,14 +216,20 @@ class Observer:
             row["mass_drift"] = row["mass"] - self.mass0
             phase = 1 if case.setup == "drop" else -1
             body = obs.phase_body(s, phase)
-            perimeter = obs.isoline_length(s) if case.setup == "bubble" else 0.0
-            row["phase_size"] = body.size
+            row["phase_size"] = body.size  # ∫(1 ± c)/2: conserved exactly
             row["centre_x"], row["centre_y"] = body.centre
             row["rise_velocity"] = body.velocity[1]
             if case.setup == "bubble":
+                # Hysing et al. define centre and rise velocity over the bubble {c < 0}; the
+                # diffuse χ also weighs the wake the bubble leaves behind (kept as *_diffuse)
+                sharp = obs.phase_body(s, phase, sharp=True)
+                row["centre_y_diffuse"], row["rise_velocity_diffuse"] = (row["centre_y"],
+                                                                         row["rise_velocity"])
+                row["centre_x"], row["centre_y"] = sharp.centre
+                row["rise_velocity"] = sharp.velocity[1]
                 # half domain (symmetry x[0] = 0): the whole bubble has twice area and perimeter
-                area, _, row["centre_y_level_set"] = obs.level_set_moments(s, phase)
-                row["circularity"] = obs.circularity(2.0 * area, 2.0 * perimeter)
+                area = obs.level_set_area(s, phase)
+                row["circularity"] = obs.circularity(2.0 * area, 2.0 * obs.isoline_length(s))
             else:
                 pts = obs.contact_points(s)
                 row["contact_x"] = pts[-1][0] if pts else float("nan")

@@ -217,13 +217,29 @@ class PhaseBody:
     velocity: tuple[float, float]
 
 
-def phase_body(solver, phase: int = -1, normalise: bool = False) -> PhaseBody:
+def phase_body(solver, phase: int = -1, normalise: bool = False,
+               sharp: bool = False) -> PhaseBody:
     """Area, centre of mass and mean velocity of the phase c = +1 (phase=1) or c = -1 (phase=-1).
 
     χ = (1 ± c)/2; with `normalise` χ is rescaled between the extreme values of c instead, which
-    removes the bias of the curvature-shifted bulk values (c ≈ ±(1 + O(ε/R))) from the area.
+    removes the bias of the curvature-shifted bulk values (c ≈ ±(1 + O(ε/R))) from the area. With
+    `sharp` χ is the indicator of {±c > 0} (quadrature degree 8): the body as a sharp-interface
+    benchmark defines it, without the diffuse wake a moving drop or bubble leaves behind.
     """
     c, _, u, _ = ufl.split(solver.x)
+    if sharp:
+        chi = ufl.conditional(ufl.gt(phase * c, 0.0), 1.0, 0.0)
+        x = ufl.SpatialCoordinate(solver.mesh)
+        dx = solver.dx(metadata={"quadrature_degree": 8})
+        wr = forms.weight(solver.mesh, solver.coeffs.axisymmetric)
+
+        def integral(expr):
+            return solver.comm.allreduce(fem.assemble_scalar(fem.form(expr * wr * dx)),
+                                         op=MPI.SUM)
+
+        size = integral(chi)
+        return PhaseBody(size, (integral(chi * x[0]) / size, integral(chi * x[1]) / size),
+                         (integral(chi * u[0]) / size, integral(chi * u[1]) / size))
     if normalise:
         lo, hi = solver.c_bounds()
         chi = (c - lo) / (hi - lo) if phase > 0 else (hi - c) / (hi - lo)
