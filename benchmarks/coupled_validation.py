@@ -27,6 +27,8 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "results" / "coupled_validation"
 CSV_OUT = ROOT / "benchmarks" / "results" / "coupled_validation.csv"
@@ -73,6 +75,51 @@ def widen_meniscus_band(half_width: float) -> None:
     mesh_scene.sizes_from_scene = sizes
 
 
+def material_frame(system) -> dict[str, float]:
+    """Ridge observables at the material point under the contact line.
+
+    `CoupledSoftWetting.observables` evaluates the ridge slope at s = z_cl and the lag as
+    z_top − z_cl. But H(s) is indexed by the wall's *reference* coordinate s, while z_cl is the
+    contact line's *current* position. The wall also moves tangentially (d_z ≈ +0.02–0.04ℓ at the
+    contact line on the tiny tube at V̄ = 0.3, growing with the ridge), so the material point
+    under the contact line is s_cl = z_cl − d_z(s_cl). In the linear model the traction centre
+    is that material point. Here: s_cl by fixed-point iteration, −H'(s_cl), and the ridge lag
+    s_top − s_cl.
+    """
+    from soft_wetting.solid.observables import ridge_maximum, slope_at
+
+    obs = system.observer.row()
+    z_cl = obs.get("z_cl", math.nan)
+    solid = system.solid
+    surface = solid.surface
+    H = surface.values(solid.d_n)
+    tangential = 1 - surface.normal_component
+    local = solid.d_n.x.array[surface.blocks * surface.bs + tangential]
+    d_t = np.concatenate(surface.comm.allgather(local))[surface.order]
+    if not (math.isfinite(z_cl) and surface.s[0] < z_cl < surface.s[-1]):
+        return {"wall_dz_at_cl_over_ell": math.nan, "phi_ridge_tip_material_deg": math.nan,
+                "ridge_lag_material_over_ell": math.nan}
+    s_cl = z_cl
+    for _ in range(20):
+        s_cl = z_cl - float(np.interp(s_cl, surface.s, d_t))
+    s_top, _ = ridge_maximum(surface.s, H)
+    return {"wall_dz_at_cl_over_ell": z_cl - s_cl,
+            "phi_ridge_tip_material_deg": math.degrees(-slope_at(surface.s, H, s_cl)),
+            "ridge_lag_material_over_ell": s_top - s_cl}
+
+
+def add_material_frame_observables() -> None:
+    """Append `material_frame` to every metrics row of the coupled run (script-side patch)."""
+    from soft_wetting.coupling.system import CoupledSoftWetting
+
+    original = CoupledSoftWetting.observables
+
+    def observables(self):
+        return {**original(self), **material_frame(self)}
+
+    CoupledSoftWetting.observables = observables
+
+
 def cmd_run(args: argparse.Namespace) -> None:
     import logging
 
@@ -88,9 +135,51 @@ def cmd_run(args: argparse.Namespace) -> None:
                       f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
                       f'_band{args.band:g}"']
     scene = load_scene(overrides=overrides)
+    if not args.restart:  # a restart keeps the columns of the metrics file it continues
+        add_material_frame_observables()
     summary = run_scene(scene, out=RUNS, restart=args.restart)
     print(json.dumps({k: summary[k] for k in ("status", "steps", "t_over_tau", "fluid_dofs",
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
+
+
+def cmd_state(args: argparse.Namespace) -> None:
+    """The material-frame ridge observables of a run's latest checkpoint (runs made before the
+    observables were patched in): rebuilds the system from the run's scene.toml, restores the
+    checkpoint and prints the observables and the ridge profile against the model's."""
+    from mpi4py import MPI
+
+    from soft_wetting.analytic import ridge
+    from soft_wetting.config import load_scene
+    from soft_wetting.config.scales import derived_groups
+    from soft_wetting.coupling.system import CoupledSoftWetting
+    from soft_wetting.io.checkpoint import Checkpointer
+
+    run = RUNS / args.run
+    scene = load_scene(run / "scene.toml")
+    if args.band is not None:
+        widen_meniscus_band(args.band)
+    system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
+    step, t, state = Checkpointer(run / "checkpoint", MPI.COMM_WORLD).load()
+    system.restore_state(state["system"])
+    g = derived_groups(scene)
+    out = {"run": args.run, "step": step, "t_over_tau": t, **system.observables(),
+           **material_frame(system)}
+    surface = system.solid.surface
+    H = surface.values(system.solid.d_n)
+    s_cl = out["z_cl"] - out["wall_dz_at_cl_over_ell"]
+    window = np.abs(surface.s - s_cl) < 1.5
+    xi = surface.s[window] - s_cl
+    H_model = np.asarray(ridge.profile(xi, g.speed_ratio, g.alpha_s, g.eps_over_ell, 1.0))
+    out["profile_rms_over_Hmax"] = float(np.sqrt(np.mean((H[window] - H_model) ** 2))
+                                         / H_model.max())
+    out["Hmax_model"] = float(H_model.max())
+    print(json.dumps(out, indent=1))
+    path = ROOT / "benchmarks" / "results" / f"coupled_validation_state_{args.run}.json"
+    path.write_text(json.dumps(out, indent=1))
+    np.savetxt(ROOT / "benchmarks" / "results" / f"coupled_validation_profile_{args.run}.csv",
+               np.column_stack([xi, H[window], H_model]), delimiter=",",
+               header="xi_material_over_ell,H_over_ell,H_model_over_ell", comments="")
+    system.close()
 
 
 def _rows(path: Path) -> list[dict[str, float]]:
@@ -118,9 +207,19 @@ def _stats(values: list[float]) -> tuple[float, float, float]:
 def analyse_run(run: Path, window: float) -> dict[str, float]:
     """Late-time means of one run against the plane-strain model at the run's own α_s, ε/ℓ."""
     from soft_wetting.analytic import ridge
+    from soft_wetting.config import load_scene
+    from soft_wetting.config.scales import derived_groups
 
-    summary = json.loads((run / "summary.json").read_text())
+    g = derived_groups(load_scene(run / "scene.toml"))
+    summary = {"alpha_s": g.alpha_s, "eps_over_ell": g.eps_over_ell, "speed_ratio": g.speed_ratio}
+    if (run / "summary.json").exists():
+        summary.update(json.loads((run / "summary.json").read_text()))
     rows = _rows(run / "metrics.csv")
+    # a run that failed: keep the rows before the phase field overshot (|c| > 1.05)
+    bad = [i for i, r in enumerate(rows) if r["c_min"] < -1.05 or r["c_max"] > 1.05]
+    truncated = bool(bad) and not (run / "summary.json").exists()
+    if truncated:
+        rows = rows[:bad[0]]
     t_end = rows[-1]["t_over_tau"]
     late = [r for r in rows if r["t_over_tau"] >= t_end - window]
     alpha_s, eps, speed = summary["alpha_s"], summary["eps_over_ell"], summary["speed_ratio"]
@@ -132,9 +231,12 @@ def analyse_run(run: Path, window: float) -> dict[str, float]:
         "fluid_dofs": summary.get("fluid_dofs"), "solid_dofs": summary.get("solid_dofs"),
         "t_end_over_tau": t_end, "window_over_tau": window, "steps": summary.get("steps"),
         "wall_time_s": summary.get("loop_wall_time_s"), "V_measured": v_mean,
+        "status": summary.get("status", "failed (rows before the blow-up)" if truncated
+                              else "running"),
     }
     for key in ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell",
-                "ridge_lag_over_ell", "coupling_iterations"):
+                "ridge_lag_over_ell", "coupling_iterations", "wall_dz_at_cl_over_ell",
+                "phi_ridge_tip_material_deg", "ridge_lag_material_over_ell", "v_cl"):
         mean, lo, hi = _stats([r.get(key, math.nan) for r in late])
         out[f"{key}_mean"], out[f"{key}_min"], out[f"{key}_max"] = mean, lo, hi
     # drift of the isoline angle over the window: is the motion steady?
@@ -149,6 +251,14 @@ def analyse_run(run: Path, window: float) -> dict[str, float]:
     out["err_iso_vs_phi_w"] = out["phi_iso_deg_mean"] / ref_w - 1.0
     out["err_force_vs_phi_w"] = out["phi_force_deg_mean"] / ref_w - 1.0
     out["err_tip_vs_H0"] = out["phi_ridge_tip_deg_mean"] / ref_tip - 1.0
+    out["err_tip_material_vs_H0"] = out["phi_ridge_tip_material_deg_mean"] / ref_tip - 1.0
+    out["err_iso_vs_phi_w_at_Vmeas"] = out["phi_iso_deg_mean"] / out["phi_w_deg_at_Vmeas"] - 1.0
+    out["err_tip_material_vs_H0_at_Vmeas"] = (out["phi_ridge_tip_material_deg_mean"]
+                                              / out["phi_tip_deg_at_Vmeas"] - 1.0)
+    xi = np.linspace(-1.0, 1.0, 2001)
+    H_model = np.asarray(ridge.profile(xi, speed, alpha_s, eps, 1.0))
+    out["ridge_height_model"] = float(H_model.max())
+    out["ridge_lag_model"] = float(xi[np.argmax(H_model)])
     out["static_height_analytic"] = float(ridge.profile([0.0], 0.0, alpha_s, eps, 1.0)[0])
     return out
 
@@ -165,14 +275,16 @@ def draw(runs: list[Path], results: list[dict]) -> None:
         t = [r["t_over_tau"] for r in rows]
         for key, label, colour in (("phi_iso_deg", "isoline φ_iso", "C0"),
                                    ("phi_force_deg", "force φ_F", "C1"),
-                                   ("phi_ridge_tip_deg", "ridge tip −H′(z_cl)", "C2")):
+                                   ("phi_ridge_tip_deg", "ridge tip −H′ at s = z_cl", "C2"),
+                                   ("phi_ridge_tip_material_deg",
+                                    "ridge tip −H′ at s_cl = z_cl − d_z", "C3")):
             ax.plot(t, [r.get(key, math.nan) for r in rows], color=colour, lw=1, label=label)
         ax.axhline(res["phi_w_deg_at_Vbar"], color="C0", ls="--", lw=1, label="φ_w (model)")
-        ax.axhline(res["phi_tip_deg_at_Vbar"], color="C2", ls="--", lw=1, label="−H′(0) (model)")
+        ax.axhline(res["phi_tip_deg_at_Vbar"], color="C3", ls="--", lw=1, label="−H′(0) (model)")
         ax.axvspan(res["t_end_over_tau"] - res["window_over_tau"], res["t_end_over_tau"],
                    color="0.9", zorder=0)
-        ax.set_title(f"V̄ = {res['V_bar']:g}, α_s = {res['alpha_s']:.3g}, "
-                     f"ε/ℓ = {res['eps_over_ell']:.3g}", fontsize=9)
+        ax.set_title(f"{res['run']}: V̄ = {res['V_bar']:g}, α_s = {res['alpha_s']:.3g}, "
+                     f"ε/ℓ = {res['eps_over_ell']:.3g}", fontsize=8)
         ax.set_xlabel("t / τ")
         ax.set_ylabel("rotation [deg]")
         ax.legend(fontsize=7)
@@ -183,7 +295,7 @@ def draw(runs: list[Path], results: list[dict]) -> None:
 
 
 def cmd_analyse(args: argparse.Namespace) -> None:
-    runs = sorted(p for p in RUNS.iterdir() if (p / "summary.json").exists()) \
+    runs = sorted(p for p in RUNS.iterdir() if (p / "metrics.csv").exists()) \
         if RUNS.exists() else []
     if not runs:
         sys.exit(f"no finished runs in {RUNS}")
@@ -193,10 +305,13 @@ def cmd_analyse(args: argparse.Namespace) -> None:
         writer = csv.DictWriter(fh, fieldnames=list(results[0]))
         writer.writeheader()
         writer.writerows(results)
-    cols = ("V_bar", "V_measured", "phi_iso_deg_mean", "phi_force_deg_mean", "phi_w_deg_at_Vbar",
-            "phi_ridge_tip_deg_mean", "phi_ridge_tip_deg_min", "phi_ridge_tip_deg_max",
+    cols = ("V_bar", "V_measured", "t_end_over_tau", "phi_iso_deg_mean", "phi_force_deg_mean",
+            "phi_w_deg_at_Vbar", "phi_ridge_tip_deg_mean", "phi_ridge_tip_material_deg_mean",
+            "phi_ridge_tip_material_deg_min", "phi_ridge_tip_material_deg_max",
             "phi_tip_deg_at_Vbar", "err_iso_vs_phi_w", "err_force_vs_phi_w", "err_tip_vs_H0",
-            "phi_iso_drift_deg", "ridge_height_over_ell_mean", "ridge_lag_over_ell_mean")
+            "err_tip_material_vs_H0", "phi_iso_drift_deg", "wall_dz_at_cl_over_ell_mean",
+            "ridge_height_over_ell_mean", "ridge_height_model", "ridge_lag_material_over_ell_mean",
+            "ridge_lag_model")
     print(" ".join(f"{c:>12.12s}" for c in ("run", *cols)))
     for r in results:
         print(" ".join([f"{r['run']:>12.12s}"] + [f"{r[c]:12.4g}" for c in cols]))
@@ -224,6 +339,10 @@ def main(argv: list[str] | None = None) -> None:
                      help="cell size in the widened band [ℓ]")
     run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
     run.set_defaults(func=cmd_run)
+    st = sub.add_parser("state", help="material-frame observables of a run's last checkpoint")
+    st.add_argument("run", help="run directory name under results/coupled_validation")
+    st.add_argument("--band", type=float, default=None, help="as the run's --band")
+    st.set_defaults(func=cmd_state)
     ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")
     ana.add_argument("--window", type=float, default=1.5, help="averaging window [τ]")
     ana.set_defaults(func=cmd_analyse)

@@ -53,6 +53,9 @@ RESULTS = ROOT / "benchmarks" / "results"
 ELL = 38e-6  # ℓ = γ_s/G0 of the paper's materials, the scene's SI unit of length
 
 
+EXTRA_OVERRIDES: list[str] = []  # --set KEY=VALUE, appended to every scene
+
+
 def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
               max_iterations: int = 30):
     from soft_wetting.config import load_scene
@@ -67,6 +70,7 @@ def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
         "coupling.rel_tolerance=1e-6", f"coupling.max_iterations={max_iterations}",
         f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
         "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
+        *EXTRA_OVERRIDES,
     ])
 
 
@@ -110,7 +114,8 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     t_build = time.perf_counter() - t_build
     recorder = ReportRecorder(system.coupler)
     row = {"ranks": comm.size, "h_cl_over_ell": h_cl, "scheme": scheme, "predictor": predictor,
-           "dt_over_tau": dt, "speed_ratio": speed, **system.dofs(), "build_s": t_build,
+           "dt_over_tau": dt, "speed_ratio": speed, "overrides": " ".join(EXTRA_OVERRIDES),
+           **system.dofs(), "build_s": t_build,
            "status": "ok"}
     t = 0.0
     try:
@@ -352,7 +357,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--startup", type=int, default=3)
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--tag", default="", help="suffix of the CSV name")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="extra scene override, e.g. coupling.reuse_steps=0")
     args = parser.parse_args(argv)
+    EXTRA_OVERRIDES[:] = args.set
     comm = MPI.COMM_WORLD
     logging.basicConfig(level=logging.WARNING)
     rows = []
