@@ -38,6 +38,14 @@ def owned_sum(values: np.ndarray, comm) -> np.ndarray:
     return np.array(comm.allreduce(local))
 
 
+def wall_shift_at(system, comm) -> float:
+    """Tangential wall displacement d_z at the contact line (interpolated on the P2 surface)."""
+    surface = system.solid.surface
+    local = system.solid.d_n.x.array[surface.blocks * surface.bs + 1 - surface.normal_component]
+    d_t = np.concatenate(comm.allgather(local))[surface.order]
+    return float(np.interp(system.observables()["z_cl"], surface.s, d_t))
+
+
 @pytest.fixture(scope="module")
 def resting(request):
     """Six steps of a meniscus at rest (V̄ = 0) beside the solid alone under T(z − z_m)."""
@@ -135,7 +143,7 @@ def test_moving_meniscus_brakes(comm):
         system.try_step(t, DT)
         system.accept()
         t += DT
-        rows.append(system.observables())
+        rows.append({**system.observables(), "dz": wall_shift_at(system, comm)})
     system.close()
     eps = system.eps
     for row in rows[-3:]:
@@ -143,6 +151,11 @@ def test_moving_meniscus_brakes(comm):
         assert row["phi_force_deg"] > 1.0
         assert row["phi_ridge_tip_deg"] > 1.0
         assert row["ridge_lag_over_ell"] < -0.1 * eps
+        # the observable's lag mixes the ridge's reference coordinate with the contact line's
+        # current position; the wall itself moved forward by d_z (measured 0.02–0.03ℓ) under the
+        # contact line. The lag behind the material point under it (measured −0.025ℓ) still < 0.
+        assert row["dz"] > 0.0
+        assert row["ridge_lag_over_ell"] + row["dz"] < -0.1 * eps
     # the contact line moves forward, but slower than the imposed mean speed (it is braked and
     # starts from rest): 0 < Δz_cl < V̄ t
     advance = rows[-1]["z_cl"] - MENISCUS_Z
