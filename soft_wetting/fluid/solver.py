@@ -31,6 +31,7 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from dolfinx import fem
+from dolfinx.common import Timer
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -398,7 +399,8 @@ class FluidSolver:
             ta = MPI.Wtime()
             key = (self._state_version, self.step_count, float(self.dt.value))
             reuse = settings.mode == "linearised" and key == self._factorised_for
-            self._assemble(matrix=not reuse)
+            with Timer("sw: fluid assemble"):
+                self._assemble(matrix=not reuse)
             self._factorised_for = key if settings.mode == "linearised" else None
             report.assemble_time += MPI.Wtime() - ta
             norm = self._b.norm()
@@ -413,7 +415,8 @@ class FluidSolver:
                 report.residual_norm = norm
                 break
             ts = MPI.Wtime()
-            self._linear_solve()
+            with Timer("sw: fluid solve"):
+                self._linear_solve()
             report.solve_time += MPI.Wtime() - ts
             self.x.x.petsc_vec.axpy(-1.0, self._dx_vec)
             self.x.x.scatter_forward()
