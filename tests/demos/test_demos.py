@@ -9,7 +9,7 @@ import pytest
 
 @pytest.mark.serial
 def test_soft_wetting_demo_runs_and_reports(tmp_path, repo_root):
-    done = subprocess.run([sys.executable, str(repo_root / "demos" / "soft_wetting.py"),
+    done = subprocess.run([sys.executable, str(repo_root / "demos" / "meniscus_on_soft_tube.py"),
                            "--end", "0.04", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]

@@ -15,25 +15,21 @@
 # line, the interface rotates, and the contact line brakes. At the end the rotations are compared
 # with the plane-strain ridge model at the same V̄, α_s and ε/ℓ.
 #
-# Run: `mpirun -n 2 .venv/bin/python demos/soft_wetting.py [--scene S] [--speed V] [--out DIR]`
+# Run: `mpirun -n 2 .venv/bin/python demos/meniscus_on_soft_tube.py [--scene S] [--speed V] [--out DIR]`
 # (default scene: demos/scenes/demo.toml, a coarse, quick version of
 # demos/scenes/soft_wetting.toml).
 
 # +
 import argparse
 import json
-import sys
 from pathlib import Path
 
-# This file is named like the package: run as a script, its folder would shadow `soft_wetting`.
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+import soft_wetting._petsc  # noqa: F401
 
-import soft_wetting._petsc  # noqa: E402, F401
+from mpi4py import MPI
 
-from mpi4py import MPI  # noqa: E402
-
-from soft_wetting.config import derived_groups, load_scene  # noqa: E402
-from soft_wetting.run import run_scene  # noqa: E402
+from soft_wetting.config import derived_groups, load_scene
+from soft_wetting.run import run_scene
 
 here = Path(__file__).resolve().parent
 parser = argparse.ArgumentParser(description="the coupled soft-wetting run of the paper")
