@@ -135,8 +135,10 @@ def cmd_run(args: argparse.Namespace) -> None:
                       f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
                       f'_band{args.band:g}"']
     scene = load_scene(overrides=overrides)
-    if not args.restart:  # a restart keeps the columns of the metrics file it continues
-        add_material_frame_observables()
+    metrics = RUNS / scene.output.run_id / "metrics.csv"
+    if not (args.restart and metrics.exists()
+            and "wall_dz_at_cl_over_ell" not in metrics.read_text().split("\n", 1)[0]):
+        add_material_frame_observables()  # a restart keeps the columns of the file it continues
     summary = run_scene(scene, out=RUNS, restart=args.restart)
     print(json.dumps({k: summary[k] for k in ("status", "steps", "t_over_tau", "fluid_dofs",
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
