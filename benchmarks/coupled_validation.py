@@ -133,7 +133,7 @@ def cmd_run(args: argparse.Namespace) -> None:
         widen_meniscus_band(args.band)
         overrides += [f"mesh.interface_size_over_ell={args.interface_size!r}",
                       f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
-                      f'_band{args.band:g}"']
+                      f'_band{args.band:g}{args.suffix}"']
     scene = load_scene(overrides=overrides)
     metrics = RUNS / scene.output.run_id / "metrics.csv"
     if not (args.restart and metrics.exists()
@@ -217,9 +217,12 @@ def analyse_run(run: Path, window: float) -> dict[str, float]:
     if (run / "summary.json").exists():
         summary.update(json.loads((run / "summary.json").read_text()))
     rows = _rows(run / "metrics.csv")
-    # a run that failed: keep the rows before the phase field overshot (|c| > 1.05)
-    bad = [i for i, r in enumerate(rows) if r["c_min"] < -1.05 or r["c_max"] > 1.05]
-    truncated = bool(bad) and not (run / "summary.json").exists()
+    # keep the rows before the phase field first overshot (|c| > 1.2 or a jump of c by > 2 in
+    # one step): the meniscus left the refined band (MODEL §12 resolution), see widen_meniscus_band
+    bad = [i for i, r in enumerate(rows) if r["c_min"] < -1.2 or r["c_max"] > 1.2
+           or r["max_phase_change"] > 2.0]
+    truncated = bool(bad)
+    t_cut = rows[bad[0]]["t_over_tau"] if truncated else math.nan
     if truncated:
         rows = rows[:bad[0]]
     t_end = rows[-1]["t_over_tau"]
@@ -233,8 +236,8 @@ def analyse_run(run: Path, window: float) -> dict[str, float]:
         "fluid_dofs": summary.get("fluid_dofs"), "solid_dofs": summary.get("solid_dofs"),
         "t_end_over_tau": t_end, "window_over_tau": window, "steps": summary.get("steps"),
         "wall_time_s": summary.get("loop_wall_time_s"), "V_measured": v_mean,
-        "status": summary.get("status", "failed (rows before the blow-up)" if truncated
-                              else "running"),
+        "status": summary.get("status", "failed" if truncated else "running")
+        + (f" (rows before the phase-field overshoot at t = {t_cut:.2f}τ)" if truncated else ""),
     }
     for key in ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell",
                 "ridge_lag_over_ell", "coupling_iterations", "wall_dz_at_cl_over_ell",
@@ -271,8 +274,11 @@ def draw(runs: list[Path], results: list[dict]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.8), squeeze=False)
-    for ax, run, res in zip(axes[0], runs, results, strict=True):
+    nrows = (len(runs) + 1) // 2
+    fig, axes = plt.subplots(nrows, 2, figsize=(11, 3.6 * nrows), squeeze=False)
+    for ax in axes.ravel()[len(runs):]:
+        ax.set_visible(False)
+    for ax, run, res in zip(axes.ravel(), runs, results, strict=False):
         rows = _rows(run / "metrics.csv")
         t = [r["t_over_tau"] for r in rows]
         for key, label, colour in (("phi_iso_deg", "isoline φ_iso", "C0"),
@@ -301,7 +307,8 @@ def cmd_analyse(args: argparse.Namespace) -> None:
         if RUNS.exists() else []
     if not runs:
         sys.exit(f"no finished runs in {RUNS}")
-    results = [analyse_run(run, args.window) for run in runs]
+    windows = dict(item.split("=") for item in args.window_for)
+    results = [analyse_run(run, float(windows.get(run.name, args.window))) for run in runs]
     CSV_OUT.parent.mkdir(parents=True, exist_ok=True)
     with open(CSV_OUT, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(results[0]))
@@ -339,6 +346,7 @@ def main(argv: list[str] | None = None) -> None:
                           "(default: the mesh module's 0.5ℓ)")
     run.add_argument("--interface-size", type=float, default=0.125,
                      help="cell size in the widened band [ℓ]")
+    run.add_argument("--suffix", default="", help="appended to the run directory name")
     run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
     run.set_defaults(func=cmd_run)
     st = sub.add_parser("state", help="material-frame observables of a run's last checkpoint")
@@ -347,6 +355,8 @@ def main(argv: list[str] | None = None) -> None:
     st.set_defaults(func=cmd_state)
     ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")
     ana.add_argument("--window", type=float, default=1.5, help="averaging window [τ]")
+    ana.add_argument("--window-for", nargs="*", default=[], metavar="RUN=TAU",
+                     help="another window for a named run")
     ana.set_defaults(func=cmd_analyse)
     args = parser.parse_args(argv)
     args.func(args)

@@ -295,8 +295,8 @@ def plot(figure: Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     schemes = [r for r in _read("coupling_schemes_1ranks*.csv") if r["status"] == "ok"]
-    labels = [f"{r['scheme']}\n{r['predictor']}\nh={float(r['h_cl_over_ell']):g}"
-              for r in schemes]
+    labels = [f"{r['scheme']}{' reuse 0' if 'reuse_steps=0' in r.get('overrides', '') else ''}"
+              f"\n{r['predictor']}\nh={float(r['h_cl_over_ell']):g}" for r in schemes]
     x = np.arange(len(schemes))
     axes[0].bar(x, [float(r["iterations_mean"]) for r in schemes], color="C0", label="mean")
     axes[0].plot(x, [float(r["iterations_max"]) for r in schemes], "k_", ms=14, label="max")
