@@ -300,6 +300,22 @@ def draw(runs: list[Path], results: list[dict]) -> None:
     FIGURES.mkdir(parents=True, exist_ok=True)
     fig.savefig(FIGURES / "coupled_validation_phi.png", dpi=90)
     plt.close(fig)
+    profiles = sorted((ROOT / "benchmarks" / "results").glob("coupled_validation_profile_*.csv"))
+    if profiles:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for k, path in enumerate(profiles):
+            data = np.loadtxt(path, delimiter=",", skiprows=1)
+            name = path.stem.removeprefix("coupled_validation_profile_")
+            ax.plot(data[:, 0], data[:, 1], color=f"C{k}", lw=1.5, label=f"{name}")
+            ax.plot(data[:, 0], data[:, 2], color=f"C{k}", ls="--", lw=1, label="model")
+        ax.axvline(0.0, color="0.6", lw=0.8)
+        ax.set_xlabel("ξ = s − s_cl [ℓ] (material coordinate)")
+        ax.set_ylabel("H / ℓ")
+        ax.set_title("ridge at the last checkpoint against the plane-strain model", fontsize=9)
+        ax.legend(fontsize=6)
+        fig.tight_layout()
+        fig.savefig(FIGURES / "coupled_validation_profiles.png", dpi=90)
+        plt.close(fig)
 
 
 def cmd_analyse(args: argparse.Namespace) -> None:
