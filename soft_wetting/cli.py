@@ -239,8 +239,13 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"PETSc flags given ({' '.join(petsc_flags)}) but petsc4py is not "
                          "installed")
         add_petsc_options(petsc_flags)
+    return call_reporting_errors(args.func, args)
+
+
+def call_reporting_errors(func, args) -> int:
+    """Run a command handler; a project error becomes one line on stderr and its exit status."""
     try:
-        return args.func(args)
+        return func(args)
     except SceneError as exc:
         print(f"scene error: {exc}", file=sys.stderr)
         return exc.exit_status

@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from soft_wetting.errors import SceneError, SoftWettingError
+from soft_wetting.errors import SceneError
 from soft_wetting.sweep.report import (
     collect_rows,
     expansion_rows,
@@ -220,7 +220,7 @@ def register(subparsers) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m soft_wetting.sweep SUBCOMMAND ...`: the sweep commands without the main CLI."""
-    from soft_wetting.cli import setup_logging
+    from soft_wetting.cli import call_reporting_errors, setup_logging
 
     parser = argparse.ArgumentParser(prog="python -m soft_wetting.sweep",
                                      description="soft_wetting parameter sweeps")
@@ -229,11 +229,4 @@ def main(argv: list[str] | None = None) -> int:
     add_sweep_commands(sub)
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     setup_logging(args.verbose)
-    try:
-        return args.func(args)
-    except SceneError as exc:
-        print(f"scene error: {exc}", file=sys.stderr)
-        return exc.exit_status
-    except SoftWettingError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return exc.exit_status
+    return call_reporting_errors(args.func, args)
