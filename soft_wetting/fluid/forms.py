@@ -168,6 +168,10 @@ class StepData:
         ds_wall: the measure over the walls that carry the wall energy (None: no wall energy).
         ds_outlet: the do-nothing outflow measure (None: no outflow).
         ds_inlet: the inflow measure, where liquid (c = +1) enters (None: no inflow).
+        conservative_ale: the time derivative is (∫_{Ω^{n+1}} c ϑ - ∫_{Ω^n} c^n ϑ)/Δt with the
+            term -∫ c ∇·w ϑ (the moving test functions' Jacobian); the form then holds only
+            ∫ c ϑ/Δt and the caller subtracts the vector ∫_{Ω^n} c^n ϑ/Δt assembled on the old
+            mesh (`old_mass_form`). ∫c is then conserved on a moving mesh as on a fixed one.
     """
 
     c_old: object
@@ -177,6 +181,7 @@ class StepData:
     ds_wall: object = None
     ds_outlet: object = None
     ds_inlet: object = None
+    conservative_ale: bool = False
 
 
 def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
@@ -200,9 +205,12 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
     sig = coeffs.sigma_tilde
 
     advective = u if data.mesh_velocity is None else u - data.mesh_velocity
-    f_c = ((c - data.c_old) / data.dt * vartheta
+    c_old = 0.0 if data.conservative_ale else data.c_old
+    f_c = ((c - c_old) / data.dt * vartheta
            + ufl.dot(advective, ufl.grad(c)) * vartheta
            + coeffs.mobility * ufl.inner(ufl.grad(mu), ufl.grad(vartheta))) * wr * dx
+    if data.conservative_ale and data.mesh_velocity is not None:
+        f_c = f_c - c * div_vector(data.mesh_velocity, axi) * vartheta * wr * dx
     if data.ds_inlet is not None:
         # weak upwind inflow: the inflow (u·n < 0) carries c = +1; tested with ϑ = 1 the mass
         # balance is d/dt ∫c = Φ_in - ∫_out c u·n exactly, and no flux condition is lost
@@ -237,6 +245,12 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
         f_u = f_u + rho * coeffs.gravity * psi[1] * wr * dx
     f_p = -q * div_vector(u, axi) * wr * dx
     return f_c + f_mu + f_u + f_p
+
+
+def old_mass_form(c_old, vartheta, coeffs: FluidCoefficients, dx):
+    """∫ c^n ϑ (r): assembled on the mesh of the accepted state, before it moves (see StepData)."""
+    return c_old * vartheta * weight(ufl.domain.extract_unique_domain(c_old),
+                                     coeffs.axisymmetric) * dx
 
 
 def capillary_wall_term(c, psi, coeffs: FluidCoefficients, ds):

@@ -173,15 +173,18 @@ class FluidSolver:
                                          ds_outlet=(self.ds(tuple(boundaries.outlet))
                                                     if boundaries.outlet else None),
                                          ds_inlet=(self.ds(tuple(boundaries.inlet))
-                                                   if boundaries.inlet else None))
+                                                   if boundaries.inlet else None),
+                                         conservative_ale=True)
         F = forms.residual((c, mu, u, p), tests, self._step_data, coeffs, self.dx)
         J = ufl.derivative(F, self.x, ufl.TrialFunction(self.W))
         self._F = fem.form(F)
+        self._old_mass = fem.form(forms.old_mass_form(c0, tests[0], coeffs, self.dx))
         self._J = fem.form(J)
         self._bcs = self._make_bcs()
         self._A = dolfinx.fem.petsc.create_matrix(self._J)
         self._b = dolfinx.fem.petsc.create_vector(self.W)
         self._dx_vec = dolfinx.fem.petsc.create_vector(self.W)
+        self._b_old = dolfinx.fem.petsc.create_vector(self.W)  # ∫_{Ω^n} c^n ϑ on the old mesh
         self._ksp = self._make_ksp(petsc_options or {})
 
         self._wall_dofs_collapsed, self._wall_dofs_mixed = self._interface_dofs()
@@ -312,6 +315,7 @@ class FluidSolver:
         self._assign(self.x, 1, self.project_mu(c_fun))
         self.x_old.x.array[:] = self.x.x.array
         self.x_old.x.scatter_forward()
+        self._assemble_old_mass()
 
     def project_mu(self, c_fun):
         trial, test = ufl.TrialFunction(self.V_mu), ufl.TestFunction(self.V_mu)
@@ -452,6 +456,8 @@ class FluidSolver:
         dolfinx.fem.petsc.apply_lifting(self._b, [self._J], bcs=[self._bcs],
                                         x0=[self.x.x.petsc_vec], alpha=-1.0)
         self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        # the old-mesh part of the conservative ALE time derivative (owned entries are exact)
+        self._b.axpy(-1.0 / float(self.dt.value), self._b_old)
         dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
 
     def _linear_solve(self) -> None:
@@ -470,6 +476,15 @@ class FluidSolver:
         self.x_old.x.scatter_forward()
         self.t += float(self.dt.value)
         self.step_count += 1
+        self._assemble_old_mass()
+
+    def _assemble_old_mass(self) -> None:
+        """∫ c^n ϑ on the current mesh: call whenever the accepted state is set, before the mesh
+        moves (set_geometry keeps it: it belongs to the old mesh)."""
+        with self._b_old.localForm() as loc:
+            loc.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(self._b_old, self._old_mass)
+        self._b_old.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
 
     # ---------------------------------------------------------------- coupler face
 
@@ -510,6 +525,8 @@ class FluidSolver:
         self.dt.value = state["dt"]
         self.wall_velocity.x.array[:] = state["wall_velocity"]
         self.mesh_velocity.x.array[:] = state["mesh_velocity"]
+        self.x_old.x.scatter_forward()
+        self._assemble_old_mass()
 
     # ------------------------------------------------------------------- integrals
 
@@ -535,6 +552,7 @@ class FluidSolver:
         self._A.destroy()
         self._b.destroy()
         self._dx_vec.destroy()
+        self._b_old.destroy()
 
 
 def _match_points(points: np.ndarray, reference: np.ndarray) -> np.ndarray:
