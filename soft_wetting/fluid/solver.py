@@ -513,7 +513,9 @@ class FluidSolver:
         return {"x_old": self.x_old.x.array.copy(), "t": self.t, "step": self.step_count,
                 "geometry": self.mesh.geometry.x.copy(), "dt": float(self.dt.value),
                 "wall_velocity": self.wall_velocity.x.array.copy(),
-                "mesh_velocity": self.mesh_velocity.x.array.copy()}
+                "mesh_velocity": self.mesh_velocity.x.array.copy(),
+                # ∫ c^n ϑ on the mesh *before* the last move: not recomputable after it
+                "old_mass": self._b_old.array_r.copy()}
 
     def restore_state(self, state: dict) -> None:
         self._state_version += 1
@@ -526,7 +528,10 @@ class FluidSolver:
         self.wall_velocity.x.array[:] = state["wall_velocity"]
         self.mesh_velocity.x.array[:] = state["mesh_velocity"]
         self.x_old.x.scatter_forward()
-        self._assemble_old_mass()
+        if "old_mass" in state:
+            self._b_old.array[:] = state["old_mass"]
+        else:
+            self._assemble_old_mass()
 
     # ------------------------------------------------------------------- integrals
 
