@@ -91,7 +91,8 @@ def traction_load_vector(solver, msh, ft, axisymmetric):
 @pytest.mark.parametrize("axisymmetric", [True, False])
 def test_equilibrium_profile_carries_gamma(axisymmetric):
     """The relaxed flat meniscus' free energy per unit wall area is γ. P1 with h = 0.38ε at the
-    interface has an energy error O((h/ε)²) ≈ 1e-2 on the tanh profile; 1.5 % bounds it."""
+    interface has an energy error O((h/ε)²) ≈ 1e-2 on the tanh profile (measured +0.086 %, axi
+    and planar); 1.5 % bounds the a-priori estimate."""
     solver, msh, _ = resting_meniscus(axisymmetric, 36)
     energy = msh.comm.allreduce(
         fem.assemble_scalar(fem.form(forms.free_energy(ufl.split(solver.x)[0], solver.coeffs,
