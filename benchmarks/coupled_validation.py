@@ -248,18 +248,21 @@ def analyse_run(run: Path, window: float) -> dict[str, float]:
     first = _stats([r["phi_iso_deg"] for r in late[: max(1, len(late) // 3)]])[0]
     last = _stats([r["phi_iso_deg"] for r in late[-max(1, len(late) // 3):]])[0]
     out["phi_iso_drift_deg"] = last - first
-    for label, V in (("Vbar", speed), ("Vmeas", v_mean)):
+    for label, V in (("Vbar", speed), ("Vmeas", max(v_mean, 0.0))):  # the model needs V ≥ 0
         out[f"phi_w_deg_at_{label}"] = math.degrees(float(ridge.interface_rotation(
             V, alpha_s, eps)))
         out[f"phi_tip_deg_at_{label}"] = math.degrees(float(ridge.rotation(V, alpha_s, eps)))
+    def rel(value: float, ref: float) -> float:
+        return value / ref - 1.0 if ref > 0.0 else math.nan  # V̄ = 0: no relative error
+
     ref_w, ref_tip = out["phi_w_deg_at_Vbar"], out["phi_tip_deg_at_Vbar"]
-    out["err_iso_vs_phi_w"] = out["phi_iso_deg_mean"] / ref_w - 1.0
-    out["err_force_vs_phi_w"] = out["phi_force_deg_mean"] / ref_w - 1.0
-    out["err_tip_vs_H0"] = out["phi_ridge_tip_deg_mean"] / ref_tip - 1.0
-    out["err_tip_material_vs_H0"] = out["phi_ridge_tip_material_deg_mean"] / ref_tip - 1.0
-    out["err_iso_vs_phi_w_at_Vmeas"] = out["phi_iso_deg_mean"] / out["phi_w_deg_at_Vmeas"] - 1.0
-    out["err_tip_material_vs_H0_at_Vmeas"] = (out["phi_ridge_tip_material_deg_mean"]
-                                              / out["phi_tip_deg_at_Vmeas"] - 1.0)
+    out["err_iso_vs_phi_w"] = rel(out["phi_iso_deg_mean"], ref_w)
+    out["err_force_vs_phi_w"] = rel(out["phi_force_deg_mean"], ref_w)
+    out["err_tip_vs_H0"] = rel(out["phi_ridge_tip_deg_mean"], ref_tip)
+    out["err_tip_material_vs_H0"] = rel(out["phi_ridge_tip_material_deg_mean"], ref_tip)
+    out["err_iso_vs_phi_w_at_Vmeas"] = rel(out["phi_iso_deg_mean"], out["phi_w_deg_at_Vmeas"])
+    out["err_tip_material_vs_H0_at_Vmeas"] = rel(out["phi_ridge_tip_material_deg_mean"],
+                                                 out["phi_tip_deg_at_Vmeas"])
     xi = np.linspace(-1.0, 1.0, 2001)
     H_model = np.asarray(ridge.profile(xi, speed, alpha_s, eps, 1.0))
     out["ridge_height_model"] = float(H_model.max())
