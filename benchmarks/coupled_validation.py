@@ -144,6 +144,38 @@ def cmd_run(args: argparse.Namespace) -> None:
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
 
 
+def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, float]:
+    """φ_w of the simulation's own wall force and ridge, −Σ F_n H′(s) / Σ F_n (MODEL §5.4's
+    definition with the fluid's capillary nodal forces in place of T), and the force angle
+    atan(Σ F_z / Σ F_n) of the same nodal forces, both over |s − s_cl| ≤ window·ε.
+
+    The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
+    state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
+    those nodes (the mean of both edge quadratics at a vertex).
+    """
+    from soft_wetting.solid.observables import slope_at
+
+    fluid, solid = system.fluid, system.solid
+    nodal = -fluid.wall_reaction(capillary_only=True)  # force of the fluid on the wall
+    to_solid = system.parts.force_transfer.forces_to_solid(np.reshape(nodal, (-1, 2)))
+    coords = solid.interface_coordinates()[::2, 1]  # one row per component: take the nodes
+    comm = system.comm
+    s_all = np.concatenate(comm.allgather(coords))
+    f_all = np.concatenate(comm.allgather(np.reshape(to_solid, (-1, 2))))
+    surface = solid.surface
+    H = surface.values(solid.d_n)
+    frame = material_frame(system)
+    s_cl = system.observer.row()["z_cl"] - frame["wall_dz_at_cl_over_ell"]
+    near = np.abs(s_all - s_cl) <= window_over_eps * system.eps
+    f_n = -f_all[near, 0]  # toward the fluid is −r in the tube
+    f_z = f_all[near, 1]
+    slopes = np.array([slope_at(surface.s, H, x) for x in s_all[near]])
+    return {"phi_w_sim_deg": math.degrees(-float(np.sum(f_n * slopes) / np.sum(f_n))),
+            "phi_force_nodal_deg": math.degrees(math.atan2(float(np.sum(f_z)),
+                                                           float(np.sum(f_n)))),
+            "capillary_force_normal_sum": float(np.sum(f_n))}
+
+
 def cmd_state(args: argparse.Namespace) -> None:
     """The material-frame ridge observables of a run's latest checkpoint (runs made before the
     observables were patched in): rebuilds the system from the run's scene.toml, restores the
@@ -165,7 +197,7 @@ def cmd_state(args: argparse.Namespace) -> None:
     system.restore_state(state["system"])
     g = derived_groups(scene)
     out = {"run": args.run, "step": step, "t_over_tau": t, **system.observables(),
-           **material_frame(system)}
+           **material_frame(system), **force_weighted_slope(system)}
     surface = system.solid.surface
     H = surface.values(system.solid.d_n)
     s_cl = out["z_cl"] - out["wall_dz_at_cl_over_ell"]
