@@ -102,24 +102,14 @@ def test_capillary_number_one_tenth():
 
 
 @pytest.mark.serial
-def test_long_run_tiny_mesh():
-    """2000 linearised steps on a 3×8 mesh (5 ms each; the issue's 10⁴ is the slow variant):
-    no NaN, mass balanced to round-off, c bounded, the meniscus still there."""
-    solver, _ = driven_tube(3, 8, 3.3e-4, 0.01, 0.01, 0.5)
-    drift, (lo, hi) = march(solver, 2000)
-    assert abs(drift) < 1e-9 * abs(solver.mass()) + 1e-11
-    assert lo > -1.05 and hi < 1.05
-    assert obs.contact_points(solver)
-    solver.destroy()
-
-
-@pytest.mark.slow
-@pytest.mark.serial
 def test_long_run_ten_thousand_steps():
+    """10⁴ linearised steps on a 3×8 mesh (3.3 ms each, 33 s measured): no NaN, mass balanced to
+    round-off, c bounded, the meniscus still in the tube (it travels 0.1 at V̄ = 0.001)."""
     solver, _ = driven_tube(3, 8, 3.3e-4, 0.001, 0.01, 0.5)
     drift, (lo, hi) = march(solver, 10_000)
     assert abs(drift) < 1e-9 * abs(solver.mass()) + 1e-11
     assert lo > -1.05 and hi < 1.05
+    assert obs.contact_points(solver)
     solver.destroy()
 
 
