@@ -13,7 +13,7 @@
 #
 # Environment: SW_ROOTFS (default docker/rootfs/sid, git-ignored), SW_DEBIAN_MIRROR
 # (default http://deb.debian.org/debian), SW_NP (ranks for the MPI checks, default 2),
-# SW_SKIP_MPI_TESTS=1 (skip the 2-rank pytest run), SW_COPY_FROM=git (`COPY .` takes the last
+# SW_SKIP_MPI_TESTS=1 / SW_SKIP_SERIAL_TESTS=1 (skip a pytest run), SW_COPY_FROM=git (`COPY .` takes the last
 # commit, `git archive HEAD`, instead of the working tree: a consistent snapshot of a busy tree).
 # Needs root (debootstrap, chroot, mount) and about 4 GB of disk. Exits non-zero on any failure.
 set -euo pipefail
@@ -194,7 +194,9 @@ if [ $# -gt 0 ]; then
 else
     targets=tests
 fi
-timed "pytest, serial: ${cmd:0:50}" as_user "$cmd"
+if [ "${SW_SKIP_SERIAL_TESTS:-0}" != 1 ]; then
+    timed "pytest, serial: ${cmd:0:50}" as_user "$cmd"
+fi
 if [ "${SW_SKIP_MPI_TESTS:-0}" != 1 ]; then
     timed "pytest, mpirun -n $np" as_user "cd $src && mpirun -n $np python3 -m mpi4py -m pytest \
 -x -q -p no:cacheprovider -m 'not serial and not slow' $targets"
