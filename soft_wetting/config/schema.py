@@ -109,6 +109,10 @@ class Mesh:
     bulk_size_over_ell: float = num(2.0, 0.0, lo_open=True, doc="cell size far from everything")
     refine_radius_over_ell: float = num(3.0, 0.0, lo_open=True,
                                         doc="distance from the contact line kept at the fine size")
+    interface_band_over_ell: float = num(0.5, 0.0, lo_open=True,
+                                         doc="half-width of the band along the meniscus kept at "
+                                             "the interface size (it follows the expected travel "
+                                             "V̄·end_time)")
     conforming: bool = flag(True, doc="one mesh with fluid/solid submeshes (else two meshes)")
 
 

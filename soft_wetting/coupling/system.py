@@ -200,23 +200,42 @@ class CoupledSoftWetting:
 
     # --------------------------------------------------------------- observables
     def observables(self) -> dict[str, float]:
-        from soft_wetting.solid.observables import central_slope, ridge_maximum
+        """Fluid observables plus the ridge at the wall material under the contact line.
+
+        H(s) lives on the wall's reference coordinate s while z_cl is a current position, and
+        the wall also moves along itself (d_z ≈ 0.02–0.1ℓ under the contact line). The material
+        point under the contact line solves s_cl + d_z(s_cl) = z_cl (a fixed point: |d_z'| ≪ 1);
+        the ridge-tip rotation is −H′(s_cl) and the lag the distance from s_cl to the ridge top,
+        as in the linear model, whose traction centre is such a material point.
+        """
+        from soft_wetting.solid.observables import central_slope, ridge_maximum, value_at
 
         row = self.observer.row()
         out = {k: row[k] for k in ("z_cl", "v_cl", "phi_iso_deg", "phi_force_deg", "apex",
                                    "mass_drift", "c_min", "c_max", "max_speed") if k in row}
-        surface = self.solid.surface
-        s, H = surface.s, surface.values(self.solid.d_n)
+        s, H, d_t = self._wall_profile()
         z_cl = row.get("z_cl", math.nan)
         step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
-        if math.isfinite(z_cl) and s[0] + 2 * step < z_cl < s[-1] - 2 * step:
-            out["phi_ridge_tip_deg"] = math.degrees(-central_slope(s, H, z_cl, step))
-        else:
-            out["phi_ridge_tip_deg"] = math.nan
         z_top, h_top = ridge_maximum(s, H)
-        out["ridge_height_over_ell"] = h_top
-        out["ridge_lag_over_ell"] = z_top - z_cl if math.isfinite(z_cl) else math.nan
+        out.update(phi_ridge_tip_deg=math.nan, ridge_lag_over_ell=math.nan,
+                   wall_dz_at_cl_over_ell=math.nan, ridge_height_over_ell=h_top)
+        if math.isfinite(z_cl) and s[0] + 2 * step < z_cl < s[-1] - 2 * step:
+            s_cl = z_cl
+            for _ in range(20):
+                s_cl = z_cl - value_at(s, d_t, s_cl)
+            out["phi_ridge_tip_deg"] = math.degrees(-central_slope(s, H, s_cl, step))
+            out["ridge_lag_over_ell"] = z_top - s_cl
+            out["wall_dz_at_cl_over_ell"] = z_cl - s_cl
         return {k: float(v) for k, v in out.items()}
+
+    def _wall_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sorted reference wall coordinate s, ridge height H(s), tangential displacement d_z(s)."""
+        surface = self.solid.surface
+        d = self.solid.d_n
+        tangential = 1 - surface.normal_component
+        local = d.x.array[surface.blocks * surface.bs + tangential]
+        d_t = np.concatenate(surface.comm.allgather(local))[surface.order]
+        return surface.s, surface.values(d), d_t
 
     # --------------------------------------------------------------- state, output
     def save_state(self) -> dict:
@@ -254,10 +273,9 @@ class CoupledSoftWetting:
 
         write_fluid(self.writers[0], self.fluid, t)
         write_solid(self.writers[1], self.solid)
-        surface = self.solid.surface
-        H = surface.values(self.solid.d_n)
+        s, H, d_t = self._wall_profile()
         z_cl = self.observables().get("z_cl", math.nan)
-        for z, h in zip(surface.s, H, strict=True):
+        for z, h in zip(s + d_t, H, strict=True):  # current positions along the wall
             self._profiles.append({"t_over_tau": t, "z_over_ell": float(z),
                                    "z_minus_z_cl_over_ell": float(z - z_cl),
                                    "H_over_ell": float(h)})

@@ -8,6 +8,7 @@ triangles of order 1. Tags and coordinates are described in `soft_wetting.mesh.t
 from __future__ import annotations
 
 import logging
+import math
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -162,12 +163,23 @@ def _check_positive(**values: float) -> None:
 
 def tube_size_field(radius: float, length: float, meniscus_z: float,
                     sizes: MeshSizes) -> SizeField:
-    """Contact line (R, z_m), meniscus z = z_m (0 ≤ r ≤ R) and wall r = R, graded to the bulk."""
-    return (SizeField(sizes.bulk, sizes.grading)
-            .with_point(radius, meniscus_z, sizes.contact_line, sizes.refine_radius)
-            .with_segment((0.0, meniscus_z), (radius, meniscus_z), sizes.interface,
-                          sizes.interface_band)
-            .with_segment((radius, 0.0), (radius, length), sizes.wall))
+    """Contact line (R, z_m), meniscus z = z_m (0 ≤ r ≤ R) and wall r = R, graded to the bulk.
+
+    With ``sizes.travel`` > 0 the contact-line refinement is the wall segment from z_m to
+    z_m + travel, and the meniscus band is a row of cross-sections no more than one band width
+    apart, so that the band covers every position the meniscus passes.
+    """
+    z_end = min(meniscus_z + sizes.travel, length)
+    field = (SizeField(sizes.bulk, sizes.grading)
+             .with_segment((radius, meniscus_z), (radius, z_end), sizes.contact_line,
+                           sizes.refine_radius)
+             .with_segment((radius, 0.0), (radius, length), sizes.wall))
+    band = max(sizes.interface_band, 1e-3)
+    n = max(1, math.ceil((z_end - meniscus_z) / band)) if z_end > meniscus_z else 0
+    for k in range(n + 1):
+        z = meniscus_z + (z_end - meniscus_z) * k / max(n, 1)
+        field = field.with_segment((0.0, z), (radius, z), sizes.interface, sizes.interface_band)
+    return field
 
 
 def _tube_model(radius: float, thickness: float, length: float, zm: float, kind: str,

@@ -28,6 +28,8 @@ class MeshSizes:
         refine_radius: radius around the contact line kept at ``contact_line``.
         interface_band: half-width of the band around the meniscus kept at ``interface``.
         grading: size increase per unit distance outside the fine regions.
+        travel: how far ahead (+z) of its initial position the meniscus is expected to move; the
+            contact-line and meniscus refinement cover that whole path (lab frame).
     """
 
     contact_line: float = 0.05
@@ -37,12 +39,13 @@ class MeshSizes:
     refine_radius: float = 3.0
     interface_band: float = 0.5
     grading: float = 0.25
+    travel: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("contact_line", "interface", "wall", "bulk", "grading"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"mesh size {name} = {getattr(self, name)!r} must be > 0")
-        for name in ("refine_radius", "interface_band"):
+        for name in ("refine_radius", "interface_band", "travel"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"mesh {name} = {getattr(self, name)!r} must be >= 0")
 

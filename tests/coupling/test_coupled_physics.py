@@ -150,12 +150,11 @@ def test_moving_meniscus_brakes(comm):
         assert row["phi_iso_deg"] > 1.0
         assert row["phi_force_deg"] > 1.0
         assert row["phi_ridge_tip_deg"] > 1.0
+        # the lag is measured from the wall material under the contact line: the wall itself
+        # moved forward by d_z (measured 0.02–0.03ℓ) under it, which the observable accounts for
         assert row["ridge_lag_over_ell"] < -0.1 * eps
-        # the observable's lag mixes the ridge's reference coordinate with the contact line's
-        # current position; the wall itself moved forward by d_z (measured 0.02–0.03ℓ) under the
-        # contact line. The lag behind the material point under it (measured −0.025ℓ) still < 0.
         assert row["dz"] > 0.0
-        assert row["ridge_lag_over_ell"] + row["dz"] < -0.1 * eps
+        assert row["wall_dz_at_cl_over_ell"] == pytest.approx(row["dz"], abs=2e-3)
     # the contact line moves forward, but slower than the imposed mean speed (it is braked and
     # starts from rest): 0 < Δz_cl < V̄ t
     advance = rows[-1]["z_cl"] - MENISCUS_Z

@@ -1,0 +1,32 @@
+"""The tube's size field follows the meniscus along its expected travel."""
+
+import dataclasses
+
+import pytest
+
+from soft_wetting.config import load_scene
+from soft_wetting.mesh.builders import tube_size_field
+from soft_wetting.mesh.scene import sizes_from_scene
+from soft_wetting.mesh.sizing import MeshSizes
+
+
+def test_refinement_covers_the_travel_of_the_meniscus():
+    R, L, zm = 5.0, 40.0, 10.0
+    moving = MeshSizes(contact_line=0.1, interface=0.12, wall=0.5, bulk=2.0, refine_radius=1.0,
+                       interface_band=0.5, travel=6.0)
+    field = tube_size_field(R, L, zm, moving)
+    for dz in (0.0, 1.7, 3.3, 6.0):  # everywhere on the path: contact line and meniscus sizes
+        assert field(R, zm + dz) == pytest.approx(0.1)
+        assert field(0.5 * R, zm + dz) == pytest.approx(0.12)
+    assert field(0.5 * R, zm + 10.0) > 0.5  # beyond the path it grades out again
+    resting = tube_size_field(R, L, zm, dataclasses.replace(moving, travel=0.0))
+    assert resting(0.5 * R, zm + 3.3) > 0.5
+
+
+def test_scene_travel_is_speed_times_end_time():
+    scene = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
+                                  "mesh.interface_band_over_ell=0.75"])
+    sizes = sizes_from_scene(scene)
+    assert sizes.travel == pytest.approx(6.0)
+    assert sizes.interface_band == 0.75
+    assert sizes_from_scene(load_scene()).travel == 0.0  # a resting meniscus stays put
