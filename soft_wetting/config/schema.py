@@ -134,7 +134,9 @@ class Time:
 
 @dataclass(frozen=True, slots=True)
 class Coupling:
-    scheme: str = choice("iqn_ils", ("constant", "aitken", "iqn_ils"),
+    # Aitken by default: on the coupled tube it needs 4.0 iterations per step at Δt = 0.05τ, as
+    # IQN-ILS without reuse, while reusing 8 steps costs 5.2 (benchmarks/coupling.py, docs/coupled.md)
+    scheme: str = choice("aitken", ("constant", "aitken", "iqn_ils"),
                          doc="Dirichlet-Neumann acceleration")
     relaxation: float = num(1.0, 0.0, 1.0, lo_open=True, doc="ω (initial ω for aitken/iqn_ils)")
     abs_tolerance: float = num(1e-10, 0.0, lo_open=True, doc="interface residual, scaled units")
