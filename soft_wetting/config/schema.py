@@ -135,7 +135,7 @@ class Time:
 @dataclass(frozen=True, slots=True)
 class Coupling:
     # Aitken by default: on the coupled tube it needs 4.0 iterations per step at Δt = 0.05τ, as
-    # IQN-ILS without reuse, while reusing 8 steps costs 5.2 (benchmarks/coupling.py, docs/coupled.md)
+    # IQN-ILS without reuse does, while reusing 8 steps costs 5.2 (docs/coupled.md)
     scheme: str = choice("aitken", ("constant", "aitken", "iqn_ils"),
                          doc="Dirichlet-Neumann acceleration")
     relaxation: float = num(1.0, 0.0, 1.0, lo_open=True, doc="ω (initial ω for aitken/iqn_ils)")
