@@ -69,6 +69,7 @@ def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
         f"coupling.scheme={scheme}", f"coupling.predictor={predictor}",
         "coupling.rel_tolerance=1e-6", f"coupling.max_iterations={max_iterations}",
         f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
+        "time.end_time_over_tau=1.0",  # the refined band covers V̄ × 1τ of travel
         "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
         *EXTRA_OVERRIDES,
     ])
@@ -87,6 +88,28 @@ class ReportRecorder:
             return report
 
         coupler.step = step
+
+
+class FirstSolveTimer:
+    """Times the first fluid solve of every step (the one that assembles and factorises)."""
+
+    def __init__(self, fluid):
+        self.times: list[float] = []
+        self._first = False
+        inner = fluid.solve
+
+        def solve(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = inner(*args, **kwargs)
+            if self._first:
+                self.times.append(time.perf_counter() - t0)
+                self._first = False
+            return out
+
+        fluid.solve = solve
+
+    def new_step(self) -> None:
+        self._first = True
 
 
 def contraction(report) -> float:
@@ -113,6 +136,7 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     system = CoupledSoftWetting(scene_for(h_cl, scheme, predictor, dt, speed), comm)
     t_build = time.perf_counter() - t_build
     recorder = ReportRecorder(system.coupler)
+    first_solves = FirstSolveTimer(system.fluid)
     row = {"ranks": comm.size, "h_cl_over_ell": h_cl, "scheme": scheme, "predictor": predictor,
            "dt_over_tau": dt, "speed_ratio": speed, "overrides": " ".join(EXTRA_OVERRIDES),
            **system.dofs(), "build_s": t_build,
@@ -123,6 +147,8 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
             if n == startup:
                 system.timings.clear()
                 recorder.reports.clear()
+                first_solves.times.clear()
+            first_solves.new_step()
             system.try_step(t, dt)
             system.accept()
             t += dt
@@ -140,7 +166,10 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
                 + tm.get("interface solve", 0.0) - solid_io - solid_solve)
     mesh_motion, step = tm.get("mesh motion", 0.0), tm.get("step", 0.0)
     coupler = step - fluid_solve - wall_force - solid_solve - solid_io - transfer - mesh_motion
-    ideal = fluid_solve / calls + solid_solve / calls
+    # the partitioned ideal: one full fluid solve (assembly + factorisation, the first of each
+    # step; later iterations reuse the factorisation) plus one solid solve
+    full_fluid = float(np.mean(first_solves.times)) if first_solves.times else fluid_solve / calls
+    ideal = full_fluid + solid_solve / calls
     rates = [contraction(r) for r in recorder.reports]
     first = [r.relative_residuals[0] for r in recorder.reports if r.relative_residuals]
     row.update({
