@@ -56,7 +56,7 @@ def _load(args):
 
 
 def cmd_validate(args) -> int:
-    from soft_wetting.config import derived_groups
+    from soft_wetting.config import derived_groups, scene_warnings
     from soft_wetting.plan import physics_plan
 
     scene = _load(args)
@@ -82,6 +82,7 @@ def cmd_validate(args) -> int:
         f"m^2/(Pa s), M* = {g.mobility_scaled:.4g})",
         "physics plan:",
         *("  " + line for line in plan.describe()),
+        *(f"warning: {w}" for w in scene_warnings(scene)),
     ]
     print("\n".join(out))
     return 0

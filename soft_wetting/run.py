@@ -11,6 +11,7 @@ import importlib
 import logging
 from pathlib import Path
 
+from soft_wetting.config.loader import scene_warnings
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import NotYetImplemented, SceneError
 from soft_wetting.plan import physics_plan
@@ -47,6 +48,8 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     LOG.info("run directory %s (%d rank%s)", rundir.path, comm.size, "s" if comm.size > 1 else "")
     for line in plan.describe():
         LOG.info("plan: %s", line)
+    for warning in scene_warnings(scene):
+        LOG.warning("warning: %s", warning)
     try:
         if restart:
             summary = driver.run(scene, rundir, comm, restart=True)

@@ -275,3 +275,22 @@ def with_overrides(scene: Scene, **sections: dict) -> Scene:
     new = build_scene(data)
     check_consistency(new)
     return new
+
+
+def scene_warnings(scene: Scene) -> list[str]:
+    """Legal but probably unintended settings, for `validate` to print and `run` to log."""
+    from soft_wetting.config.scales import derived_groups
+
+    out = []
+    g = derived_groups(scene)
+    m = scene.mesh
+    if scene.fluid.model == "two_phase" and g.speed_ratio > 0:
+        travel = g.speed_ratio * scene.time.end_time_over_tau
+        covered = m.refine_travel_over_ell + m.refine_radius_over_ell
+        if travel > covered:
+            out.append(f"the meniscus is expected to travel V̄·end_time = {travel:.3g} ℓ but the "
+                       f"refinement reaches {covered:.3g} ℓ ahead of it "
+                       "(mesh.refine_travel_over_ell + mesh.refine_radius_over_ell): set "
+                       f"mesh.refine_travel_over_ell ≥ {travel:.3g} or the contact line will "
+                       "leave its fine cells")
+    return out

@@ -111,8 +111,11 @@ class Mesh:
                                         doc="distance from the contact line kept at the fine size")
     interface_band_over_ell: float = num(0.5, 0.0, lo_open=True,
                                          doc="half-width of the band along the meniscus kept at "
-                                             "the interface size (it follows the expected travel "
-                                             "V̄·end_time)")
+                                             "the interface size")
+    refine_travel_over_ell: float = num(0.0, 0.0,
+                                        doc="keep the contact-line and meniscus refinement this "
+                                            "far ahead (+z) of the initial meniscus: the path a "
+                                            "lab-frame run travels, about V̄·end_time")
     conforming: bool = flag(True, doc="one mesh with fluid/solid submeshes (else two meshes)")
 
 

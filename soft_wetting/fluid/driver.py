@@ -411,6 +411,10 @@ def read_checkpoint(solver: FluidSolver, observer: Observer, rundir) -> bool:
         observer.next_dt = float(data.pop("next_dt"))
     state = {k: (v.item() if v.ndim == 0 else v) for k, v in data.items()}
     state["step"] = int(state["step"])
+    if state["x_old"].shape != solver.x_old.x.array.shape:
+        raise SolverError(f"fluid: the checkpoint in {rundir.checkpoint_dir} belongs to another "
+                          f"mesh ({state['x_old'].size} local dofs, this run has "
+                          f"{solver.x_old.x.array.size}): were mesh or geometry keys changed?")
     solver.restore_state(state)
     return True
 

@@ -35,13 +35,11 @@ def scaled_geometry(scene: Scene) -> ScaledGeometry:
 def sizes_from_scene(scene: Scene) -> MeshSizes:
     """The scene's `[mesh]` sizes (already in ℓ); grading keeps its default.
 
-    A two-phase scene driven at V̄ keeps the refinement along the whole path the meniscus is
-    expected to travel, V̄ · end_time (in ℓ), so that it never leaves its fine band.
+    The travel is a scene key, not derived from the end time, so that a run restarted with a
+    later end time keeps its mesh (`soft_wetting.config.scene_warnings` says when it is short).
     """
     m = scene.mesh
-    travel = 0.0
-    if scene.fluid.model == "two_phase":
-        travel = max(0.0, derived_groups(scene).speed_ratio * scene.time.end_time_over_tau)
+    travel = m.refine_travel_over_ell if scene.fluid.model == "two_phase" else 0.0
     return MeshSizes(contact_line=m.contact_line_size_over_ell, interface=m.interface_size_over_ell,
                      wall=m.wall_size_over_ell, bulk=m.bulk_size_over_ell,
                      refine_radius=m.refine_radius_over_ell,

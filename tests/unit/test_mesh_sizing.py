@@ -23,10 +23,17 @@ def test_refinement_covers_the_travel_of_the_meniscus():
     assert resting(0.5 * R, zm + 3.3) > 0.5
 
 
-def test_scene_travel_is_speed_times_end_time():
+def test_scene_travel_is_a_key_and_a_short_one_is_warned_about():
+    from soft_wetting.config import scene_warnings
+
     scene = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
                                   "mesh.interface_band_over_ell=0.75"])
     sizes = sizes_from_scene(scene)
-    assert sizes.travel == pytest.approx(6.0)
-    assert sizes.interface_band == 0.75
-    assert sizes_from_scene(load_scene()).travel == 0.0  # a resting meniscus stays put
+    assert sizes.travel == 0.0 and sizes.interface_band == 0.75
+    # 0.3 × 20 = 6ℓ of travel against 0 + 3ℓ of refinement: warned, naming the key and the need
+    (warning,) = scene_warnings(scene)
+    assert "mesh.refine_travel_over_ell ≥ 6" in warning
+    covered = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
+                                    "mesh.refine_travel_over_ell=6"])
+    assert sizes_from_scene(covered).travel == 6.0
+    assert scene_warnings(covered) == []
