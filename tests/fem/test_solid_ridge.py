@@ -10,6 +10,7 @@ import soft_wetting._petsc  # noqa: F401
 
 import numpy as np
 import pytest
+from model_tables import PROFILE_TABLE, PROFILE_XI, TIP_TABLE
 
 from soft_wetting.analytic import ridge
 from soft_wetting.solid.comoving import ComovingRidge
@@ -21,20 +22,9 @@ ALPHA_S = 0.038
 H_S = 1.0 / ALPHA_S
 LENGTH = 8.0 * H_S
 CENTRE = 0.5 * LENGTH
-XI = np.array([-5, -2, -1, -0.5, -0.25, 0, 0.25, 0.5, 1, 2, 5])
-# MODEL §5.5, H/ℓ at XI.
-TABLE = {
-    0.0: [0.11969, 0.25466, 0.34952, 0.42869, 0.48734, 0.54213, 0.48734, 0.42869, 0.34952,
-          0.25466, 0.11969],
-    0.1: [0.12256, 0.26103, 0.35871, 0.43908, 0.49628, 0.53995, 0.47628, 0.41760, 0.34044,
-          0.24854, 0.11692],
-    0.3: [0.12863, 0.27436, 0.37635, 0.45544, 0.50517, 0.52444, 0.45115, 0.39520, 0.32316,
-          0.23709, 0.11167],
-    1.0: [0.15335, 0.31612, 0.40591, 0.45153, 0.46465, 0.43790, 0.37252, 0.33025, 0.27425,
-          0.20411, 0.09578],
-}
-# MODEL §5.4, −H'(0) in degrees.
-PHI_DEG = {0.1: 3.86, 0.3: 10.08, 0.86: 15.09, 2.0: 12.07, 5.0: 6.89}
+XI = np.array(PROFILE_XI)
+TABLE = PROFILE_TABLE  # MODEL §5.5, H/ℓ at XI
+PHI_DEG = {v: float(TIP_TABLE[v]) for v in (0.1, 0.3, 0.86, 2.0, 5.0)}  # MODEL §5.4, −H′(0)
 
 
 def layer(comm, kind="planar", h=0.05, radius=H_S):
