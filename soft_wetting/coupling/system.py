@@ -33,11 +33,14 @@ from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
 from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
 from soft_wetting.errors import NotYetImplemented, SolverError
+from soft_wetting.fluid.driver import _max_change
+from soft_wetting.fluid.timestep import StepController
 from soft_wetting.io.timeloop import StepResult
 from soft_wetting.mesh.tags import FacetTag
 
 LOG = logging.getLogger(__name__)
 WALL_AXIS = 1  # the reference wall coordinate is z = x[1] in the tube
+FLUID_STEP = StepController(dt=1.0, dt_min=1.0, dt_max=1.0)  # only its |Δc| thresholds are used
 
 
 def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
@@ -175,21 +178,18 @@ class CoupledSoftWetting:
         if quality < self.motion.min_area_ratio:
             raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
                               "reference area")
+        dc = _max_change(self.fluid)
+        if dc > FLUID_STEP.dc_reject:  # the fluid driver's rule: the interface moved ≳ 0.7ε
+            raise SolverError(f"the phase field changed by {dc:.3f} > {FLUID_STEP.dc_reject} "
+                              "in one step")
         self._candidate = self.motion.moved_coordinates()
         self._dt = dt
-        dc = self._phase_change()
         target = max(1, self.scene.coupling.max_iterations // 3)
-        difficulty = max(report.iterations / target, dc / 0.1)
+        difficulty = max(report.iterations / target, dc / FLUID_STEP.dc_target)
         return StepResult({"coupling_iterations": report.iterations,
                            "coupling_residual": report.final_residual,
                            "mesh_quality": quality, "max_phase_change": dc},
                           difficulty=difficulty)
-
-    def _phase_change(self) -> float:
-        s = self.fluid
-        idx = s.maps[0][: s.V_c.dofmap.index_map.size_local]
-        local = np.abs(s.x.x.array[idx] - s.x_old.x.array[idx])
-        return s.comm.allreduce(float(local.max()) if local.size else 0.0, op=_max())
 
     def accept(self) -> None:
         self.observer.accepted(self._dt)
@@ -295,9 +295,3 @@ class CoupledSoftWetting:
 
 def _nan_if_none(x) -> float:
     return math.nan if x is None else float(x)
-
-
-def _max():
-    from mpi4py import MPI
-
-    return MPI.MAX
