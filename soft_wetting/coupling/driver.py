@@ -97,6 +97,12 @@ def draw_figures(rundir, summary: dict[str, Any]) -> None:
     if pairs:
         fig, ax = plt.subplots(figsize=(4.5, 4))
         ax.loglog([v for v, _ in pairs], [p for _, p in pairs], ".-", ms=3)
+        from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
+
+        for axis in (ax.xaxis, ax.yaxis):  # ranges narrower than a decade: label 1-2-5 ticks
+            axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FormatStrFormatter("%.3g"))
+            axis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("v_cl / v_ℓ")
         ax.set_ylabel("φ_iso [deg]")
         ax.set_title("phase portrait (paper Fig. 3)")
