@@ -11,8 +11,9 @@ One time step t → t + Δt (geometry explicit, MODEL §12):
 3. on acceptance both modules advance and the fluid mesh moves to X_ref + m^{n+1}; the mesh
    velocity (X^{n+1} − X^n)/Δt enters the next step's transport terms.
 
-The fluid and the solid live on the two submeshes of one conforming tube mesh (`mesh.conforming`);
-their interface dofs are paired by their reference wall coordinate z.
+The fluid and the solid live on the two submeshes of one conforming tube mesh, or on two meshes
+made separately (`mesh.conforming = false`); their interface dofs are paired by their reference
+wall coordinate z (`LineInterfaceTransfer`: a permutation when they coincide).
 """
 
 from __future__ import annotations
@@ -61,22 +62,26 @@ class CoupledParts:
     mesh_transfer: LineInterfaceTransfer  # solid P2 trace -> fluid P1 wall nodes (mesh motion)
 
 
-def build_parts(scene: Scene, comm) -> CoupledParts:
-    """Mesh the tube and build both modules, the transfers and the mesh motion."""
+def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
+    """Mesh the tube and build both modules, the transfers and the mesh motion.
+
+    `meshes` = (fluid TaggedMesh, solid TaggedMesh) replaces the scene's tube (e.g. two meshes
+    whose walls do not match). With `mesh.conforming` the wall dofs must coincide (the transfer
+    is then a permutation); separately meshed walls need not.
+    """
     if scene.geometry.kind != "axisymmetric":
         raise NotYetImplemented("the coupled run supports geometry.kind = 'axisymmetric' (the "
                                 "paper's tube); the planar channel needs the solid module's "
                                 "planar layer oriented along the channel wall")
-    if not scene.mesh.conforming:
-        raise NotYetImplemented("the coupled run needs mesh.conforming = true (separate fluid "
-                                "and solid meshes are supported by the transfer but not wired)")
     from soft_wetting.fluid.driver import build_problem
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, SolidParameters
 
     g = derived_groups(scene)
-    mesh = tube_from_scene(scene, comm)
-    fluid_part, solid_part = mesh.parts["fluid"], mesh.parts["solid"]
+    if meshes is None:
+        tube = tube_from_scene(scene, comm)
+        meshes = (tube.parts["fluid"], tube.parts["solid"])
+    fluid_part, solid_part = meshes
     problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
     params = SolidParameters(
         kind="axisymmetric",
@@ -88,8 +93,11 @@ def build_parts(scene: Scene, comm) -> CoupledParts:
     s_solid = _node_coordinate(solid.interface_coordinates(), 2)
     s_fluid = _node_coordinate(problem.solver.interface_coordinates(), 1)
     force_transfer = LineInterfaceTransfer(s_solid, s_fluid, 2, comm)
-    if not force_transfer.is_permutation:
+    if scene.mesh.conforming and not force_transfer.is_permutation:
         raise SolverError("the fluid and solid wall dofs of the conforming tube do not coincide")
+    LOG.info("interface transfer: %s (%d fluid, %d solid wall dofs)",
+             "conforming (a permutation)" if force_transfer.is_permutation else "non-matching",
+             force_transfer.matrix.shape[0], force_transfer.matrix.shape[1])
     motion = HarmonicMeshMotion(fluid_part.mesh, fluid_part.facet_tags,
                                 wall_tags=[FacetTag.INTERFACE], axis_tags=[FacetTag.AXIS],
                                 end_tags=[FacetTag.INLET, FacetTag.OUTLET],
@@ -139,6 +147,7 @@ class CoupledSoftWetting:
     """
 
     def __init__(self, scene: Scene, comm, parts: CoupledParts | None = None):
+        """`parts` from `build_parts` (default: built from the scene)."""
         from soft_wetting.fluid.driver import Observer
 
         self.scene = scene

@@ -141,3 +141,46 @@ def test_dirichlet_neumann_contracts_and_aitken_helps(tmp_path):
         assert np.all(np.isfinite([float(r["coupling_residual"]) for r in metrics]))
     assert max(its["constant"]) <= 7, its
     assert sum(its["aitken"]) <= sum(its["constant"]), its
+
+
+def test_nonmatching_walls_conserve_force_and_agree_with_conforming(comm):
+    """Fluid and solid meshed separately with different wall resolutions (solid 0.25ℓ at the
+    contact line, fluid 0.125ℓ): the force handed over keeps its total to round-off (transpose of
+    the P2 interpolation), and the ridge after 4 steps agrees with the conforming run's within
+    5 % — the solid's own discretisation error at 0.2–0.25ℓ is ≈ 2 % in φ and less in H
+    (docs/solid.md, co-moving ladder)."""
+    import dataclasses
+
+    from soft_wetting.coupling.system import CoupledSoftWetting, build_parts
+    from soft_wetting.mesh import tube
+    from soft_wetting.mesh.scene import scaled_geometry, sizes_from_scene
+
+    def run(system):
+        t = 0.0
+        for _ in range(4):
+            system.try_step(t, 0.05)
+            system.accept()
+            t += 0.05
+        return system.observables()
+
+    conforming = tiny("forcing.speed_ratio=0.3")
+    separate = tiny("forcing.speed_ratio=0.3", "mesh.conforming=false")
+    geo, sizes = scaled_geometry(separate), sizes_from_scene(separate)
+    fluid = tube(geo.radius, geo.wall_thickness, geo.length, geo.meniscus_z, sizes,
+                 parts=("fluid",), conforming=False, comm=comm).parts["fluid"]
+    coarse = dataclasses.replace(sizes, contact_line=0.25, wall=1.0)
+    solid = tube(geo.radius, geo.wall_thickness, geo.length, geo.meniscus_z, coarse,
+                 parts=("solid",), conforming=False, comm=comm).parts["solid"]
+    parts = build_parts(separate, comm, meshes=(fluid, solid))
+    transfer = parts.force_transfer
+    assert not transfer.is_permutation
+    system = CoupledSoftWetting(separate, comm, parts)
+    obs = run(system)
+    forces = system.fluid.write().reshape(-1, 2)
+    handed = transfer.forces_to_solid(forces)
+    assert np.allclose(comm.allreduce(forces.sum(axis=0)), comm.allreduce(handed.sum(axis=0)),
+                       rtol=1e-12, atol=1e-12)
+    reference = run(CoupledSoftWetting(conforming, comm))
+    assert obs["ridge_height_over_ell"] == pytest.approx(reference["ridge_height_over_ell"],
+                                                         rel=0.05)
+    assert obs["z_cl"] == pytest.approx(reference["z_cl"], abs=0.02)

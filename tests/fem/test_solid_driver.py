@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import soft_wetting._petsc  # noqa: F401
 
@@ -12,7 +13,7 @@ from soft_wetting.errors import SceneError
 from soft_wetting.io.rundir import RunDirectory
 from soft_wetting.solid.driver import run, solid_setup
 
-SCENE = "demos/scenes/solid_moving_traction.toml"
+SCENE = Path(__file__).resolve().parents[2] / "demos" / "scenes" / "solid_moving_traction.toml"
 COARSE = ("mesh.contact_line_size_over_ell=0.2", "mesh.bulk_size_over_ell=8.0",
           "time.dt_over_tau=0.25", "time.end_time_over_tau=1.0", "output.fields_every=2",
           "forcing.speed_ratio=2.0")
