@@ -117,65 +117,52 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     if not restart:
         stepper.write_fields(loop.t)
     terminated = TerminationFlag()  # SIGTERM (Slurm's time limit, scancel) ends like STOP
-    while loop.t < tc.end_time_over_tau * (1 - 1e-12):
-        dt = min(loop.dt, tc.end_time_over_tau - loop.t)
-        while True:
-            try:
-                result = stepper.try_step(loop.t, dt)
+    try:
+        while loop.t < tc.end_time_over_tau * (1 - 1e-12):
+            dt = min(loop.dt, tc.end_time_over_tau - loop.t)
+            result, dt = _try_with_retries(stepper, loop, dt, tc, checkpoint, rundir)
+            stepper.accept()
+            loop.step += 1
+            loop.t += dt
+            obs = stepper.observables()
+            row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
+                   **obs, "wall_time_s": wallclock.perf_counter() - started}
+            metrics.append(row)
+            shown = {k: v for k, v in {**result.metrics, **obs}.items()
+                     if isinstance(v, (int, float)) and (log_keys is None or k in log_keys)}
+            LOG.info("step %5d  t = %.5g τ  dt = %.3g τ  %s", loop.step, loop.t, dt,
+                     "  ".join(f"{k} = {v:.4g}" for k, v in shown.items()))
+            if tc.adaptive:
+                if result.difficulty <= 0.5:
+                    loop.dt = min(tc.dt_max_over_tau, max(dt, loop.dt) * growth)
+                elif result.difficulty > 1.0:
+                    loop.dt = max(tc.dt_min_over_tau, dt / growth)
+                else:
+                    loop.dt = max(dt, min(loop.dt, tc.dt_max_over_tau))
+            if oc.fields_every and loop.step % oc.fields_every == 0:
+                stepper.write_fields(loop.t)
+            if oc.checkpoint_every and loop.step % oc.checkpoint_every == 0:
+                checkpoint()
+            if tc.stop_rule == "steady" and steady_keys and _is_steady(previous, obs, steady_keys,
+                                                                     dt, tc.steady_tolerance):
+                status = "steady"
                 break
-            except RETRYABLE as exc:
-                loop.retries += 1
-                if dt / 2 < tc.dt_min_over_tau or not tc.adaptive:
-                    checkpoint()
-                    raise SolverError(f"step {loop.step + 1} at t = {loop.t:.6g} τ failed with "
-                                      f"dt = {dt:.3g} τ and cannot be retried (dt_min_over_tau = "
-                                      f"{tc.dt_min_over_tau:g}, adaptive = {tc.adaptive}): {exc}; "
-                                      f"checkpoint at step {loop.step} in "
-                                      f"{rundir.checkpoint_dir}") from exc
-                LOG.warning("step %d failed with dt = %.3g τ (%s); retrying with dt = %.3g τ",
-                            loop.step + 1, dt, exc, dt / 2)
-                dt /= 2
-        stepper.accept()
-        loop.step += 1
-        loop.t += dt
-        obs = stepper.observables()
-        row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
-               **obs, "wall_time_s": wallclock.perf_counter() - started}
-        metrics.append(row)
-        shown = {k: v for k, v in {**result.metrics, **obs}.items()
-                 if isinstance(v, (int, float)) and (log_keys is None or k in log_keys)}
-        LOG.info("step %5d  t = %.5g τ  dt = %.3g τ  %s", loop.step, loop.t, dt,
-                 "  ".join(f"{k} = {v:.4g}" for k, v in shown.items()))
-        if tc.adaptive:
-            if result.difficulty <= 0.5:
-                loop.dt = min(tc.dt_max_over_tau, max(dt, loop.dt) * growth)
-            elif result.difficulty > 1.0:
-                loop.dt = max(tc.dt_min_over_tau, dt / growth)
-            else:
-                loop.dt = max(dt, min(loop.dt, tc.dt_max_over_tau))
-        if oc.fields_every and loop.step % oc.fields_every == 0:
-            stepper.write_fields(loop.t)
-        if oc.checkpoint_every and loop.step % oc.checkpoint_every == 0:
-            checkpoint()
-        if tc.stop_rule == "steady" and steady_keys and _is_steady(previous, obs, steady_keys,
-                                                                 dt, tc.steady_tolerance):
-            status = "steady"
-            break
-        previous = obs
-        if loop.t >= tc.end_time_over_tau * (1 - 1e-12):
-            break  # done: a stop request now would only cost a restart
-        elapsed = wallclock.perf_counter() - started
-        stop_file = comm.bcast(rundir.stop_requested() if comm.rank == 0 else None, root=0)
-        if stop_file:
-            status = "stop_file"
-            break
-        if comm.allreduce(terminated.is_set(), op=_lor()):
-            status = "terminated"
-            break
-        if comm.bcast(elapsed > tc.wall_time_limit, root=0):
-            status = "wall_time_limit"
-            break
-    terminated.restore()
+            previous = obs
+            if loop.t >= tc.end_time_over_tau * (1 - 1e-12):
+                break  # done: a stop request now would only cost a restart
+            elapsed = wallclock.perf_counter() - started
+            stop_file = comm.bcast(rundir.stop_requested() if comm.rank == 0 else None, root=0)
+            if stop_file:
+                status = "stop_file"
+                break
+            if comm.allreduce(terminated.is_set(), op=_lor()):
+                status = "terminated"
+                break
+            if comm.bcast(elapsed > tc.wall_time_limit, root=0):
+                status = "wall_time_limit"
+                break
+    finally:
+        terminated.restore()
     checkpoint()
     if oc.fields_every and loop.step % oc.fields_every:
         stepper.write_fields(loop.t)
@@ -184,6 +171,26 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     return {"status": status, "steps": loop.step, "t_over_tau": loop.t, "retries": loop.retries,
             "loop_wall_time_s": wallclock.perf_counter() - started,
             "final": stepper.observables(), "ranks": comm.size}
+
+
+def _try_with_retries(stepper: Stepper, loop: LoopState, dt: float, tc, checkpoint,
+                      rundir: RunDirectory) -> tuple[StepResult, float]:
+    """One trial step, halving Δt after each retryable failure; returns the result and its Δt."""
+    while True:
+        try:
+            return stepper.try_step(loop.t, dt), dt
+        except RETRYABLE as exc:
+            loop.retries += 1
+            if dt / 2 < tc.dt_min_over_tau or not tc.adaptive:
+                checkpoint()
+                raise SolverError(
+                    f"step {loop.step + 1} at t = {loop.t:.6g} τ failed with dt = {dt:.3g} τ "
+                    f"and cannot be retried (dt_min_over_tau = {tc.dt_min_over_tau:g}, "
+                    f"adaptive = {tc.adaptive}): {exc}; checkpoint at step {loop.step} in "
+                    f"{rundir.checkpoint_dir}") from exc
+            LOG.warning("step %d failed with dt = %.3g τ (%s); retrying with dt = %.3g τ",
+                        loop.step + 1, dt, exc, dt / 2)
+            dt /= 2
 
 
 class TerminationFlag:
