@@ -27,6 +27,20 @@ def _world():
     return MPI.COMM_WORLD
 
 
+def pytest_configure(config):
+    """Under MPI each rank gets its own pytest temporary root (they would race cleaning one)."""
+    world = _world()
+    if world.size > 1 and not config.option.basetemp:
+        config.option.basetemp = tempfile.mkdtemp(prefix=f"pytest-rank{world.rank}-")
+        config._sw_rank_basetemp = config.option.basetemp
+
+
+def pytest_unconfigure(config):
+    path = getattr(config, "_sw_rank_basetemp", None)
+    if path:
+        shutil.rmtree(path, ignore_errors=True)
+
+
 def pytest_collection_modifyitems(config, items):
     if _world().size > 1:
         skip = pytest.mark.skip(reason="serial test: runs without mpiexec")
