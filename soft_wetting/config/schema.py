@@ -137,15 +137,20 @@ class Time:
 
 @dataclass(frozen=True, slots=True)
 class Coupling:
-    # Aitken by default: on the coupled tube it needs 4.0 iterations per step at Δt = 0.05τ, as
-    # IQN-ILS without reuse does, while reusing 8 steps costs 5.2 (docs/coupled.md)
-    scheme: str = choice("aitken", ("constant", "aitken", "iqn_ils"),
+    # Default: IQN-ILS that uses its reused columns already in a step's first iteration, with the
+    # last 2 steps reused. On the demo tube (0.12ℓ) after start-up it needs 3.0 iterations per step
+    # to rel 1e-6 at V̄ = 0.3, Δt = 0.05τ and at V̄ = 1, Δt = 0.02τ, against 4.0 and 3.1 for Aitken
+    # and 3.3 for IQN-ILS reusing 8 steps without the first-iteration update (docs/coupled.md).
+    scheme: str = choice("iqn_ils", ("constant", "aitken", "iqn_ils"),
                          doc="Dirichlet-Neumann acceleration")
     relaxation: float = num(1.0, 0.0, 1.0, lo_open=True, doc="ω (initial ω for aitken/iqn_ils)")
     abs_tolerance: float = num(1e-10, 0.0, lo_open=True, doc="interface residual, scaled units")
     rel_tolerance: float = num(1e-6, 0.0, lo_open=True, doc="residual relative to the update")
     max_iterations: int = integer(30, 1, 10_000, doc="fixed-point iterations per step")
-    reuse_steps: int = integer(8, 0, 1000, doc="IQN-ILS: earlier steps whose columns are reused")
+    reuse_steps: int = integer(2, 0, 1000, doc="IQN-ILS: earlier steps whose columns are reused")
+    quasi_newton_first_iteration: bool = flag(
+        True, doc="IQN-ILS: apply the reused columns already in a step's first iteration "
+                  "(false: that iteration is relaxed with ω)")
     predictor: str = choice("linear", ("none", "constant", "linear"),
                             doc="interface-velocity predictor from earlier steps")
 

@@ -238,7 +238,8 @@ def coupler_from_config(cfg: Coupling, fluid: InterfaceSolver, solid: InterfaceS
     elif cfg.scheme == "aitken":
         accelerator = Aitken(omega0=cfg.relaxation, comm=comm)
     elif cfg.scheme == "iqn_ils":
-        accelerator = IQNILS(omega0=cfg.relaxation, reuse_steps=cfg.reuse_steps, comm=comm)
+        accelerator = IQNILS(omega0=cfg.relaxation, reuse_steps=cfg.reuse_steps, comm=comm,
+                             quasi_newton_first_iteration=cfg.quasi_newton_first_iteration)
     else:
         raise ValueError(f"unknown coupling scheme {cfg.scheme!r}")
     return DirichletNeumannCoupler(fluid, solid, accelerator, make_predictor(cfg.predictor),

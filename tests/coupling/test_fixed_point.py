@@ -489,3 +489,15 @@ def test_long_residual_history_is_abbreviated_in_messages():
     message, norms = str(info.value), info.value.report.residual_norms
     assert "(49 more)" in message and f"{norms[0]:.3e}" in message
     assert f"{norms[-1]:.3e}" in message and len(message) < 400
+
+
+def test_scene_coupling_section_reaches_the_accelerator():
+    from soft_wetting.config import load_scene
+    from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
+
+    for flag in (True, False):
+        cfg = load_scene(overrides=[f"coupling.quasi_newton_first_iteration={str(flag).lower()}",
+                                    "coupling.reuse_steps=3"]).coupling
+        coupler = coupler_from_config(cfg, None, None)
+        assert coupler.accelerator.quasi_newton_first_iteration is flag
+        assert coupler.accelerator.reuse_steps == 3
