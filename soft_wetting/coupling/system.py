@@ -34,7 +34,7 @@ from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
 from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
 from soft_wetting.errors import NotYetImplemented, SolverError
-from soft_wetting.fluid.driver import _max_change
+from soft_wetting.fluid.driver import max_phase_change
 from soft_wetting.fluid.timestep import StepController
 from soft_wetting.io.timeloop import StepResult
 from soft_wetting.mesh.tags import FacetTag
@@ -187,7 +187,7 @@ class CoupledSoftWetting:
         if quality < self.motion.min_area_ratio:
             raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
                               "reference area")
-        dc = _max_change(self.fluid)
+        dc = max_phase_change(self.fluid)
         if dc > FLUID_STEP.dc_reject:  # the fluid driver's rule: the interface moved ≳ 0.7ε
             raise SolverError(f"the phase field changed by {dc:.3f} > {FLUID_STEP.dc_reject} "
                               "in one step")
@@ -267,8 +267,8 @@ class CoupledSoftWetting:
 
     def open_writers(self, rundir) -> None:
         """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""
-        from soft_wetting.fluid.driver import _field_writers as fluid_writers
-        from soft_wetting.solid.driver import _field_writers as solid_writers
+        from soft_wetting.fluid.driver import field_writers as fluid_writers
+        from soft_wetting.solid.driver import field_writers as solid_writers
 
         self.writers = (fluid_writers(self.fluid, rundir, True),
                         solid_writers(self.solid, rundir, self.comm))
@@ -277,8 +277,8 @@ class CoupledSoftWetting:
     def write_fields(self, t: float) -> None:
         if self.writers is None:
             return
-        from soft_wetting.fluid.driver import _write_fields as write_fluid
-        from soft_wetting.solid.driver import _write_fields as write_solid
+        from soft_wetting.fluid.driver import write_fields as write_fluid
+        from soft_wetting.solid.driver import write_fields as write_solid
 
         write_fluid(self.writers[0], self.fluid, t)
         write_solid(self.writers[1], self.solid)

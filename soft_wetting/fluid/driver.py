@@ -261,10 +261,10 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
         ctrl.dt = getattr(observer, "next_dt", float(solver.dt.value))
         LOG.info("fluid: restarted from the checkpoint at t = %.6g", solver.t)
     metrics = rundir.metrics(resume=resumed)
-    writers = _field_writers(solver, rundir, scene.output.fields_every > 0)
+    writers = field_writers(solver, rundir, scene.output.fields_every > 0)
     if not resumed:
         metrics.append({**observer.row(), "wall_time": 0.0, "rejected": 0})
-        _write_fields(writers, solver, 0.0)
+        write_fields(writers, solver, 0.0)
     end = t_cfg.end_time_over_tau
     status, message, rejected_total, steps = "completed", "", 0, 0
     bounds = [1.0, -1.0]
@@ -283,7 +283,7 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
             while True:
                 try:
                     report = solver.solve(dt)
-                    dc = _max_change(solver)
+                    dc = max_phase_change(solver)
                     if ctrl.accept(dc):
                         break
                     reason = f"|Δc| = {dc:.3f} > {ctrl.dc_reject}"
@@ -309,7 +309,7 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
             LOG.info("fluid step %d: t = %.4g, dt = %.3g, it %d, %s", steps, solver.t, dt,
                      report.iterations, _short(row))
             if scene.output.fields_every and steps % scene.output.fields_every == 0:
-                _write_fields(writers, solver, solver.t)
+                write_fields(writers, solver, solver.t)
             if scene.output.checkpoint_every and steps % scene.output.checkpoint_every == 0:
                 write_checkpoint(solver, rundir, observer, ctrl.dt)
     except SolverError as exc:
@@ -342,7 +342,7 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
     return summary
 
 
-def _max_change(solver: FluidSolver) -> float:
+def max_phase_change(solver: FluidSolver) -> float:
     idx = solver.maps[0][: solver.V_c.dofmap.index_map.size_local]
     local = np.abs(solver.x.x.array[idx] - solver.x_old.x.array[idx])
     return solver.comm.allreduce(float(local.max()) if local.size else 0.0, op=MPI.MAX)
@@ -357,7 +357,7 @@ class _Writers(list):
     pass
 
 
-def _field_writers(solver: FluidSolver, rundir, active: bool):
+def field_writers(solver: FluidSolver, rundir, active: bool):
     """One VTX writer per element family: (c, μ, p) on P1 and u on P2."""
     out = _Writers()
     if not active:
@@ -372,7 +372,7 @@ def _field_writers(solver: FluidSolver, rundir, active: bool):
     return out
 
 
-def _write_fields(writers, solver: FluidSolver, t: float) -> None:
+def write_fields(writers, solver: FluidSolver, t: float) -> None:
     if not writers:
         return
     for name, fun in writers.functions.items():

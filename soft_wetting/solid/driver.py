@@ -138,7 +138,7 @@ class LabFrameSolid:
 
     def write_fields(self, t: float) -> None:
         if self.writers:
-            _write_fields(self.writers, self.model)
+            write_fields(self.writers, self.model)
 
     def close(self) -> None:
         for w in self.writers or ():
@@ -172,7 +172,7 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
                              petsc_options=dict(scene.petsc.get("solid", {})))
     summary["dofs"] = model.dofs_global()
     stepper = LabFrameSolid(model, load, comm,
-                            _field_writers(model, rundir, comm)
+                            field_writers(model, rundir, comm)
                             if scene.output.fields_every > 0 else None)
     try:
         loop = run_time_loop(stepper, scene, rundir, comm, restart=restart,
@@ -203,14 +203,14 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
     return summary
 
 
-def _field_writers(model: KelvinVoigtLayer, rundir, comm):
+def field_writers(model: KelvinVoigtLayer, rundir, comm):
     from dolfinx.io import VTXWriter
 
     return [VTXWriter(comm, rundir.fields_dir / "solid_displacement.bp",
                       [model.d_n, model.v_n], engine="BP4")]
 
 
-def _write_fields(writers, model: KelvinVoigtLayer) -> None:
+def write_fields(writers, model: KelvinVoigtLayer) -> None:
     for w in writers:
         w.write(model.t)
 
