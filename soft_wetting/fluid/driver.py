@@ -4,7 +4,9 @@
 "rigid"``). Three set-ups (:class:`FluidCase`): a meniscus driven through a tube by the Poiseuille
 inflow (the paper's forcing on a rigid wall), a planar drop relaxing on a wall with angle θ, and a
 rising bubble (Navier-Stokes, gravity). Everything inside is in scaled units (ℓ, τ, G0); the
-summary reports the scales so that SI values can be recovered.
+summary reports the scales so that SI values can be recovered. The steps run on the shared time
+loop (`soft_wetting.io.timeloop`, through `RigidWallFluid`), so checkpoints, restart, stops and
+summary statuses are those of the solid-only and coupled runs.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
 from soft_wetting.fluid.timestep import StepController
+from soft_wetting.io.timeloop import StepResult, run_time_loop
 from soft_wetting.mesh.tags import FacetTag
 
 LOG = logging.getLogger(__name__)
@@ -242,115 +245,178 @@ class Observer:
         return {k: (float(v) if not isinstance(v, int) else v) for k, v in row.items()}
 
 
+# what the "steady" stop rule watches per set-up (time.stop_rule = "steady")
+STEADY_KEYS = {"meniscus": ("v_cl", "phi_iso_deg"), "drop": ("contact_x", "cap_angle_deg"),
+               "bubble": ("rise_velocity", "circularity")}
+LOG_KEYS = ("iterations", "rejected", "max_phase_change", "z_cl", "phi_iso_deg", "rise_velocity",
+            "circularity", "cap_angle_deg", "mass_drift")
+STEP_METRICS_BEFORE_ANY_STEP = {"rejected": 0, "max_phase_change": 0.0, "wall_time": 0.0}
+
+
+class RigidWallFluid:
+    """The rigid-wall fluid as a `Stepper` of the shared time loop (`soft_wetting.io.timeloop`).
+
+    The fluid's Δt rule (`StepController`'s thresholds) in the loop's terms: with
+    ``time.adaptive`` a solved step whose phase field changed by more than ``dc_reject`` anywhere
+    raises a `SolverError`, which the loop retries at Δt/2; an accepted step's difficulty is
+    |Δc|/``dc_target`` (or iterations/``max_iterations_target`` when Newton needed more than
+    that), so Δt grows while |Δc| ≤ dc_target/2 and shrinks above dc_target.
+    """
+
+    def __init__(self, problem: Problem, adaptive: bool, writers=None):
+        self.problem = problem
+        self.solver = problem.solver
+        self.observer = Observer(problem)
+        self.rule = StepController(dt=1.0, dt_min=1.0, dt_max=1.0)  # only its thresholds
+        self.adaptive = adaptive
+        self.writers = writers
+        # over the whole run (checkpointed, so a restart reports the same numbers)
+        self.totals = {"rejected_steps": 0, "mass_drift_max": 0.0, "c_min": math.inf,
+                       "c_max": -math.inf}
+        self._dt: float | None = None
+        self._failed = 0  # failed trials of the step being tried
+        self._step_started = 0.0
+        self._observed: dict | None = None  # observables of the accepted state
+
+    def try_step(self, t: float, dt: float) -> StepResult:
+        if self._failed == 0:
+            self._step_started = time.perf_counter()
+        try:
+            report = self.solver.solve(dt)
+        except SolverError:
+            self._failed += 1
+            raise
+        dc = max_phase_change(self.solver)
+        if self.adaptive and dc > self.rule.dc_reject:
+            self._failed += 1
+            raise SolverError(f"fluid: the phase field changed by |Δc| = {dc:.3f} > "
+                              f"{self.rule.dc_reject} in one step")
+        self._dt = dt
+        difficulty = dc / self.rule.dc_target
+        if report.iterations > self.rule.max_iterations_target:
+            difficulty = max(difficulty, report.iterations / self.rule.max_iterations_target)
+        return StepResult({"rejected": self._failed, "max_phase_change": dc,
+                           "wall_time": time.perf_counter() - self._step_started},
+                          difficulty=difficulty)
+
+    def accept(self) -> None:
+        self.observer.accepted(self._dt)  # the boundary flux of the solved step
+        self.solver.advance()
+        self.totals["rejected_steps"] += self._failed
+        self._failed = 0
+        self._observed = None
+
+    def observables(self) -> dict[str, float]:
+        """`Observer.row` of the accepted state, computed once per state (v_cl needs that)."""
+        if self._observed is None:
+            row = self.observer.row()
+            tot = self.totals
+            tot["c_min"], tot["c_max"] = min(tot["c_min"], row["c_min"]), max(tot["c_max"],
+                                                                            row["c_max"])
+            tot["mass_drift_max"] = max(tot["mass_drift_max"], abs(row["mass_drift"]))
+            self._observed = row
+        return dict(self._observed)
+
+    def save_state(self) -> dict:
+        ob = self.observer
+        return {"fluid": self.solver.save_state(),
+                "observer": {"mass0": ob.mass0, "outflow": ob.outflow,
+                             "last_cl": math.nan if ob.last_cl is None else float(ob.last_cl),
+                             "last_t": math.nan if ob.last_t is None else float(ob.last_t)},
+                "totals": dict(self.totals)}
+
+    def restore_state(self, state: dict) -> None:
+        fluid = state["fluid"]
+        if fluid["x_old"].shape != self.solver.x_old.x.array.shape:
+            raise SolverError(f"fluid: the checkpoint belongs to another mesh "
+                              f"({fluid['x_old'].size} local dofs, this run has "
+                              f"{self.solver.x_old.x.array.size}): were mesh or geometry keys "
+                              "changed?")
+        self.solver.restore_state(fluid)
+        ob = state["observer"]
+        self.observer.mass0, self.observer.outflow = ob["mass0"], ob["outflow"]
+        self.observer.last_cl = None if math.isnan(ob["last_cl"]) else ob["last_cl"]
+        self.observer.last_t = None if math.isnan(ob["last_t"]) else ob["last_t"]
+        self.totals = dict(state["totals"])
+        self.totals["rejected_steps"] = int(self.totals["rejected_steps"])
+        self._failed = 0
+        self._observed = None
+
+    def write_fields(self, t: float) -> None:
+        write_fields(self.writers, self.solver, t)
+
+    def close(self) -> None:
+        for w in self.writers or ():
+            w.close()
+        self.writers = None
+
+
 def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = False,
         case: FluidCase | None = None, mesh_and_tags=None) -> dict:
-    """Run a rigid-wall fluid scene to its end time; returns (and writes) the summary.
+    """Run a rigid-wall fluid scene on the shared time loop; returns (and writes) the summary.
 
-    With `restart` the accepted state of the last checkpoint (same number of ranks) is restored
-    and metrics.csv is appended to.
+    Checkpoints, restart (`restart`: from ``checkpoint/latest.json``, same number of ranks, the
+    metrics rows after it dropped), STOP file, SIGTERM, wall-time limit and the status names are
+    the loop's. A step that cannot be saved by halving Δt ends the run with a summary of status
+    "failed" (the message names the cause) and the loop's checkpoint, then raises `SolverError`.
     """
     started = time.perf_counter()
+    if restart:
+        _check_restartable(rundir, comm)
     problem = build_problem(scene, comm, case, mesh_and_tags)
     solver = problem.solver
-    t_cfg = scene.time
-    ctrl = StepController(dt=t_cfg.dt_over_tau, dt_min=t_cfg.dt_min_over_tau,
-                          dt_max=t_cfg.dt_max_over_tau, adaptive=t_cfg.adaptive)
-    observer = Observer(problem)
-    resumed = restart and read_checkpoint(solver, observer, rundir)
-    if resumed:
-        ctrl.dt = getattr(observer, "next_dt", float(solver.dt.value))
-        LOG.info("fluid: restarted from the checkpoint at t = %.6g", solver.t)
-    metrics = rundir.metrics(resume=resumed)
-    writers = field_writers(solver, rundir, scene.output.fields_every > 0)
-    if not resumed:
-        metrics.append({**observer.row(), "wall_time": 0.0, "rejected": 0})
-        write_fields(writers, solver, 0.0)
-    end = t_cfg.end_time_over_tau
-    status, message, rejected_total, steps = "completed", "", 0, 0
-    bounds = [1.0, -1.0]
-    max_drift = 0.0
+    stepper = RigidWallFluid(problem, scene.time.adaptive,
+                             field_writers(solver, rundir, scene.output.fields_every > 0))
+    loop, message = None, ""
     try:
-        while solver.t < end - 1e-12 * end:
-            if rundir.stop_requested():
-                status = "stopped"
-                break
-            if time.perf_counter() - started > t_cfg.wall_time_limit:
-                status = "wall_time_limit"
-                break
-            dt = min(ctrl.dt, end - solver.t)
-            rejected = 0
-            t0 = time.perf_counter()
-            while True:
-                try:
-                    report = solver.solve(dt)
-                    dc = max_phase_change(solver)
-                    if ctrl.accept(dc):
-                        break
-                    reason = f"|Δc| = {dc:.3f} > {ctrl.dc_reject}"
-                except SolverError as exc:
-                    reason = str(exc)
-                    if not t_cfg.adaptive:
-                        raise
-                rejected += 1
-                try:
-                    dt = ctrl.reject()
-                except ValueError as exc:
-                    raise SolverError(f"fluid: step rejected ({reason}); {exc}") from None
-                LOG.info("fluid: step rejected (%s), retry with dt = %.3e", reason, dt)
-            observer.accepted(dt)
-            solver.advance()
-            steps += 1
-            rejected_total += rejected
-            ctrl.next_dt(dc, report.iterations)
-            row = {**observer.row(), "wall_time": time.perf_counter() - t0, "rejected": rejected}
-            metrics.append(row)
-            bounds = [min(bounds[0], row["c_min"]), max(bounds[1], row["c_max"])]
-            max_drift = max(max_drift, abs(row["mass_drift"]))
-            LOG.info("fluid step %d: t = %.4g, dt = %.3g, it %d, %s", steps, solver.t, dt,
-                     report.iterations, _short(row))
-            if scene.output.fields_every and steps % scene.output.fields_every == 0:
-                write_fields(writers, solver, solver.t)
-            if scene.output.checkpoint_every and steps % scene.output.checkpoint_every == 0:
-                write_checkpoint(solver, rundir, observer, ctrl.dt)
+        loop = run_time_loop(stepper, scene, rundir, comm, restart=restart,
+                             steady_keys=STEADY_KEYS[problem.case.setup], log_keys=LOG_KEYS,
+                             initial_metrics=STEP_METRICS_BEFORE_ANY_STEP)
     except SolverError as exc:
-        status, message = "failed", str(exc)
-        write_checkpoint(solver, rundir, observer, ctrl.dt)
-        LOG.error("fluid run failed: %s (checkpoint written)", exc)
+        message = str(exc)
+        LOG.error("fluid run failed: %s", exc)
     finally:
-        for w in writers:
-            w.close()
-        metrics.close()
-    final = observer.row()
+        stepper.close()
     groups = derived_groups(scene)
     summary = {
-        "status": status, "message": message, "setup": problem.case.setup,
-        "steps": steps, "rejected_steps": rejected_total, "t_end_over_tau": solver.t,
-        "mass_drift_max": max_drift, "c_min": bounds[0], "c_max": bounds[1],
-        "final": final, "case": asdict(problem.case),
+        "driver": "fluid_only", "status": "failed" if loop is None else loop["status"],
+        "message": message, "setup": problem.case.setup,
+        "steps": solver.step_count, "t_over_tau": solver.t, "t_end_over_tau": solver.t,
+        "retries": None if loop is None else loop["retries"],
+        "rejected_steps": stepper.totals["rejected_steps"],
+        "mass_drift_max": stepper.totals["mass_drift_max"],
+        "c_min": stepper.totals["c_min"], "c_max": stepper.totals["c_max"],
+        "final": stepper.observables(), "case": asdict(problem.case),
         "coefficients": asdict(problem.coeffs),
         "scales": {"ell_m": groups.ell, "tau_s": groups.tau, "v_ell_m_per_s": groups.v_ell},
         "dofs": solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs,
         "ranks": comm.size, "wall_time_s": time.perf_counter() - started,
+        "loop_wall_time_s": None if loop is None else loop["loop_wall_time_s"],
     }
-    if status in ("stopped", "wall_time_limit"):
-        write_checkpoint(solver, rundir, observer, ctrl.dt)
     if scene.output.figures:
         _figures(rundir, problem)
     rundir.write_summary(summary)
-    if status == "failed":
+    if loop is None:
         raise SolverError(message)
     return summary
+
+
+def _check_restartable(rundir, comm) -> None:
+    """A restart needs the shared loop's checkpoint; name the old driver's npz files if found."""
+    found = comm.bcast((rundir.checkpoint_dir / "latest.json").is_file()
+                       if comm.rank == 0 else None, root=0)
+    if found:
+        return
+    old = sorted(rundir.checkpoint_dir.glob("fluid_rank*.npz")) if comm.rank == 0 else []
+    hint = (f"; {old[0].name} … were written by the fluid driver before it used the shared time "
+            "loop and cannot be continued: run afresh") if old else ""
+    raise SolverError(f"no checkpoint in {rundir.checkpoint_dir} to restart from{hint}")
 
 
 def max_phase_change(solver: FluidSolver) -> float:
     idx = solver.maps[0][: solver.V_c.dofmap.index_map.size_local]
     local = np.abs(solver.x.x.array[idx] - solver.x_old.x.array[idx])
     return solver.comm.allreduce(float(local.max()) if local.size else 0.0, op=MPI.MAX)
-
-
-def _short(row: dict) -> str:
-    keys = ("z_cl", "phi_iso_deg", "rise_velocity", "circularity", "cap_angle_deg", "mass_drift")
-    return ", ".join(f"{k} = {row[k]:.5g}" for k in keys if k in row)
 
 
 class _Writers(list):
@@ -380,43 +446,6 @@ def write_fields(writers, solver: FluidSolver, t: float) -> None:
         fun.x.array[:] = solver.x_old.x.array[solver.maps[i]]
     for w in writers:
         w.write(t)
-
-
-def write_checkpoint(solver: FluidSolver, rundir, observer: Observer | None = None,
-                     next_dt: float | None = None) -> None:
-    """The accepted state per rank (npz; a restart needs the same number of ranks)."""
-    state = solver.save_state()
-    if observer is not None:
-        state.update(observer_mass0=observer.mass0, observer_outflow=observer.outflow)
-    if next_dt is not None:
-        state["next_dt"] = next_dt
-    path = rundir.checkpoint_dir / f"fluid_rank{solver.comm.rank}.npz"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, ranks=solver.comm.size, **{k: np.asarray(v) for k, v in state.items()})
-
-
-def read_checkpoint(solver: FluidSolver, observer: Observer, rundir) -> bool:
-    """Restore the state written by `write_checkpoint`; False (on all ranks) if there is none."""
-    path = rundir.checkpoint_dir / f"fluid_rank{solver.comm.rank}.npz"
-    found = solver.comm.allreduce(int(path.is_file()), op=MPI.MIN) == 1
-    if not found:
-        return False
-    data = dict(np.load(path))
-    if int(data.pop("ranks")) != solver.comm.size:
-        raise SolverError(f"fluid: the checkpoint in {rundir.checkpoint_dir} was written on a "
-                          f"different number of ranks; restart with that number")
-    observer.mass0 = float(data.pop("observer_mass0", observer.mass0))
-    observer.outflow = float(data.pop("observer_outflow", 0.0))
-    if "next_dt" in data:
-        observer.next_dt = float(data.pop("next_dt"))
-    state = {k: (v.item() if v.ndim == 0 else v) for k, v in data.items()}
-    state["step"] = int(state["step"])
-    if state["x_old"].shape != solver.x_old.x.array.shape:
-        raise SolverError(f"fluid: the checkpoint in {rundir.checkpoint_dir} belongs to another "
-                          f"mesh ({state['x_old'].size} local dofs, this run has "
-                          f"{solver.x_old.x.array.size}): were mesh or geometry keys changed?")
-    solver.restore_state(state)
-    return True
 
 
 def _figures(rundir, problem: Problem) -> None:

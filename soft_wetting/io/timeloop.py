@@ -88,12 +88,14 @@ def _truncate_metrics(rundir: RunDirectory, step: int) -> None:
 
 def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                   restart: bool = False, steady_keys: tuple[str, ...] = (),
-                  growth: float = 1.5, log_keys: tuple[str, ...] | None = None
-                  ) -> dict[str, Any]:
+                  growth: float = 1.5, log_keys: tuple[str, ...] | None = None,
+                  initial_metrics: dict[str, float] | None = None) -> dict[str, Any]:
     """Advance `stepper` to the end time (or steady state); return the run's summary.
 
     `steady_keys` are the observables the "steady" stop rule watches; `log_keys` those shown in
-    the one-line progress log of each step (None: all; metrics.csv always has all).
+    the one-line progress log of each step (None: all; metrics.csv always has all). With
+    `initial_metrics` (the step metrics' values before any step) a fresh run also writes a
+    step-0 row of the initial state, so time series start at t = 0.
     """
     tc, oc = scene.time, scene.output
     checkpointer = Checkpointer(rundir.checkpoint_dir, comm)
@@ -116,6 +118,9 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
 
     if not restart:
         stepper.write_fields(loop.t)
+        if initial_metrics is not None:
+            metrics.append({"step": 0, "t_over_tau": loop.t, "dt_over_tau": 0.0,
+                            **initial_metrics, **previous, "wall_time_s": 0.0})
     terminated = TerminationFlag()  # SIGTERM (Slurm's time limit, scancel) ends like STOP
     try:
         while loop.t < tc.end_time_over_tau * (1 - 1e-12):

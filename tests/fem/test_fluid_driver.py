@@ -4,10 +4,14 @@
 import csv
 import json
 import math
+import shutil
+import tempfile
+from pathlib import Path
 
 import soft_wetting._petsc  # noqa: F401
 
 import numpy as np
+import pytest
 from mpi4py import MPI
 
 from soft_wetting.config import load_scene
@@ -19,6 +23,7 @@ from soft_wetting.fluid.structured import band_grading, tube_rectangle
 from soft_wetting.io.rundir import RunDirectory
 from soft_wetting.mesh.tags import FacetTag
 
+SCENE = "demos/scenes/rigid_tube_meniscus.toml"
 SMALL = ["geometry.radius=1.52e-4", "geometry.length=3.04e-4",
          "mesh.contact_line_size_over_ell=0.1", "mesh.interface_size_over_ell=0.1",
          "mesh.wall_size_over_ell=0.4",
@@ -34,8 +39,8 @@ def test_meniscus_run_writes_everything(repo_root, mpi_tmp_path):
     rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
     summary = driver.run(scene, rundir, MPI.COMM_WORLD)
     rundir.close()
-    assert summary["status"] == "completed"
-    assert math.isclose(summary["t_end_over_tau"], 0.04, rel_tol=1e-12)
+    assert summary["status"] == "end_time"
+    assert math.isclose(summary["t_over_tau"], 0.04, rel_tol=1e-12)
     assert summary["mass_drift_max"] < 1e-10 * abs(summary["final"]["mass"])
     assert -1.02 < summary["c_min"] and summary["c_max"] < 1.02
     z0 = 0.4 * 8.0  # the scene's meniscus_position 0.4 of L = 8ℓ
@@ -44,9 +49,11 @@ def test_meniscus_run_writes_everything(repo_root, mpi_tmp_path):
     path = rundir.path
     with open(path / "metrics.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == summary["steps"] + 1
+    assert len(rows) == summary["steps"] + 1  # the initial state is row 0
+    assert [int(r["step"]) for r in rows] == list(range(summary["steps"] + 1))
     assert {"z_cl", "phi_iso_deg", "phi_force_deg", "apex", "mass_drift"} <= set(rows[0])
-    assert json.loads((path / "summary.json").read_text())["status"] == "completed"
+    assert json.loads((path / "summary.json").read_text())["status"] == "end_time"
+    assert json.loads((path / "checkpoint" / "latest.json").read_text())["step"] == summary["steps"]
     assert (path / "fields" / "phase.bp").is_dir() and (path / "fields" / "velocity.bp").is_dir()
     assert (path / "figures" / "fluid_timeseries.png").is_file()
 
@@ -85,32 +92,138 @@ def test_same_numbers_on_one_and_all_ranks():
     assert np.all(np.abs(distributed - alone) / scale < 1e-9), (distributed, alone)
 
 
-def test_restart_continues_the_run(repo_root, mpi_tmp_path):
-    """A run stopped at t = 0.02 (checkpoint every step) and restarted to t = 0.04 ends in the same
-    state as an uninterrupted run with the same fixed steps (Δt = 0.01τ): the checkpoint holds the
-    accepted state and the mass balance (same numbers to 1e-12, i.e. round-off)."""
-    common = SMALL[:-2] + [f'output.directory="{mpi_tmp_path}"', "output.fields_every=0",
-                           "output.figures=false", "output.checkpoint_every=1",
-                           "time.adaptive=false", "time.dt_over_tau=0.01"]
-    path = repo_root / "demos/scenes/rigid_tube_meniscus.toml"
-    results = {}
-    for label, pieces in (("whole", [0.04]), ("split", [0.02, 0.04])):
-        for k, t_end in enumerate(pieces):
-            scene = load_scene(path, overrides=common + [f"time.end_time_over_tau={t_end}",
-                                                         f'output.run_id="{label}"'])
-            rundir = RunDirectory.create(scene, MPI.COMM_WORLD, resume=k > 0)
-            results[label] = driver.run(scene, rundir, MPI.COMM_WORLD, restart=k > 0)
-            rundir.close()
-    whole, split = results["whole"]["final"], results["split"]["final"]
-    for key in ("t", "z_cl", "apex", "mass", "mass_drift", "max_speed"):
-        assert abs(whole[key] - split[key]) <= 1e-12 * max(1.0, abs(whole[key])), key
+# restart cases: Δt starts at 0.002τ and grows 1.5× per step while |Δc| < 0.05 (adaptive), so
+# a restart must also carry the loop's Δt; checkpoints every 2 steps
+RESTART = SMALL[:-2] + ["output.fields_every=0", "output.figures=false",
+                        "output.checkpoint_every=2", "time.dt_over_tau=0.002",
+                        "time.end_time_over_tau=0.03"]
+TIMING = ("wall_time", "wall_time_s")  # the only columns allowed to differ between runs
+
+
+def _read_rows(path) -> list[dict]:
+    MPI.COMM_WORLD.barrier()  # rank 0 wrote them
+    with open(path / "metrics.csv") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _assert_same_rows(rows, reference):
+    """Every metrics column but wall times equal to round-off (1e-12 relative; NaN = NaN)."""
+    assert len(rows) == len(reference)
+    for row, ref in zip(rows, reference, strict=True):
+        assert row.keys() == ref.keys()
+        for key in ref.keys() - set(TIMING):
+            a, b = float(row[key]), float(ref[key])
+            assert (math.isnan(a) and math.isnan(b)) or abs(a - b) <= 1e-12 * max(1.0, abs(b)), (
+                row["step"], key, a, b)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(repo_root):
+    """The reference: the restart scene run in one go (metrics rows and summary)."""
+    world = MPI.COMM_WORLD
+    folder = Path(world.bcast(tempfile.mkdtemp(prefix="sw-fluid-ref-") if world.rank == 0
+                              else None, root=0))
+    scene = load_scene(repo_root / SCENE, overrides=RESTART + [f'output.directory="{folder}"'])
+    rundir = RunDirectory.create(scene, world)
+    summary = driver.run(scene, rundir, world)
+    rundir.close()
+    rows = _read_rows(rundir.path)
+    yield rows, summary
+    world.barrier()
+    if world.rank == 0:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def test_stop_file_then_restart_equals_the_uninterrupted_run(repo_root, mpi_tmp_path,
+                                                             uninterrupted):
+    """A STOP file ends the run after its first step with status "stop_file" and a checkpoint of
+    that step (the loop's HDF5 per rank + latest.json); removing it and restarting continues with
+    the checkpointed Δt and observer state, so every metrics row and the run's totals equal the
+    uninterrupted run's to round-off (same ranks, same operations: only wall times differ)."""
+    world = MPI.COMM_WORLD
+    reference, ref_summary = uninterrupted
+    assert ref_summary["status"] == "end_time" and ref_summary["steps"] >= 4
+    dts = [float(r["dt_over_tau"]) for r in reference[1:]]
+    assert dts[1] > dts[0]  # Δt adapts, so the restart has a Δt to restore
+    scene = load_scene(repo_root / SCENE,
+                       overrides=RESTART + [f'output.directory="{mpi_tmp_path}"'])
+    rundir = RunDirectory.create(scene, world)
+    if world.rank == 0:
+        (rundir.path / "STOP").write_text("")
+    world.barrier()
+    stopped = driver.run(scene, rundir, world)
+    rundir.close()
+    assert (stopped["status"], stopped["steps"]) == ("stop_file", 1)
+    latest = json.loads((rundir.path / "checkpoint" / "latest.json").read_text())
+    assert (latest["step"], latest["ranks"]) == (1, world.size)
+    assert (rundir.path / "checkpoint" / latest["folder"] / f"rank_{world.rank}.h5").is_file()
+    _assert_same_rows(_read_rows(rundir.path), reference[:2])
+    if world.rank == 0:
+        (rundir.path / "STOP").unlink()
+    world.barrier()
+    rundir = RunDirectory.create(scene, world, resume=True)
+    summary = driver.run(scene, rundir, world, restart=True)
+    rundir.close()
+    assert summary["status"] == "end_time" and summary["steps"] == ref_summary["steps"]
+    _assert_same_rows(_read_rows(rundir.path), reference)
+    for key in ("t_over_tau", "mass_drift_max", "c_min", "c_max", "rejected_steps"):
+        assert summary[key] == pytest.approx(ref_summary[key], rel=1e-12, abs=1e-300), key
+
+
+def test_sweep_point_resumes_until_done(repo_root, mpi_tmp_path, uninterrupted):
+    """A fluid sweep point under a wall-time limit shorter than a step: each attempt does one
+    step and ends "wall_time_limit" (state "stopped"); the sweep's decision continues it with
+    --restart from checkpoint/latest.json, also after a kill that left a metrics row past the
+    checkpoint (no summary: "failed", restartable; the restart drops the row), until the point
+    is done and skipped. The pieced-together metrics equal the uninterrupted run's."""
+    from soft_wetting.run import run_scene
+    from soft_wetting.sweep.runner import decide
+    from soft_wetting.sweep.spec import load_sweep
+    from soft_wetting.sweep.state import point_state
+
+    world = MPI.COMM_WORLD
+    reference, ref_summary = uninterrupted
+    base = "\n".join(item.replace("=", " = ", 1)
+                     for item in RESTART + ["time.wall_time_limit=1e-9"])
+    sweep_file = mpi_tmp_path / "fluid_sweep.toml"
+    if world.rank == 0:
+        sweep_file.write_text(f'scene = "{repo_root / SCENE}"\nname = "fluid"\n[base]\n{base}\n'
+                              '[parameters]\n"forcing.speed_ratio" = [1.0]\n')
+    world.barrier()
+    sweep = load_sweep(sweep_file, out=mpi_tmp_path / "out")
+    point = sweep.points[0]
+
+    def state_and_decision():
+        world.barrier()
+        out = (point_state(sweep, point).state, decide(sweep, point)) if world.rank == 0 else None
+        return world.bcast(out, root=0)
+
+    state, decision = state_and_decision()
+    assert (state, decision.action, decision.restart) == ("pending", "run", False)
+    attempts = 0
+    while decision.action == "run":
+        summary = run_scene(point.scene, out=sweep.runs_dir, restart=decision.restart)
+        attempts += 1
+        state, decision = state_and_decision()
+        if attempts == 1:
+            assert (summary["status"], summary["steps"], state) == ("wall_time_limit", 1, "stopped")
+            assert decision.restart
+            if world.rank == 0:  # killed after writing step 2's row, before its summary
+                (sweep.run_dir(point) / "summary.json").unlink()
+                with open(sweep.run_dir(point) / "metrics.csv", "a") as fh:
+                    fh.write(",".join(["2"] + ["9.0"] * (len(reference[0]) - 1)) + "\n")
+            state, decision = state_and_decision()
+            assert (state, decision.action, decision.restart) == ("failed", "run", True)
+        assert attempts <= ref_summary["steps"] + 1
+    assert (state, decision.action) == ("done", "skip")
+    assert summary["status"] == "end_time" and attempts == ref_summary["steps"]
+    _assert_same_rows(_read_rows(sweep.run_dir(point)), reference)
 
 
 def test_failure_names_the_cause_and_leaves_a_checkpoint(repo_root, mpi_tmp_path, monkeypatch):
     """A step that keeps failing is retried at halved Δt down to dt_min; then the run ends with a
-    SolverError naming the cause, a summary with status 'failed' and a checkpoint on every rank."""
-    import pytest
-
+    SolverError naming the cause, a summary with status 'failed' and the loop's checkpoint of the
+    last accepted step on every rank."""
     from soft_wetting.errors import SolverError
     from soft_wetting.fluid.solver import FluidSolver
 
@@ -136,4 +249,7 @@ def test_failure_names_the_cause_and_leaves_a_checkpoint(repo_root, mpi_tmp_path
     summary = json.loads((rundir.path / "summary.json").read_text())
     assert summary["status"] == "failed" and "dt_min" in summary["message"]
     assert summary["steps"] == 1
-    assert (rundir.path / "checkpoint" / f"fluid_rank{MPI.COMM_WORLD.rank}.npz").is_file()
+    latest = json.loads((rundir.path / "checkpoint" / "latest.json").read_text())
+    assert latest["step"] == 1
+    assert (rundir.path / "checkpoint" / latest["folder"]
+            / f"rank_{MPI.COMM_WORLD.rank}.h5").is_file()
