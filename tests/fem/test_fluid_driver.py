@@ -107,7 +107,11 @@ def _read_rows(path) -> list[dict]:
 
 
 def _assert_same_rows(rows, reference):
-    """Every metrics column but wall times equal to round-off (1e-12 relative; NaN = NaN)."""
+    """Every metrics column but wall times equal to round-off: 1e-12 of max(1, |x|), NaN = NaN.
+
+    Absolute below 1: the mass drift (~1e-13) is itself round-off of ∫c ≈ 11, and on 2 ranks two
+    identical runs already differ by 3.6e-15 in ∫c (MUMPS in parallel is not bitwise repeatable).
+    """
     assert len(rows) == len(reference)
     for row, ref in zip(rows, reference, strict=True):
         assert row.keys() == ref.keys()
@@ -139,7 +143,7 @@ def test_stop_file_then_restart_equals_the_uninterrupted_run(repo_root, mpi_tmp_
     """A STOP file ends the run after its first step with status "stop_file" and a checkpoint of
     that step (the loop's HDF5 per rank + latest.json); removing it and restarting continues with
     the checkpointed Δt and observer state, so every metrics row and the run's totals equal the
-    uninterrupted run's to round-off (same ranks, same operations: only wall times differ)."""
+    uninterrupted run's to round-off (wall times aside)."""
     world = MPI.COMM_WORLD
     reference, ref_summary = uninterrupted
     assert ref_summary["status"] == "end_time" and ref_summary["steps"] >= 4
@@ -167,7 +171,7 @@ def test_stop_file_then_restart_equals_the_uninterrupted_run(repo_root, mpi_tmp_
     assert summary["status"] == "end_time" and summary["steps"] == ref_summary["steps"]
     _assert_same_rows(_read_rows(rundir.path), reference)
     for key in ("t_over_tau", "mass_drift_max", "c_min", "c_max", "rejected_steps"):
-        assert summary[key] == pytest.approx(ref_summary[key], rel=1e-12, abs=1e-300), key
+        assert abs(summary[key] - ref_summary[key]) <= 1e-12 * max(1.0, abs(ref_summary[key])), key
 
 
 def test_sweep_point_resumes_until_done(repo_root, mpi_tmp_path, uninterrupted):
@@ -188,7 +192,8 @@ def test_sweep_point_resumes_until_done(repo_root, mpi_tmp_path, uninterrupted):
     sweep_file = mpi_tmp_path / "fluid_sweep.toml"
     if world.rank == 0:
         sweep_file.write_text(f'scene = "{repo_root / SCENE}"\nname = "fluid"\n[base]\n{base}\n'
-                              '[parameters]\n"forcing.speed_ratio" = [1.0]\n')
+                              '[parameters]\n"forcing.speed_ratio" = [1.0]\n'
+                              f"[run]\nranks = {world.size}\n")  # a restart needs as many
     world.barrier()
     sweep = load_sweep(sweep_file, out=mpi_tmp_path / "out")
     point = sweep.points[0]
