@@ -41,7 +41,7 @@ def test_rising_bubble_coarse(repo_root, mpi_tmp_path):
     [-1.04, 1.00])."""
     summary, rows = run_bubble(repo_root, mpi_tmp_path, ["time.end_time_over_tau=1.0",
                                                          "time.dt_max_over_tau=0.025"])
-    assert summary["status"] == "completed"
+    assert summary["status"] == "end_time"
     v_max = max(r["rise_velocity"] for r in rows)
     assert 0.85 * 0.2417 < v_max < 1.15 * 0.2417
     assert rows[-1]["centre_y"] > 0.6
@@ -56,7 +56,7 @@ def test_density_ratio_thousand(repo_root, mpi_tmp_path):
     summary, rows = run_bubble(repo_root, mpi_tmp_path, [
         "fluid.density_ambient=1.0", "fluid.viscosity_ambient=0.1",
         "time.end_time_over_tau=0.1", "time.dt_max_over_tau=0.01", "time.dt_over_tau=0.005"])
-    assert summary["status"] == "completed"
+    assert summary["status"] == "end_time"
     assert summary["mass_drift_max"] < 1e-11
     assert -1.1 < summary["c_min"] and summary["c_max"] < 1.1
     assert rows[-1]["rise_velocity"] > 0.0
