@@ -403,14 +403,15 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
 
 def _check_restartable(rundir, comm) -> None:
     """A restart needs the shared loop's checkpoint; name the old driver's npz files if found."""
-    found = comm.bcast((rundir.checkpoint_dir / "latest.json").is_file()
-                       if comm.rank == 0 else None, root=0)
-    if found:
-        return
-    old = sorted(rundir.checkpoint_dir.glob("fluid_rank*.npz")) if comm.rank == 0 else []
-    hint = (f"; {old[0].name} … were written by the fluid driver before it used the shared time "
-            "loop and cannot be continued: run afresh") if old else ""
-    raise SolverError(f"no checkpoint in {rundir.checkpoint_dir} to restart from{hint}")
+    problem = None
+    if comm.rank == 0 and not (rundir.checkpoint_dir / "latest.json").is_file():
+        old = sorted(rundir.checkpoint_dir.glob("fluid_rank*.npz"))
+        hint = (f"; {old[0].name} … were written by the fluid driver before it used the shared "
+                "time loop and cannot be continued: run afresh") if old else ""
+        problem = f"no checkpoint in {rundir.checkpoint_dir} to restart from{hint}"
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        raise SolverError(problem)
 
 
 def max_phase_change(solver: FluidSolver) -> float:

@@ -258,3 +258,38 @@ def test_failure_names_the_cause_and_leaves_a_checkpoint(repo_root, mpi_tmp_path
     assert latest["step"] == 1
     assert (rundir.path / "checkpoint" / latest["folder"]
             / f"rank_{MPI.COMM_WORLD.rank}.h5").is_file()
+
+
+def test_restart_without_a_loop_checkpoint_is_refused(repo_root, mpi_tmp_path):
+    """--restart needs checkpoint/latest.json; the old driver's npz files are named, not read."""
+    from soft_wetting.errors import SolverError
+
+    scene = load_scene(repo_root / SCENE, overrides=[f'output.directory="{mpi_tmp_path}"'])
+    rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
+    with pytest.raises(SolverError, match="no checkpoint in .* to restart from$"):
+        driver.run(scene, rundir, MPI.COMM_WORLD, restart=True)
+    if MPI.COMM_WORLD.rank == 0:
+        (rundir.checkpoint_dir / "fluid_rank0.npz").write_bytes(b"")
+    MPI.COMM_WORLD.barrier()
+    with pytest.raises(SolverError, match="fluid_rank0.npz .* cannot be continued: run afresh"):
+        driver.run(scene, rundir, MPI.COMM_WORLD, restart=True)
+    rundir.close()
+    assert not (rundir.path / "summary.json").exists()
+
+
+def test_a_step_that_moves_the_interface_too_far_is_retried_at_half(repo_root, mpi_tmp_path):
+    """A first step of Δt = 0.1τ changes c by more than 0.5 on this mesh: the loop retries at
+    0.05τ (measured |Δc| = 0.31), books the rejection in the row and the summary, and then
+    shrinks Δt (difficulty |Δc|/0.1 > 1). No accepted step changes c by more than 0.5."""
+    scene = load_scene(repo_root / SCENE, overrides=SMALL[:-2] + [
+        f'output.directory="{mpi_tmp_path}"', "output.fields_every=0", "output.figures=false",
+        "time.dt_over_tau=0.1", "time.dt_max_over_tau=0.1", "time.end_time_over_tau=0.1"])
+    rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
+    summary = driver.run(scene, rundir, MPI.COMM_WORLD)
+    rundir.close()
+    rows = _read_rows(rundir.path)[1:]
+    assert summary["status"] == "end_time" and summary["rejected_steps"] >= 1
+    assert int(rows[0]["rejected"]) >= 1 and float(rows[0]["dt_over_tau"]) <= 0.05
+    assert sum(int(r["rejected"]) for r in rows) == summary["rejected_steps"]
+    assert all(float(r["max_phase_change"]) <= 0.5 for r in rows)
+    assert float(rows[1]["dt_over_tau"]) < float(rows[0]["dt_over_tau"])
