@@ -18,7 +18,10 @@ both on their fixed meshes of this step. Built here from the two modules' own op
 
 Everything is linear but R, which is the fluid's residual evaluated at the new state; Newton on
 z with R's exact Jacobian (∂R/∂x assembled from the reaction form) converges in a few
-iterations. The matrices are the modules' PETSc matrices copied to scipy, so this is serial.
+iterations. The modules' PETSc matrices are copied to scipy, glued there and factorised by
+MUMPS on one rank, so this is serial. It reads the modules' underscore attributes (the fluid's
+compiled `_J`, `_F`, `_bcs`, `_b_old`, wall dofs; the solid's `_A`, `_b`, `_coefficients`)
+and changes neither module.
 """
 
 from __future__ import annotations
