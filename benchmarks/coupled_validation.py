@@ -134,7 +134,10 @@ def cmd_run(args: argparse.Namespace) -> None:
         overrides += [f"mesh.interface_size_over_ell={args.interface_size!r}",
                       f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
                       f'_band{args.band:g}{args.suffix}"']
-    scene = load_scene(overrides=overrides)
+    elif args.suffix:
+        overrides.append(f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
+                         f'{args.suffix}"')
+    scene = load_scene(overrides=overrides + args.extra)
     metrics = RUNS / scene.output.run_id / "metrics.csv"
     if not (args.restart and metrics.exists()
             and "wall_dz_at_cl_over_ell" not in metrics.read_text().split("\n", 1)[0]):
@@ -399,6 +402,8 @@ def main(argv: list[str] | None = None) -> None:
                      help="cell size in the widened band [ℓ]")
     run.add_argument("--suffix", default="", help="appended to the run directory name")
     run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
+    run.add_argument("--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",
+                     help="further scene overrides (e.g. mesh.refine_travel_over_ell=5)")
     run.set_defaults(func=cmd_run)
     st = sub.add_parser("state", help="material-frame observables of a run's last checkpoint")
     st.add_argument("run", help="run directory name under results/coupled_validation")

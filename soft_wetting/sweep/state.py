@@ -21,11 +21,13 @@ from typing import Any
 from soft_wetting.sweep.spec import Point, Sweep
 
 STATES = ("pending", "running", "done", "stopped", "failed")
-# summary.json "status" values of the drivers (io.timeloop, fluid, solid): a final one means done,
-# an unfinished one means the run ended early on purpose and continues from its checkpoint; any
-# other value ("failed", or one this code does not know) counts as failed.
+# summary.json "status" values of the shared time loop (io.timeloop: every driver): a final one
+# means done, an unfinished one means the run ended early with a checkpoint (wall-time limit, STOP
+# file, SIGTERM from Slurm or a user) and continues from it; any other value ("failed", or one this
+# code does not know) counts as failed. "completed" is what the fluid driver wrote before it moved
+# onto the shared loop: old run directories stay done.
 FINAL_STATUSES = ("end_time", "steady", "completed")
-UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "stopped")
+UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "terminated", "stopped")
 TIME_KEYS = ("t_over_tau", "t_end_over_tau", "final_t_over_tau")
 LOCK_WAIT_S = 2.0  # how long a starting task waits for a point's lock before calling it busy
 

@@ -358,8 +358,9 @@ def test_demo_sweeps_expand(repo_root, name, count):
 
 
 @pytest.mark.parametrize("status, state", [
-    ("end_time", "done"), ("steady", "done"), ("completed", "done"),  # timeloop, solid, fluid
-    ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("stopped", "stopped"),
+    ("end_time", "done"), ("steady", "done"), ("completed", "done"),  # loop; old fluid driver
+    ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("terminated", "stopped"),
+    ("stopped", "stopped"),
     ("failed", "failed"), ("diverged", "failed")])  # an unknown status is not taken as done
 def test_summary_status_of_each_driver(tmp_path, scene, status, state):
     body = '[parameters]\n"forcing.speed_ratio" = [1.0]\n'
