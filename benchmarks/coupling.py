@@ -58,6 +58,7 @@ EXTRA_OVERRIDES: list[str] = []  # --set KEY=VALUE, appended to every scene
 
 def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
               max_iterations: int = 30):
+    """The benchmark tube; scheme "default" keeps the schema's coupling scheme and predictor."""
     from soft_wetting.config import load_scene
 
     return load_scene(overrides=[
@@ -66,7 +67,8 @@ def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
         f"mesh.contact_line_size_over_ell={h_cl!r}", f"mesh.interface_size_over_ell={h_cl!r}",
         "mesh.wall_size_over_ell=0.5", "mesh.bulk_size_over_ell=2.0",
         "mesh.refine_radius_over_ell=1.0",
-        f"coupling.scheme={scheme}", f"coupling.predictor={predictor}",
+        *([] if scheme == "default" else [f"coupling.scheme={scheme}",
+                                            f"coupling.predictor={predictor}"]),
         "coupling.rel_tolerance=1e-6", f"coupling.max_iterations={max_iterations}",
         f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
         "time.end_time_over_tau=1.0",  # the refined band covers V̄ × 1τ of travel
@@ -170,6 +172,9 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     # step; later iterations reuse the factorisation) plus one solid solve
     full_fluid = float(np.mean(first_solves.times)) if first_solves.times else fluid_solve / calls
     ideal = full_fluid + solid_solve / calls
+    n_first = len(first_solves.times)
+    reused_fluid = ((fluid_solve - sum(first_solves.times)) / (calls - n_first)
+                    if calls > n_first else math.nan)
     rates = [contraction(r) for r in recorder.reports]
     first = [r.relative_residuals[0] for r in recorder.reports if r.relative_residuals]
     row.update({
@@ -185,6 +190,8 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
         "mesh_motion_s": mesh_motion / n_steps, "coupler_s": coupler / n_steps,
         "fluid_solve_per_call_s": fluid_solve / calls,
         "solid_solve_per_call_s": solid_solve / calls,
+        "fluid_first_solve_s": full_fluid, "fluid_reused_solve_s": reused_fluid,
+        "wall_force_per_call_s": wall_force / calls,
         "ideal_s": ideal, "step_over_ideal": (step / n_steps) / ideal if ideal > 0 else math.nan,
         "peak_rss_mb": peak_rss_mb(comm),
     })
@@ -277,9 +284,9 @@ REUSE_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "iterations_mean", "ste
                  "step_over_ideal", "projected_step_s", "projected_over_ideal")
 SCHEME_COLUMNS = ("ranks", "h_cl_over_ell", "fluid_dofs", "solid_dofs", "scheme", "predictor",
                   "iterations_mean", "iterations_max", "contraction_median", "step_s",
-                  "fluid_solve_s", "wall_force_s", "solid_solve_s", "transfer_s",
-                  "mesh_motion_s", "coupler_s", "ideal_s", "step_over_ideal", "peak_rss_mb",
-                  "status")
+                  "fluid_solve_s", "fluid_first_solve_s", "fluid_reused_solve_s",
+                  "wall_force_s", "solid_solve_s", "transfer_s", "mesh_motion_s", "coupler_s",
+                  "ideal_s", "step_over_ideal", "peak_rss_mb", "status")
 DT_COLUMNS = ("ranks", "h_cl_over_ell", "dt_over_tau", "scheme", "predictor",
               "iterations_mean", "iterations_max", "first_rel_residual_mean",
               "contraction_median", "status")
@@ -376,7 +383,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("mode", choices=("schemes", "dt", "reuse", "plot"))
     parser.add_argument("--h-cl", type=float, nargs="+", default=[0.12, 0.06],
                         help="cell sizes at the contact line [ℓ]")
-    parser.add_argument("--schemes", nargs="+", default=["constant", "aitken", "iqn_ils"])
+    parser.add_argument("--schemes", nargs="+", default=["constant", "aitken", "iqn_ils"],
+                        help='"default": the schema\'s coupling defaults (scheme, predictor, '
+                             'reuse, first-iteration update)')
     parser.add_argument("--predictors", nargs="+", default=["none", "linear"])
     parser.add_argument("--dts", type=float, nargs="+", default=[0.01, 0.02, 0.05, 0.1])
     parser.add_argument("--dt-configs", nargs="+", default=["constant:none"],

@@ -188,15 +188,40 @@ class FluidSolver:
         self._ksp = self._make_ksp(petsc_options or {})
 
         self._wall_dofs_collapsed, self._wall_dofs_mixed = self._interface_dofs()
+        # the whole-mesh reaction forms (kept for readers of the full residual) and the same
+        # forms over the cells that hold a wall velocity dof, the only ones adding to the wall
+        # rows: the coupler's wall force reads just those rows, once per iteration
         self._reaction_form = None
         self._capillary_form = None
+        self._wall_reaction_form = None
+        self._wall_capillary_form = None
+        self._wall_lifting_form = None
+        self._reaction_vec = None
         if boundaries.wall:
-            react = forms.wall_reaction_form((c, mu, u, p), tests, self._step_data, coeffs,
-                                             self.dx, self.ds_wall)
-            self._reaction_form = fem.form(react)
-            cap = forms.capillary_reaction_form((c, mu, u, p), tests, coeffs, self.dx,
-                                                self.ds_wall)
-            self._capillary_form = fem.form(cap)
+            self._wall_cells = self._wall_cell_tags()
+            self.dx_wall_cells = ufl.Measure("dx", domain=mesh,
+                                             subdomain_data=self._wall_cells)(1)
+            state = (c, mu, u, p)
+            self._reaction_form = fem.form(forms.wall_reaction_form(
+                state, tests, self._step_data, coeffs, self.dx, self.ds_wall))
+            self._capillary_form = fem.form(forms.capillary_reaction_form(
+                state, tests, coeffs, self.dx, self.ds_wall))
+            self._wall_reaction_form = fem.form(forms.wall_reaction_form(
+                state, tests, self._step_data, coeffs, self.dx_wall_cells, self.ds_wall))
+            self._wall_capillary_form = fem.form(forms.capillary_reaction_form(
+                state, tests, coeffs, self.dx_wall_cells, self.ds_wall))
+            # the Jacobian's wall-dof columns live on the same cells (the boundary terms stay
+            # whole): what a change of the wall velocity alone adds to the lifting
+            F_wall = forms.residual(state, tests, self._step_data, coeffs, self.dx_wall_cells)
+            self._wall_lifting_form = fem.form(
+                ufl.derivative(F_wall, self.x, ufl.TrialFunction(self.W)))
+            self._reaction_vec = dolfinx.fem.petsc.create_vector(self.W)
+        # the step's right-hand side before set_bc, kept while only the wall velocity changes
+        self._rhs_for = None
+        self._rhs_step = None
+        self._rhs_lift = None
+        self._rhs_x0 = None
+        self._rhs_inflow = None
         self._mass_form = fem.form(c * forms.weight(mesh, coeffs.axisymmetric) * self.dx)
         self._flux_form = self._make_flux_form(c, u, c0, u0)
         self.set_inflow_speed(self.inflow_speed)
@@ -255,7 +280,9 @@ class FluidSolver:
             bcs.append(fem.dirichletbc(fem.Function(sub_collapsed), dofs, sub))
         facets = self.facets(b.wall)
         dofs = fem.locate_dofs_topological((u_space, self.V_u), fdim, facets)
-        bcs.append(fem.dirichletbc(self.wall_velocity, dofs, u_space))
+        # last of the velocity conditions: its values win on dofs shared with another one
+        self._wall_bc = fem.dirichletbc(self.wall_velocity, dofs, u_space)
+        bcs.append(self._wall_bc)
         if not b.outlet:  # closed domain: the pressure is fixed up to a constant; pin one dof
             bcs.append(self._pressure_pin())
         return bcs
@@ -299,6 +326,28 @@ class FluidSolver:
         collapsed = (bs * owned[:, None] + np.arange(bs)[None, :]).ravel().astype(np.int32)
         mixed = self.maps[2][collapsed]
         return collapsed, mixed
+
+    def _wall_cell_tags(self):
+        """Cell tags (value 1) of the owned cells whose closure holds a wall velocity dof.
+
+        Found through the dofs, not the facets: a rank may own a cell that touches the wall at
+        one vertex without holding the wall facet itself; the mark of every wall dof reaches it
+        through the dof ghosts."""
+        fdim = self.mesh.topology.dim - 1
+        marker = fem.Function(self.V_u)
+        blocks = fem.locate_dofs_topological(self.V_u, fdim, self.facets(self.boundaries.wall))
+        bs = self.V_u.dofmap.index_map_bs
+        marker.x.array[(bs * blocks[:, None] + np.arange(bs)[None, :]).ravel()] = 1.0
+        marker.x.scatter_reverse(dolfinx.la.InsertMode.add)  # any rank that knows → the owner
+        marked = marker.x.array.reshape(-1, bs)[:, 0] > 0.0
+        marker.x.array[:] = np.repeat(marked, bs).astype(marker.x.array.dtype)
+        marker.x.scatter_forward()  # the owner → every rank holding the dof as a ghost
+        marked = marker.x.array.reshape(-1, bs)[:, 0] > 0.0
+        n_owned = self.mesh.topology.index_map(self.mesh.topology.dim).size_local
+        cell_blocks = self.V_u.dofmap.list[:n_owned]
+        cells = np.flatnonzero(marked[cell_blocks].any(axis=1)).astype(np.int32)
+        return dolfinx.mesh.meshtags(self.mesh, self.mesh.topology.dim, cells,
+                                     np.ones(cells.size, dtype=np.int32))
 
     # --------------------------------------------------------------------- initial data
 
@@ -404,7 +453,11 @@ class FluidSolver:
             key = (self._state_version, self.step_count, float(self.dt.value))
             reuse = settings.mode == "linearised" and key == self._factorised_for
             with Timer("sw: fluid assemble"):
-                self._assemble(matrix=not reuse)
+                if reuse and self._rhs_kept_for(key):
+                    self._assemble_wall_change()
+                else:
+                    self._assemble(matrix=not reuse, keep_rhs_for=key
+                                   if settings.mode == "linearised" else None)
             self._factorised_for = key if settings.mode == "linearised" else None
             report.assemble_time += MPI.Wtime() - ta
             norm = self._b.norm()
@@ -445,7 +498,10 @@ class FluidSolver:
                   report.residual_norm, MPI.Wtime() - t0)
         return report
 
-    def _assemble(self, matrix: bool = True) -> None:
+    def _assemble(self, matrix: bool = True, keep_rhs_for=None) -> None:
+        """Jacobian (if `matrix`) and right-hand side at the current x, over the whole mesh.
+        `keep_rhs_for` (a step key): keep the right-hand side before `set_bc`, and the wall
+        velocity it was lifted with, for `_assemble_wall_change`."""
         if matrix:
             self._A.zeroEntries()
             dolfinx.fem.petsc.assemble_matrix(self._A, self._J, bcs=self._bcs)
@@ -458,6 +514,43 @@ class FluidSolver:
         self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         # the old-mesh part of the conservative ALE time derivative (owned entries are exact)
         self._b.axpy(-1.0 / float(self.dt.value), self._b_old)
+        self._rhs_for = None
+        if keep_rhs_for is not None and self._wall_lifting_form is not None:
+            self._keep_rhs(keep_rhs_for)
+        dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
+
+    def _keep_rhs(self, key) -> None:
+        if self._rhs_step is None:
+            self._rhs_step = self._b.duplicate()
+            self._rhs_lift = self._b.duplicate()
+            self._rhs_x0 = self._b.duplicate()
+        self._b.copy(self._rhs_step)
+        # x0 of the wall lifting: the wall velocity this right-hand side was lifted with
+        with self._rhs_x0.localForm() as loc:
+            loc.set(0.0)
+            loc.array[self.maps[2]] = self.wall_velocity.x.array
+        self._rhs_inflow = self.inflow.x.array.copy()
+        self._rhs_for = key
+
+    def _rhs_kept_for(self, key) -> bool:
+        """Whether the kept right-hand side belongs to this step and only the wall velocity has
+        changed since (the step key covers the state, geometry and Δt; the inflow is checked)."""
+        return (self._rhs_for == key and self._rhs_inflow is not None
+                and np.array_equal(self._rhs_inflow, self.inflow.x.array))
+
+    def _assemble_wall_change(self) -> None:
+        """The right-hand side for new wall velocity values in a step whose right-hand side is
+        kept: x stays x_old and only the wall Dirichlet values changed, so the residual is the
+        same and the lifting changes by J[:, wall](g_new − g_kept), assembled over the cells
+        holding a wall dof. Equal to `_assemble(matrix=False)` to round-off."""
+        lift = self._rhs_lift
+        with lift.localForm() as loc:
+            loc.set(0.0)
+        dolfinx.fem.petsc.apply_lifting(lift, [self._wall_lifting_form], bcs=[[self._wall_bc]],
+                                        x0=[self._rhs_x0], alpha=-1.0)
+        lift.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self._rhs_step.copy(self._b)
+        self._b.axpy(1.0, lift)
         dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
 
     def _linear_solve(self) -> None:
@@ -500,14 +593,15 @@ class FluidSolver:
     def wall_reaction(self, capillary_only: bool = False) -> np.ndarray:
         """∫_Γ (σ n)·φ_i over the owned wall velocity dofs (σ n: traction of the wall on the
         fluid), from the residual of the last solve; `capillary_only` keeps only σ_K."""
-        form = self._capillary_form if capillary_only else self._reaction_form
+        form = self._wall_capillary_form if capillary_only else self._wall_reaction_form
         if form is None:
             return np.zeros(0)
-        vec = dolfinx.fem.petsc.assemble_vector(form)
+        vec = self._reaction_vec
+        with vec.localForm() as loc:
+            loc.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(vec, form)  # the cells holding a wall dof only
         vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        out = vec.array_r[self._wall_dofs_mixed].copy()
-        vec.destroy()
-        return out
+        return vec.array_r[self._wall_dofs_mixed].copy()
 
     def save_state(self) -> dict:
         return {"x_old": self.x_old.x.array.copy(), "t": self.t, "step": self.step_count,
@@ -553,6 +647,9 @@ class FluidSolver:
         return lo, hi
 
     def destroy(self) -> None:
+        for vec in (self._reaction_vec, self._rhs_step, self._rhs_lift, self._rhs_x0):
+            if vec is not None:
+                vec.destroy()
         self._ksp.destroy()
         self._A.destroy()
         self._b.destroy()
