@@ -33,7 +33,7 @@ from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
 from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
-from soft_wetting.errors import NotYetImplemented, SolverError
+from soft_wetting.errors import SolverError
 from soft_wetting.fluid.driver import max_phase_change
 from soft_wetting.fluid.timestep import StepController
 from soft_wetting.io.timeloop import StepResult
@@ -69,10 +69,6 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     whose walls do not match). With `mesh.conforming` the wall dofs must coincide (the transfer
     is then a permutation); separately meshed walls need not.
     """
-    if scene.geometry.kind != "axisymmetric":
-        raise NotYetImplemented("the coupled run supports geometry.kind = 'axisymmetric' (the "
-                                "paper's tube); the planar channel needs the solid module's "
-                                "planar layer oriented along the channel wall")
     from soft_wetting.fluid.driver import build_problem
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, SolidParameters
@@ -84,7 +80,7 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     fluid_part, solid_part = meshes
     problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
     params = SolidParameters(
-        kind="axisymmetric",
+        kind=scene.geometry.kind, orientation="wall",  # the tube's or the channel's wall
         viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
         surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell))
     solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags, params,

@@ -46,7 +46,7 @@ class ComovingRidge:
         self.d_map = np.asarray(d_map[0] if isinstance(d_map, list) else d_map)
         _, w_map = self.W.sub(1).collapse()
         self.w_map = np.asarray(w_map[0] if isinstance(w_map, list) else w_map)
-        self.kin = forms.Kinematics(params.kind, ufl.SpatialCoordinate(msh))
+        self.kin = forms.Kinematics(params.kind, ufl.SpatialCoordinate(msh), params.orientation)
         speed = float(load.speed) * (1.0 if params.viscosity > 0 else 0.0)
         self.speed = speed
         inflow = [FacetTag.SOLID_OUTLET_END] if speed > 0 else [FacetTag.SOLID_INLET_END]
@@ -73,7 +73,8 @@ class ComovingRidge:
         self.solution = fem.Function(self.W)
         self.displacement = fem.Function(self.V0, name="displacement")
         self.velocity = fem.Function(self.V0, name="velocity")
-        self.surface = SurfaceProfile(self.V0, facet_tags, params.kind)
+        self.surface = SurfaceProfile(self.V0, facet_tags, params.kind,
+                                      orientation=params.orientation)
         self.solver = DirectSolver(self.comm, prefix, petsc_options)
 
     def solve(self) -> RidgeObservables:

@@ -7,10 +7,11 @@ Scaled units: length ℓ = γ_s/G0, time τ = η_s/G0, stress G0. The constituti
 with η = 1 for Kelvin–Voigt and η = 0 for the elastic case (same forms). Everything is assembled on
 the fixed *reference* mesh (MODEL §3.3). Two geometries share the code through `Kinematics`:
 
-* ``planar``: plane strain in (x, y), the free surface is the top y = h_s, the fluid above it, the
-  wall coordinate s = x, the displacement toward the fluid H = d_y;
+* ``planar``: plane strain in (x, y). Its free surface is either the top y = h_s of a flat layer
+  with the fluid above it (orientation ``"layer"``, the default: s = x, H = d_y), or the wall
+  x = R of a channel with the fluid at x < R (orientation ``"wall"``, as in the tube);
 * ``axisymmetric``: (r, z) with x[0] = r, x[1] = z, weight r, hoop strain d_r/r, the free surface
-  is the inner radius r = R, the fluid inside it, s = z and H = −d_r.
+  is the inner radius r = R, the fluid inside it, s = z and H = −d_r (orientation ``"wall"``).
 
 Solid surface tension γ_s (scaled: γ* = γ_s/(G0 ℓ), 1 unless γ_s = 0) enters as the variation of
 γ_s·|Γ| about the reference surface Γ₀: a load ``surface_tension_load`` (the first variation,
@@ -33,6 +34,7 @@ from dataclasses import dataclass
 import ufl
 
 GEOMETRY_KINDS = ("planar", "axisymmetric")
+ORIENTATIONS = ("layer", "wall")  # free surface y = h_s facing +y, or x[0] = R facing -x[0]
 SURFACE_TENSION_FORMS = ("linearised", "dziuk")
 TRACTION_KINDS = ("phase_field", "gaussian", "uniform", "none")
 
@@ -43,10 +45,10 @@ class Kinematics:
 
     kind: str
     x: ufl.SpatialCoordinate
+    orientation: str | None = None  # None: "wall" in the tube, "layer" in plane strain
 
     def __post_init__(self) -> None:
-        if self.kind not in GEOMETRY_KINDS:
-            raise ValueError(f"geometry kind {self.kind!r} not in {GEOMETRY_KINDS}")
+        object.__setattr__(self, "orientation", surface_orientation(self.kind, self.orientation))
 
     @property
     def axisymmetric(self) -> bool:
@@ -59,8 +61,8 @@ class Kinematics:
 
     @property
     def wall_index(self) -> int:
-        """Component of the coordinate along the wall (x in plane strain, z in the tube)."""
-        return 1 if self.axisymmetric else 0
+        """Component of the coordinate along the wall (x of a flat layer, z or y along a wall)."""
+        return 1 if self.orientation == "wall" else 0
 
     @property
     def wall_coordinate(self):
@@ -68,8 +70,9 @@ class Kinematics:
 
     @property
     def toward_fluid(self) -> ufl.core.expr.Expr:
-        """Unit vector from the solid into the fluid on the free surface (−e_r or +e_y)."""
-        return ufl.as_vector((-1.0, 0.0)) if self.axisymmetric else ufl.as_vector((0.0, 1.0))
+        """Unit vector from the solid into the fluid on the free surface (−e_r / −e_x or +e_y)."""
+        return ufl.as_vector((-1.0, 0.0)) if self.orientation == "wall" else ufl.as_vector(
+            (0.0, 1.0))
 
     def grad(self, u):
         """Full 3×3 gradient in the tube (order r, z, θ), plain 2×2 gradient in plane strain."""
@@ -89,6 +92,19 @@ class Kinematics:
     def wall_derivative(self, u):
         """∂u/∂s along the wall direction (the frame translation direction)."""
         return ufl.grad(u)[:, self.wall_index]
+
+
+def surface_orientation(kind: str, orientation: str | None) -> str:
+    """The orientation of the free surface: checked, with the default of each geometry."""
+    if kind not in GEOMETRY_KINDS:
+        raise ValueError(f"geometry kind {kind!r} not in {GEOMETRY_KINDS}")
+    if orientation is None:
+        return "wall" if kind == "axisymmetric" else "layer"
+    if orientation not in ORIENTATIONS:
+        raise ValueError(f"surface orientation {orientation!r} not in {ORIENTATIONS}")
+    if kind == "axisymmetric" and orientation != "wall":
+        raise ValueError("the axisymmetric layer is the tube wall: orientation must be 'wall'")
+    return orientation
 
 
 def _tangent(n):

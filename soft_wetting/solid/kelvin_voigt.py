@@ -48,6 +48,7 @@ class SolidParameters:
     surface_tension: float = 1.0
     surface_form: str = "linearised"
     reference_tension: bool = True
+    orientation: str | None = None  # free surface: "layer" (top, y = h_s) or "wall" (x[0] = R)
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ class KelvinVoigtLayer:
         self.W = mixed_space(msh, 1)
         self.V0, v0_map = self.W.sub(0).collapse()
         self.v0_to_w = np.asarray(v0_map[0] if isinstance(v0_map, list) else v0_map)
-        self.kin = forms.Kinematics(params.kind, ufl.SpatialCoordinate(msh))
+        self.kin = forms.Kinematics(params.kind, ufl.SpatialCoordinate(msh), params.orientation)
         self.bcs = [zero_dirichlet(self.W, 0, facet_tags, (FacetTag.BONDED,
                                                             FacetTag.SOLID_INLET_END,
                                                             FacetTag.SOLID_OUTLET_END))]
@@ -145,7 +146,8 @@ class KelvinVoigtLayer:
         self.load_on = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.traction_ext = fem.Function(self.V0, name="interface_traction")
         self.force_ext = np.zeros(0)
-        self.surface = SurfaceProfile(self.V0, facet_tags, params.kind)
+        self.surface = SurfaceProfile(self.V0, facet_tags, params.kind,
+                                      orientation=params.orientation)
         self._iface = self.surface.interface_dofs()
         self._build_forms()
         self.solver = DirectSolver(self.comm, prefix, petsc_options)

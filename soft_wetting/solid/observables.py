@@ -23,6 +23,7 @@ import numpy as np
 from dolfinx import fem
 
 from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.solid.forms import surface_orientation
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,8 @@ class SurfaceProfile:
     """The free-surface dofs of a P2 displacement space and the profile H(s) on them."""
 
     def __init__(self, V0: fem.FunctionSpace, facet_tags, kind: str,
-                 surface_tag: int = int(FacetTag.FREE_SURFACE)) -> None:
+                 surface_tag: int = int(FacetTag.FREE_SURFACE),
+                 orientation: str | None = None) -> None:
         msh = V0.mesh
         self.comm = msh.comm
         fdim = msh.topology.dim - 1
@@ -54,9 +56,10 @@ class SurfaceProfile:
         n_owned = V0.dofmap.index_map.size_local
         self.blocks = np.sort(blocks[blocks < n_owned])  # owned only: each dof counted once
         self.bs = V0.dofmap.index_map_bs
-        wall = 1 if kind == "axisymmetric" else 0
-        self.normal_component = 0 if kind == "axisymmetric" else 1
-        self.normal_sign = -1.0 if kind == "axisymmetric" else 1.0
+        along_wall = surface_orientation(kind, orientation) == "wall"  # else: a flat layer
+        wall = 1 if along_wall else 0
+        self.normal_component = 0 if along_wall else 1
+        self.normal_sign = -1.0 if along_wall else 1.0
         coords = V0.tabulate_dof_coordinates()[self.blocks, wall]
         all_s = np.concatenate(self.comm.allgather(coords))
         self.order = np.argsort(all_s, kind="stable")

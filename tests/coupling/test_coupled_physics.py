@@ -6,7 +6,9 @@
 (c) a meniscus pushed at V̄ = 0.3 brakes: positive rotations, ridge maximum behind the contact line.
 
 Each runs the real modules (`CoupledSoftWetting`) on the tiny scene of `test_coupled_run.py`
-(4ℓ × 12ℓ tube, 4ℓ wall, 0.125ℓ = ε at the meniscus), Δt = 0.1 τ, for about one τ.
+(4ℓ × 12ℓ tube, 4ℓ wall, 0.125ℓ = ε at the meniscus), Δt = 0.1 τ, for about one τ, in the
+axisymmetric tube and in the planar channel of the same size (plane strain, the analytical
+model's geometry; the solid's free surface is then the channel wall x = R).
 """
 
 from __future__ import annotations
@@ -24,12 +26,21 @@ RADIUS = 4.0  # ℓ, the tiny tube
 MENISCUS_Z = 6.0  # ℓ: geometry.meniscus_position = 0.5 of L = 12ℓ
 
 
-def coupled(speed: float, comm):
+GEOMETRIES = ("axisymmetric", "planar")
+
+
+def coupled(speed: float, comm, kind: str = "axisymmetric"):
     from soft_wetting.coupling.system import CoupledSoftWetting
 
     scene = load_scene(overrides=[*TINY, f"forcing.speed_ratio={speed!r}",
+                                  f'geometry.kind="{kind}"',
                                   f"time.dt_over_tau={DT!r}", f"time.dt_max_over_tau={DT!r}"])
     return CoupledSoftWetting(scene, comm)
+
+
+def line_force(kind: str) -> float:
+    """γ times the weight of the wall line: ∫ r T dz = γR in the tube, ∫ T dy = γ planar."""
+    return RADIUS if kind == "axisymmetric" else 1.0
 
 
 def owned_sum(values: np.ndarray, comm) -> np.ndarray:
@@ -46,15 +57,16 @@ def wall_shift_at(system, comm) -> float:
     return float(np.interp(system.observables()["z_cl"], surface.s, d_t))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="module", params=GEOMETRIES)
 def resting(request):
     """Six steps of a meniscus at rest (V̄ = 0) beside the solid alone under T(z − z_m)."""
     from mpi4py import MPI
 
+    from soft_wetting.fluid.observables import contact_points
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec
 
     comm = MPI.COMM_WORLD
-    system = coupled(0.0, comm)
+    system = coupled(0.0, comm, request.param)
     solid = system.solid
     reference = KelvinVoigtLayer(solid.mesh, solid.facet_tags, solid.params,
                                  load=LoadSpec(kind="phase_field", start=MENISCUS_Z, speed=0.0,
@@ -66,13 +78,17 @@ def resting(request):
         system.try_step(t, DT)
         # the force handed to the solid in the converged iteration, before anything advances
         handed = (owned_sum(system.fluid.write(), comm), owned_sum(solid.force_ext, comm))
+        capillary = owned_sum(-system.fluid.wall_reaction(capillary_only=True), comm)
+        r_cl = contact_points(system.fluid)[0][0]
         system.accept()
         reference.step(DT)
         t += DT
-        history.append({"obs": system.observables(), "handed": handed,
+        history.append({"obs": system.observables(), "handed": handed, "capillary": capillary,
+                        "capillary_expected": -(r_cl if request.param == "axisymmetric" else 1.0),
                         "H": solid.surface.values(solid.d_n).copy(),
                         "H_ref": reference.surface.values(reference.d_n).copy()})
-    yield {"system": system, "history": history, "eps": system.eps}
+    yield {"system": system, "history": history, "eps": system.eps,
+           "line_force": line_force(request.param)}
     system.close()
 
 
@@ -81,15 +97,20 @@ def test_resting_meniscus_makes_the_static_ridge_of_the_solid_alone(resting):
 
     The solid is linear, so its ridge error is the load error propagated by a bounded operator.
     Load error: the fluid developer measured the resting meniscus's wall traction to integrate
-    to γ and to match T(x) within 2 % at 0.05ℓ; on this mesh (0.125ℓ = ε) the total radial force
-    exceeds γR by 2.0 % on the flat wall (measured, first step) and approaches γR as the wall
-    deforms: tolerance 3 %. The ridge follows its load: measured max|H − H_ref| = 1.4 % of the
-    ridge height after the first step (the 2 % force error), ≤ 1 % afterwards; tolerance 3 %
-    on every step of the transient.
+    to γ and to match T(x) within 2 % at 0.05ℓ. On this mesh (0.125ℓ = ε) the capillary normal
+    force exceeds γ·w(r_cl) (w = r in the tube, 1 planar; the contact line sits at r_cl = R − H
+    on the ridge) by 1.2 % on the flat wall and by 2.1 % (planar) to 2.7 % (tube) once the ridge
+    has grown (measured): a discretisation error of the diffuse traction at h = ε; tolerance 3 %.
+    The rest of the wall force is the viscous and pressure reaction of the fluid the growing
+    ridge pushes aside (measured −1.0 % of γ·w); it stays below 2 %. The ridge follows its load:
+    measured max|H − H_ref| = 1.4 % of the ridge height after the first step (the 2 % force
+    error), ≤ 1 % afterwards; tolerance 3 % on every step of the transient.
     """
     for k, row in enumerate(resting["history"]):
         fluid_force = row["handed"][0]
-        assert fluid_force[0] == pytest.approx(-RADIUS, rel=0.03), k  # ∫ r T dz = γR, toward -r
+        capillary = row["capillary"]
+        assert capillary[0] == pytest.approx(row["capillary_expected"], rel=0.03), k  # toward -r
+        assert abs(fluid_force[0] - capillary[0]) < 0.02 * resting["line_force"], k
         H, H_ref = row["H"], row["H_ref"]
         assert H.max() > 0.02  # a ridge has grown (0.04ℓ after one step)
         assert np.max(np.abs(H - H_ref)) <= 0.03 * H_ref.max(), k
@@ -125,11 +146,13 @@ def test_transfer_conserves_the_total_force(resting):
     """Σ (nodal forces the solid receives) = Σ (fluid wall forces): the conforming transfer is a
     permutation, so equal up to summation-order round-off (1e-12 relative to γR)."""
     for fluid_force, solid_force in (row["handed"] for row in resting["history"]):
-        np.testing.assert_allclose(solid_force, fluid_force, rtol=0.0, atol=1e-12 * RADIUS)
-        assert abs(fluid_force[0]) > 0.5 * RADIUS  # a real load, not zeros on both sides
+        np.testing.assert_allclose(solid_force, fluid_force, rtol=0.0,
+                                   atol=1e-12 * resting["line_force"])
+        assert abs(fluid_force[0]) > 0.5 * resting["line_force"]  # a real load, not zeros
 
 
-def test_moving_meniscus_brakes(comm):
+@pytest.mark.parametrize("kind", GEOMETRIES)
+def test_moving_meniscus_brakes(comm, kind):
     """V̄ = 0.3 from a flat wall: after the transient the liquid interface leans back and the
     ridge maximum trails the contact line (MODEL §5.3, §8 signs).
 
@@ -137,7 +160,7 @@ def test_moving_meniscus_brakes(comm):
     −0.05ℓ. The bounds are signs with margins above the resting meniscus's mesh noise (0.5°):
     φ > 1°, and a lag below −ε/10 on each of the last three steps.
     """
-    system = coupled(0.3, comm)
+    system = coupled(0.3, comm, kind)
     t, rows = 0.0, []
     for _ in range(10):
         system.try_step(t, DT)
