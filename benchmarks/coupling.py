@@ -7,8 +7,9 @@ R = h_s = 5ℓ, L = 20ℓ tube (the demo scene's geometry), fixed Δt, rel tol 1
   predictor, a start-up of `--startup` steps, then `--steps` measured steps: coupling iterations
   (mean, max), the wall time of one step split into fluid solve, wall force (fluid write), solid
   solve, transfer (the interface adapter minus the solid's own read/write), mesh motion and the
-  coupler (step minus all of those), the partitioned ideal (one fluid solve + one solid solve,
-  each at its mean cost per call) and the ratio step/ideal, dofs and the peak RSS;
+  coupler (step minus all of those), the partitioned ideal (the step's first, factorising fluid
+  solve + one solid solve) and the ratio step/ideal, the cost of each later (reused) fluid
+  solve, dofs and the peak RSS; scheme "default" is the schema's coupling defaults;
 * ``reuse``: what one DN iteration would cost if the fluid kept its factorisation within a step
   (the linearised fluid step's Jacobian does not depend on the wall velocity, which enters as
   Dirichlet data only): after a few coupled steps (Aitken, linear predictor) the fluid's own
@@ -23,6 +24,8 @@ R = h_s = 5ℓ, L = 20ℓ tube (the demo scene's geometry), fixed Δt, rel tol 1
   predictor leaves).
 
     .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06
+    .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06 --schemes default \
+        --predictors default --dt 0.02 --steps 8 --startup 4 --tag _default_after
     .venv/bin/mpiexec -n 2 .venv/bin/python benchmarks/coupling.py schemes --h-cl 0.12 0.06 \
         --schemes iqn_ils --predictors linear
     .venv/bin/python benchmarks/coupling.py dt --h-cl 0.12

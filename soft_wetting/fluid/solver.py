@@ -5,7 +5,9 @@ Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable onl
 
 * ``"newton"``: full Newton iterations until the residual meets the tolerances;
 * ``"linearised"``: exactly one Newton step from the accepted state (one factorisation per step;
-  further solves of the same step with new wall or inflow data reuse it: one back-substitution).
+  further solves of the same step with new wall or inflow data reuse it: one back-substitution;
+  with new wall data only, the step's right-hand side is kept too and only the lifting of the
+  changed wall values is assembled, over the cells holding a wall dof).
 
 PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU); options the
 user has already put into the database win. Every KSP reason is checked and a failure raises
@@ -535,8 +537,9 @@ class FluidSolver:
     def _rhs_kept_for(self, key) -> bool:
         """Whether the kept right-hand side belongs to this step and only the wall velocity has
         changed since (the step key covers the state, geometry and Δt; the inflow is checked)."""
-        return (self._rhs_for == key and self._rhs_inflow is not None
+        same = (self._rhs_for == key and self._rhs_inflow is not None
                 and np.array_equal(self._rhs_inflow, self.inflow.x.array))
+        return self.comm.allreduce(bool(same), op=MPI.LAND)  # one path on every rank
 
     def _assemble_wall_change(self) -> None:
         """The right-hand side for new wall velocity values in a step whose right-hand side is
