@@ -277,6 +277,11 @@ def with_overrides(scene: Scene, **sections: dict) -> Scene:
     return new
 
 
+# contact-line travel per step (ℓ) above which the coupled rotations are off by ≳ 10 % (measured
+# on the validation tube at V̄ = 0.1 and 0.3, docs/coupled.md "the time step")
+STEP_TRAVEL_WARNING = 0.005
+
+
 def scene_warnings(scene: Scene) -> list[str]:
     """Legal but probably unintended settings, for `validate` to print and `run` to log."""
     from soft_wetting.config.scales import derived_groups
@@ -293,4 +298,16 @@ def scene_warnings(scene: Scene) -> list[str]:
                        "(mesh.refine_travel_over_ell + mesh.refine_radius_over_ell): set "
                        f"mesh.refine_travel_over_ell ≥ {travel:.3g} or the contact line will "
                        "leave its fine cells")
+    if (scene.fluid.model == "two_phase" and scene.solid.model != "rigid"
+            and g.speed_ratio > 0):
+        t = scene.time
+        dt = t.dt_max_over_tau if t.adaptive else t.dt_over_tau
+        per_step = g.speed_ratio * dt
+        if per_step > STEP_TRAVEL_WARNING:
+            key = "time.dt_max_over_tau" if t.adaptive else "time.dt_over_tau"
+            out.append(f"the contact line may move V̄·Δt = {per_step:.3g} ℓ per step: above "
+                       f"{STEP_TRAVEL_WARNING:g} ℓ the rotations carry a time-step error "
+                       "(docs/coupled.md, measured at V̄ = 0.1: φ_iso +26 % at 0.01 ℓ per step, "
+                       f"+6 % at 0.002 ℓ); set {key} ≤ {STEP_TRAVEL_WARNING / g.speed_ratio:.3g} "
+                       "for 10 % rotations")
     return out
