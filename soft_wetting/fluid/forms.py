@@ -148,6 +148,23 @@ def korteweg_wall_traction(c, n, coeffs: FluidCoefficients):
             - coeffs.sigma_tilde * coeffs.width * ufl.dot(ufl.grad(c), n) * ufl.grad(c))
 
 
+def wetting_wall_traction(c, n, coeffs: FluidCoefficients):
+    """σ_K n on a wall whose phase field obeys the wetting condition σ̃ε ∂_n c = −γ_fs′(c).
+
+    The condition supplies ∂_n c; only the tangential gradient ∇_Γ c is taken from the field.
+    The discrete ∂_n c, which the natural (weak) condition leaves O(h) wrong, would otherwise
+    add a tangential force −σ̃ε (∂_n c) ∇_Γ c under every moving contact line (measured 0.45°
+    of force rotation at h = 0.8ε, V̄ = 0.1: docs/coupled.md). At θ = 90° this is f(c) n with
+    |∇c|² = |∇_Γ c|², the traction of MODEL §5.1.
+    """
+    sig, eps = coeffs.sigma_tilde, coeffs.width
+    grad_c = ufl.grad(c)
+    along = grad_c - ufl.dot(grad_c, n) * n
+    dn_c = -wall_energy_derivative(c, coeffs) / (sig * eps)
+    f = sig * (0.5 * eps * (ufl.dot(along, along) + dn_c**2) + double_well(c) / eps)
+    return f * n - sig * eps * dn_c * (along + dn_c * n)
+
+
 def phase_interpolation(c, liquid, ambient):
     """A property that is `liquid` at c = +1 and `ambient` at c = -1, clipped to that range."""
     c_clip = ufl.max_value(ufl.min_value(c, 1.0), -1.0)
@@ -261,7 +278,7 @@ def capillary_wall_term(c, psi, coeffs: FluidCoefficients, ds):
     """
     n = ufl.FacetNormal(ufl.domain.extract_unique_domain(c))
     wr = weight(ufl.domain.extract_unique_domain(c), coeffs.axisymmetric)
-    return ufl.dot(korteweg_wall_traction(c, n, coeffs), psi) * wr * ds
+    return ufl.dot(wetting_wall_traction(c, n, coeffs), psi) * wr * ds
 
 
 def wall_reaction_form(state, tests, data: StepData, coeffs: FluidCoefficients, dx, ds_wall):

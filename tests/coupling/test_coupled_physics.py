@@ -99,12 +99,13 @@ def test_resting_meniscus_makes_the_static_ridge_of_the_solid_alone(resting):
     Load error: the fluid developer measured the resting meniscus's wall traction to integrate
     to γ and to match T(x) within 2 % at 0.05ℓ. On this mesh (0.125ℓ = ε) the capillary normal
     force exceeds γ·w(r_cl) (w = r in the tube, 1 planar; the contact line sits at r_cl = R − H
-    on the ridge) by 1.2 % on the flat wall and by 2.1 % (planar) to 2.7 % (tube) once the ridge
-    has grown (measured): a discretisation error of the diffuse traction at h = ε; tolerance 3 %.
-    The rest of the wall force is the viscous and pressure reaction of the fluid the growing
-    ridge pushes aside (measured −1.0 % of γ·w); it stays below 2 %. The ridge follows its load:
-    measured max|H − H_ref| = 1.4 % of the ridge height after the first step (the 2 % force
-    error), ≤ 1 % afterwards; tolerance 3 % on every step of the transient.
+    on the ridge) by 1.5 % on the flat wall and by 1.1 % (planar) to 1.8 % (tube) once the ridge
+    has grown (measured; 1.2 % and 2.1–2.7 % before the wall traction used the wetting condition
+    for ∂_n c): a discretisation error of the diffuse traction at h = ε; tolerance 3 %. The rest
+    of the wall force is the viscous and pressure reaction of the fluid the growing ridge pushes
+    aside (measured −0.6 % tube, −1.0 % planar, of γ·w); it stays below 2 %. The ridge follows
+    its load: measured max|H − H_ref| = 1.4 % of the ridge height after the first step (the 2 %
+    force error), ≤ 1 % afterwards; tolerance 3 % on every step of the transient.
     """
     for k, row in enumerate(resting["history"]):
         fluid_force = row["handed"][0]
