@@ -219,6 +219,75 @@ def cmd_state(args: argparse.Namespace) -> None:
     system.close()
 
 
+def _restored(run_name: str, band: float | None):
+    """The coupled system of a run, restored from its latest checkpoint."""
+    from mpi4py import MPI
+
+    from soft_wetting.config import load_scene
+    from soft_wetting.coupling.system import CoupledSoftWetting
+    from soft_wetting.io.checkpoint import Checkpointer
+
+    run = RUNS / run_name
+    if band is not None:
+        widen_meniscus_band(band)
+    system = CoupledSoftWetting(load_scene(run / "scene.toml"), MPI.COMM_WORLD)
+    _, t, state = Checkpointer(run / "checkpoint", MPI.COMM_WORLD).load()
+    system.restore_state(state["system"])
+    return system, t
+
+
+def isoline_profile(system) -> dict[str, float]:
+    """φ_iso through the contact point over several windows (in ε): how the isoline bends."""
+    from soft_wetting.fluid import observables as obs
+
+    fluid, eps = system.fluid, system.eps
+    r_cl, z_cl = obs.contact_points(fluid)[0]
+    iso = obs.isoline_points(fluid)
+    return {f"phi_iso_{lo:g}_{hi:g}eps_deg": math.degrees(
+        obs.isoline_angle(iso, (r_cl, z_cl), (lo * eps, hi * eps)))
+        for lo, hi in ((0.5, 1.5), (1.5, 3), (4, 8), (8, 16), (16, 32))}
+
+
+def _probe_row(system, t: float) -> dict[str, float]:
+    o = system.observables()
+    return {"t_over_tau": t, **{k: o[k] for k in ("z_cl", "phi_iso_deg", "phi_force_deg",
+                                                   "phi_ridge_tip_deg")},
+            **force_weighted_slope(system), **isoline_profile(system)}
+
+
+def cmd_continue(args: argparse.Namespace) -> None:
+    """Continue a run's last state at another Δt (nothing written to the run): does the steady
+    state depend on the step? Prints the observables every `--every` steps."""
+    system, t = _restored(args.run, args.band)
+    steps = int(round(args.duration / args.dt))
+    for i in range(steps + 1):
+        if i % args.every == 0 or i == steps:
+            print(json.dumps(_probe_row(system, t)), flush=True)
+        if i < steps:
+            system.try_step(t, args.dt)
+            system.accept()
+            t += args.dt
+    system.close()
+
+
+def cmd_freeze(args: argparse.Namespace) -> None:
+    """Freeze the wall and the inflow at a run's last state and let the fluid relax: the static
+    relation of φ_iso and φ_w,sim on that same wall (is a gap static or dynamic?)."""
+    system, t = _restored(args.run, args.band)
+    fluid = system.fluid
+    print(json.dumps({"state": "moving", **_probe_row(system, t)}), flush=True)
+    fluid.set_inflow_speed(0.0)
+    fluid.read(np.zeros_like(fluid.write()))
+    for _ in range(args.steps):
+        fluid.set_geometry(fluid.mesh.geometry.x[:, :2].copy(), args.dt)  # mesh velocity 0
+        fluid.solve(args.dt)
+        fluid.advance()
+        t += args.dt
+    print(json.dumps({"state": f"frozen wall, {args.steps} fluid steps",
+                      **_probe_row(system, t)}), flush=True)
+    system.close()
+
+
 def _rows(path: Path) -> list[dict[str, float]]:
     with open(path) as fh:
         out = []
@@ -409,6 +478,19 @@ def main(argv: list[str] | None = None) -> None:
     st.add_argument("run", help="run directory name under results/coupled_validation")
     st.add_argument("--band", type=float, default=None, help="as the run's --band")
     st.set_defaults(func=cmd_state)
+    co = sub.add_parser("continue", help="continue a run's last state at another Δt")
+    co.add_argument("run")
+    co.add_argument("--dt", type=float, required=True, help="time step [τ]")
+    co.add_argument("--duration", type=float, default=1.0, help="[τ]")
+    co.add_argument("--every", type=int, default=10, help="print every N steps")
+    co.add_argument("--band", type=float, default=None, help="as the run's --band")
+    co.set_defaults(func=cmd_continue)
+    fr = sub.add_parser("freeze", help="relax the fluid on a run's last wall, inflow off")
+    fr.add_argument("run")
+    fr.add_argument("--steps", type=int, default=10)
+    fr.add_argument("--dt", type=float, default=0.1, help="time step [τ]")
+    fr.add_argument("--band", type=float, default=None, help="as the run's --band")
+    fr.set_defaults(func=cmd_freeze)
     ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")
     ana.add_argument("--window", type=float, default=1.5, help="averaging window [τ]")
     ana.add_argument("--window-for", nargs="*", default=[], metavar="RUN=TAU",
