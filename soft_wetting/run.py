@@ -48,7 +48,7 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     LOG.info("run directory %s (%d rank%s)", rundir.path, comm.size, "s" if comm.size > 1 else "")
     for line in plan.describe():
         LOG.info("plan: %s", line)
-    for warning in scene_warnings(scene):
+    for warning in scene_warnings(scene) if comm.rank == 0 else ():  # once, not once per rank
         LOG.warning("warning: %s", warning)
     try:
         if restart:
