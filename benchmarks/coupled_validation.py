@@ -149,8 +149,9 @@ def cmd_run(args: argparse.Namespace) -> None:
 
 def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, float]:
     """φ_w of the simulation's own wall force and ridge, −Σ F_n H′(s) / Σ F_n (MODEL §5.4's
-    definition with the fluid's capillary nodal forces in place of T), and the force angle
-    atan(Σ F_z / Σ F_n) of the same nodal forces, both over |s − s_cl| ≤ window·ε.
+    definition with the fluid's capillary nodal forces in place of T; H′ in the reference frame,
+    as in the linear model, and in the current frame H′/(1 + d_z′)), and the force angle
+    atan(Σ F_z / Σ F_n) of the same nodal forces, all over |s − s_cl| ≤ window·ε.
 
     The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
     state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
@@ -173,7 +174,12 @@ def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, floa
     f_n = -f_all[near, 0]  # toward the fluid is −r in the tube
     f_z = f_all[near, 1]
     slopes = np.array([slope_at(surface.s, H, x) for x in s_all[near]])
+    # the same slope in the current frame: dH/dz = H'(s)/(1 + d_z'(s)), the wall the fluid sees
+    _, _, d_t = system._wall_profile()
+    stretch = 1.0 + np.array([slope_at(surface.s, d_t, x) for x in s_all[near]])
     return {"phi_w_sim_deg": math.degrees(-float(np.sum(f_n * slopes) / np.sum(f_n))),
+            "phi_w_sim_current_frame_deg": math.degrees(
+                -float(np.sum(f_n * slopes / stretch) / np.sum(f_n))),
             "phi_force_nodal_deg": math.degrees(math.atan2(float(np.sum(f_z)),
                                                            float(np.sum(f_n)))),
             "capillary_force_normal_sum": float(np.sum(f_n))}
