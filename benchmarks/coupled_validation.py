@@ -166,17 +166,15 @@ def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, floa
     comm = system.comm
     s_all = np.concatenate(comm.allgather(coords))
     f_all = np.concatenate(comm.allgather(np.reshape(to_solid, (-1, 2))))
-    surface = solid.surface
-    H = surface.values(solid.d_n)
+    s, H, d_t = system._wall_profile()
     frame = material_frame(system)
     s_cl = system.observer.row()["z_cl"] - frame["wall_dz_at_cl_over_ell"]
     near = np.abs(s_all - s_cl) <= window_over_eps * system.eps
     f_n = -f_all[near, 0]  # toward the fluid is −r in the tube
     f_z = f_all[near, 1]
-    slopes = np.array([slope_at(surface.s, H, x) for x in s_all[near]])
+    slopes = np.array([slope_at(s, H, x) for x in s_all[near]])
     # the same slope in the current frame: dH/dz = H'(s)/(1 + d_z'(s)), the wall the fluid sees
-    _, _, d_t = system._wall_profile()
-    stretch = 1.0 + np.array([slope_at(surface.s, d_t, x) for x in s_all[near]])
+    stretch = 1.0 + np.array([slope_at(s, d_t, x) for x in s_all[near]])
     return {"phi_w_sim_deg": math.degrees(-float(np.sum(f_n * slopes) / np.sum(f_n))),
             "phi_w_sim_current_frame_deg": math.degrees(
                 -float(np.sum(f_n * slopes / stretch) / np.sum(f_n))),
@@ -189,22 +187,11 @@ def cmd_state(args: argparse.Namespace) -> None:
     """The material-frame ridge observables of a run's latest checkpoint (runs made before the
     observables were patched in): rebuilds the system from the run's scene.toml, restores the
     checkpoint and prints the observables and the ridge profile against the model's."""
-    from mpi4py import MPI
-
     from soft_wetting.analytic import ridge
-    from soft_wetting.config import load_scene
     from soft_wetting.config.scales import derived_groups
-    from soft_wetting.coupling.system import CoupledSoftWetting
-    from soft_wetting.io.checkpoint import Checkpointer
 
-    run = RUNS / args.run
-    scene = load_scene(run / "scene.toml")
-    if args.band is not None:
-        widen_meniscus_band(args.band)
-    system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
-    step, t, state = Checkpointer(run / "checkpoint", MPI.COMM_WORLD).load()
-    system.restore_state(state["system"])
-    g = derived_groups(scene)
+    system, step, t = _restored(args.run, args.band)
+    g = derived_groups(system.scene)
     out = {"run": args.run, "step": step, "t_over_tau": t, **system.observables(),
            **material_frame(system), **force_weighted_slope(system)}
     surface = system.solid.surface
@@ -226,7 +213,7 @@ def cmd_state(args: argparse.Namespace) -> None:
 
 
 def _restored(run_name: str, band: float | None):
-    """The coupled system of a run, restored from its latest checkpoint."""
+    """The coupled system of a run, restored from its latest checkpoint; its step and time."""
     from mpi4py import MPI
 
     from soft_wetting.config import load_scene
@@ -237,9 +224,9 @@ def _restored(run_name: str, band: float | None):
     if band is not None:
         widen_meniscus_band(band)
     system = CoupledSoftWetting(load_scene(run / "scene.toml"), MPI.COMM_WORLD)
-    _, t, state = Checkpointer(run / "checkpoint", MPI.COMM_WORLD).load()
+    step, t, state = Checkpointer(run / "checkpoint", MPI.COMM_WORLD).load()
     system.restore_state(state["system"])
-    return system, t
+    return system, step, t
 
 
 def isoline_profile(system) -> dict[str, float]:
@@ -264,7 +251,7 @@ def _probe_row(system, t: float) -> dict[str, float]:
 def cmd_continue(args: argparse.Namespace) -> None:
     """Continue a run's last state at another Δt (nothing written to the run): does the steady
     state depend on the step? Prints the observables every `--every` steps."""
-    system, t = _restored(args.run, args.band)
+    system, _, t = _restored(args.run, args.band)
     steps = int(round(args.duration / args.dt))
     for i in range(steps + 1):
         if i % args.every == 0 or i == steps:
@@ -279,7 +266,7 @@ def cmd_continue(args: argparse.Namespace) -> None:
 def cmd_freeze(args: argparse.Namespace) -> None:
     """Freeze the wall and the inflow at a run's last state and let the fluid relax: the static
     relation of φ_iso and φ_w,sim on that same wall (is a gap static or dynamic?)."""
-    system, t = _restored(args.run, args.band)
+    system, _, t = _restored(args.run, args.band)
     fluid = system.fluid
     print(json.dumps({"state": "moving", **_probe_row(system, t)}), flush=True)
     fluid.set_inflow_speed(0.0)
