@@ -82,6 +82,12 @@ class Solid:
     viscosity: float = num(3.0, 0.0, lo_open=True, unit="Pa s",
                            doc="substrate viscosity η_s (also sets the scales for elastic)")
     surface_tension: float = num(0.038, 0.0, unit="N/m", doc="solid surface tension γ_s")
+    interface_load: str = choice(
+        "normal", ("normal", "vector"),
+        doc="what of the fluid's wall force loads the solid: 'normal', its component along the "
+            "reference wall normal (consistent with the linearised γ_s term, the analytical "
+            "model's problem, MODEL §3.3), or 'vector', the whole force, whose O(H'·T) part "
+            "along the wall is then balanced by nothing and strains the wall along itself")
 
 
 @dataclass(frozen=True, slots=True)

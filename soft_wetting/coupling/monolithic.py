@@ -14,7 +14,8 @@ both on their fixed meshes of this step. Built here from the two modules' own op
   fluid momentum residual at the wall rows, capillary stress included): the two momentum
   residuals summed at the interface = traction balance (force on the solid = −R, Newton's third
   law stated here, not taken from the fluid's `write`); E puts interface values into the solid's
-  rows, and the solid's own Dirichlet rows (clamped ends) stay.
+  rows, and the solid's own Dirichlet rows (clamped ends) stay; with the solid's
+  `load_direction = "normal"` only the reference-normal part of −R loads it, as in its `read`.
 
 Everything is linear but R, which is the fluid's residual evaluated at the new state; Newton on
 z with R's exact Jacobian (∂R/∂x assembled from the reaction form) converges in a few
@@ -178,6 +179,8 @@ class MonolithicCoupledStep:
         self.solid_rows = np.asarray(solid.v0_to_w)[iface]  # interface dofs in w
         solid_fixed = np.concatenate([bc.dof_indices()[0] for bc in solid.bcs])
         self.load_mask = ~np.isin(self.solid_rows, solid_fixed)  # set_bc wipes loads there
+        if solid.params.load_direction == "normal":  # the solid drops the along-wall part
+            self.load_mask[solid.kin.wall_index::2] = False
         # transfer: fluid wall values = T · solid interface values (node-major, 2 components)
         self.T = sparse.kron(system.parts.force_transfer.matrix, sparse.identity(2),
                              format="csr")

@@ -82,7 +82,8 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     params = SolidParameters(
         kind=scene.geometry.kind, orientation="wall",  # the tube's or the channel's wall
         viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
-        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell))
+        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell),
+        load_direction=scene.solid.interface_load)
     solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags, params,
                              scheme=scene.time.scheme, interface_load="force",
                              petsc_options=dict(scene.petsc.get("solid", {})))

@@ -35,6 +35,9 @@ log = logging.getLogger(__name__)
 SCHEMES = ("backward_euler", "bdf2")
 
 
+LOAD_DIRECTIONS = ("vector", "normal")
+
+
 @dataclass(frozen=True)
 class SolidParameters:
     """The layer's constitutive data in scaled units (G0 = 1, ℓ = 1, τ = 1 when η_s > 0).
@@ -49,6 +52,13 @@ class SolidParameters:
     surface_form: str = "linearised"
     reference_tension: bool = True
     orientation: str | None = None  # free surface: "layer" (top, y = h_s) or "wall" (x[0] = R)
+    # What of an interface load acts: "vector" (all of it) or "normal" (its component along the
+    # reference normal: the geometrically linear load that matches the linearised γ_s term).
+    load_direction: str = "vector"
+
+    def __post_init__(self) -> None:
+        if self.load_direction not in LOAD_DIRECTIONS:
+            raise ValueError(f"load_direction {self.load_direction!r} not in {LOAD_DIRECTIONS}")
 
 
 @dataclass(frozen=True)
@@ -145,7 +155,8 @@ class KelvinVoigtLayer:
         self.time = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.load_on = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.traction_ext = fem.Function(self.V0, name="interface_traction")
-        self.force_ext = np.zeros(0)
+        self.force_ext = np.zeros(0)  # the last interface force read, as handed over
+        self._force_acting = np.zeros(0)  # the part of it that loads the layer
         self.surface = SurfaceProfile(self.V0, facet_tags, params.kind,
                                       orientation=params.orientation)
         self._iface = self.surface.interface_dofs()
@@ -220,12 +231,22 @@ class KelvinVoigtLayer:
         if values.shape != self._iface.shape:
             raise ValueError(f"interface load has {values.shape} values, expected "
                              f"{self._iface.shape}")
+        self.force_ext = values.copy()  # as handed over (the transfer's conservation is tested)
+        acting = self.acting_load(values)
         if self.interface_load == "traction":
             self.traction_ext.x.array[:] = 0.0
-            self.traction_ext.x.array[self._iface] = values
+            self.traction_ext.x.array[self._iface] = acting
             self.traction_ext.x.scatter_forward()
         else:
-            self.force_ext = values.copy()
+            self._force_acting = acting
+
+    def acting_load(self, values: np.ndarray) -> np.ndarray:
+        """The part of an interface load (layout of :meth:`interface_dofs`) that acts: all of it,
+        or with ``load_direction = "normal"`` its component along the reference normal."""
+        acting = np.array(values, dtype=float)
+        if self.params.load_direction == "normal":
+            acting[self.kin.wall_index::2] = 0.0  # interleaved (x0, x1): the along-wall part
+        return acting
 
     def solve(self) -> None:
         """Solve the step t → t + Δt from the accepted state (nothing is committed)."""
@@ -245,7 +266,7 @@ class KelvinVoigtLayer:
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         if self.interface_load == "force" and self.force_ext.size:
             with b.localForm() as local:
-                local.array[self.v0_to_w[self._iface]] += self.force_ext
+                local.array[self.v0_to_w[self._iface]] += self._force_acting
         # Homogeneous Dirichlet data: lifting adds nothing, set_bc zeroes the constrained rows.
         fem_petsc.set_bc(b, self.bcs)
         self.solver.solve(b, self.w.x.petsc_vec)

@@ -61,9 +61,12 @@ class FlippedLoad:
         return getattr(self.inner, name)
 
 
-@pytest.fixture(scope="module", params=["backward_euler", "bdf2"])
+@pytest.fixture(scope="module", params=[("backward_euler", "normal"), ("bdf2", "vector")],
+                ids=["backward_euler-normal_load", "bdf2-vector_load"])
 def case(request):
-    """Two partitioned steps, the saved state, the monolithic step 3 and its sensitivities."""
+    """Two partitioned steps, the saved state, the monolithic step 3 and its sensitivities.
+
+    Both of the solid's load directions are covered (one per time scheme, to keep the cost)."""
     from mpi4py import MPI
 
     from soft_wetting.coupling.monolithic import MonolithicCoupledStep
@@ -71,7 +74,8 @@ def case(request):
 
     scene = load_scene(overrides=[*TINY, f"forcing.speed_ratio={SPEED!r}",
                                   f"time.dt_over_tau={DT!r}", f"time.dt_max_over_tau={DT!r}",
-                                  f"time.scheme={request.param}"])
+                                  f"time.scheme={request.param[0]}",
+                                  f"solid.interface_load={request.param[1]}"])
     system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
     t = 0.0
     for _ in range(2):
@@ -141,7 +145,8 @@ def report(case, label, metrics, z_p, ratios) -> None:
     """The measured numbers (shown by `pytest -s`; docs/coupling.md quotes them)."""
     values = field_values(case["mono"], z_p)
     diffs = {q: np.linalg.norm(values[q] - case["values"][q]) for q in FIELDS}
-    print(f"\n{case['system'].scene.time.scheme}, {label}: {metrics['coupling_iterations']} "
+    print(f"\n{case['system'].scene.time.scheme}, {case['system'].scene.solid.interface_load}, "
+          f"{label}: {metrics['coupling_iterations']} "
           f"iterations, |r| = {metrics['coupling_residual']:.2e}")
     for q in FIELDS:
         print(f"  {q:8s} |q| = {np.linalg.norm(case['values'][q]):.3g}  |S_q| = "

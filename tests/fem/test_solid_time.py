@@ -176,6 +176,35 @@ def test_coupler_face_reproduces_prescribed_load(comm):
     reference.destroy()
 
 
+def test_normal_load_direction_keeps_only_the_reference_normal_part(comm):
+    """`load_direction="normal"` (the coupled run's default, MODEL §3.3): of an interface load
+    only the component along the reference normal acts. A load along the wall then moves
+    nothing, and a mixed load acts as its normal part does in `"vector"` mode, to round-off."""
+    (msh, tags), centre = small_layer(comm, h=0.25)
+    normal = KelvinVoigtLayer(msh, tags, SolidParameters(load_direction="normal"), None)
+    vector = KelvinVoigtLayer(msh, tags, SolidParameters(), None)
+    xy = normal.interface_coordinates()
+    bump = np.exp(-((xy[:, 0] - centre) ** 2))
+    along, across = np.zeros_like(bump), np.zeros_like(bump)
+    along[0::2], across[1::2] = bump[0::2], bump[1::2]  # layer: x along the wall, y normal
+
+    def solved(model, load):
+        model.set_time_step(0.1)
+        model.read(load)
+        model.solve()
+        return model.d_new.x.array.copy()
+
+    moved = comm.allreduce(np.max(np.abs(solved(vector, along)), initial=0.0), op=max)
+    assert moved > 1e-3  # a load along the wall does strain the layer in "vector" mode ...
+    still = comm.allreduce(np.max(np.abs(solved(normal, along)), initial=0.0), op=max)
+    assert still < 1e-14  # ... and is dropped in "normal" mode (round-off of the flat γ_s load)
+    np.testing.assert_allclose(solved(normal, along + across), solved(vector, across), atol=1e-13)
+    with pytest.raises(ValueError, match="load_direction 'tangent' not in"):
+        SolidParameters(load_direction="tangent")
+    normal.destroy()
+    vector.destroy()
+
+
 def _lab_vs_comoving(comm, V, dt, t_end):
     length = 8 * H_S
     centre = 0.5 * length
