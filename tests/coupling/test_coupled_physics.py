@@ -183,3 +183,37 @@ def test_moving_meniscus_brakes(comm, kind):
     # starts from rest): 0 < Δz_cl < V̄ t
     advance = rows[-1]["z_cl"] - MENISCUS_Z
     assert 0.0 < advance < 0.3 * t
+
+
+@pytest.mark.parametrize("kind", GEOMETRIES)
+def test_normal_load_does_not_drag_the_wall_along_itself(comm, kind):
+    """`solid.interface_load`: the fluid pushes along the *current* wall normal, which near the
+    ridge tip is tilted by H′ ≈ ±0.5 from the reference one. Taken whole ("vector"), that load
+    has an along-wall part ±T·H′ which the linearised γ_s term does not balance (MODEL §3.3):
+    it drags the wall along itself under the contact line. "normal" keeps the reference-normal
+    part only, the linear model's load; the incompressible layer then moves along itself only
+    through its finite thickness and the clamped ends.
+
+    Measured at V̄ = 0.3 after 1 τ (this mesh): d_z(cl) = 0.010ℓ / 0.037ℓ (tube) and 0.009ℓ /
+    0.037ℓ (channel), normal / vector, with ridge heights equal to 0.5 %. Asserted: normal moves
+    the wall less than half as far, and the ridge heights agree to 2 % (the along-wall load
+    hardly changes the normal displacement of an incompressible layer).
+    """
+    shift, height = {}, {}
+    for mode in ("normal", "vector"):
+        from soft_wetting.coupling.system import CoupledSoftWetting
+
+        scene = load_scene(overrides=[*TINY, "forcing.speed_ratio=0.3", f'geometry.kind="{kind}"',
+                                      f"time.dt_over_tau={DT!r}", f"time.dt_max_over_tau={DT!r}",
+                                      f"solid.interface_load={mode}"])
+        system = CoupledSoftWetting(scene, comm)
+        t = 0.0
+        for _ in range(10):
+            system.try_step(t, DT)
+            system.accept()
+            t += DT
+        shift[mode] = wall_shift_at(system, comm)
+        height[mode] = system.observables()["ridge_height_over_ell"]
+        system.close()
+    assert 0.0 < shift["normal"] < 0.5 * shift["vector"]
+    assert height["normal"] == pytest.approx(height["vector"], rel=0.02)
