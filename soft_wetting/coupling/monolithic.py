@@ -179,8 +179,8 @@ class MonolithicCoupledStep:
         self.solid_rows = np.asarray(solid.v0_to_w)[iface]  # interface dofs in w
         solid_fixed = np.concatenate([bc.dof_indices()[0] for bc in solid.bcs])
         self.load_mask = ~np.isin(self.solid_rows, solid_fixed)  # set_bc wipes loads there
-        if solid.params.load_direction == "normal":  # the solid drops the along-wall part
-            self.load_mask[solid.kin.wall_index::2] = False
+        # only the components the solid lets act (all, or the reference-normal ones)
+        self.load_mask &= solid.acting_load(np.ones(iface.size)) != 0.0
         # transfer: fluid wall values = T · solid interface values (node-major, 2 components)
         self.T = sparse.kron(system.parts.force_transfer.matrix, sparse.identity(2),
                              format="csr")

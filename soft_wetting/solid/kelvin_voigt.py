@@ -114,7 +114,8 @@ class KelvinVoigtLayer:
     :meth:`write` returns the interface velocity ḋ of that solve, :meth:`advance` accepts it.
     ``interface_load`` chooses what ``read`` means: ``"traction"`` (values of a P2 traction field,
     integrated here) or ``"force"`` (the variationally consistent nodal reaction, added to the
-    right-hand side as is).
+    right-hand side as is). ``params.load_direction`` chooses which components of it act
+    (:meth:`acting_load`).
     """
 
     def __init__(self, msh, facet_tags, params: SolidParameters | None = None,
