@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import fnmatch
 import json
 import math
 import sys
@@ -437,10 +438,15 @@ def cmd_analyse(args: argparse.Namespace) -> None:
             "err_tip_material_vs_H0", "phi_iso_drift_deg", "wall_dz_at_cl_over_ell_mean",
             "ridge_height_over_ell_mean", "ridge_height_model", "ridge_lag_material_over_ell_mean",
             "ridge_lag_model")
-    print(" ".join(f"{c:>12.12s}" for c in ("run", *cols)))
+    width = max(len(r["run"]) for r in results)
+    print(" ".join([f"{'run':>{width}s}"] + [f"{c:>12.12s}" for c in cols]))
     for r in results:
-        print(" ".join([f"{r['run']:>12.12s}"] + [f"{r[c]:12.4g}" for c in cols]))
-    draw(runs, results)
+        print(" ".join([f"{r['run']:>{width}s}"] + [f"{r[c]:12.4g}" for c in cols]))
+    drawn = [(run, res) for run, res in zip(runs, results, strict=True)
+             if any(fnmatch.fnmatch(run.name, pattern) for pattern in args.plot)]
+    if not drawn:
+        sys.exit(f"--plot {args.plot} matches none of the runs")
+    draw(*map(list, zip(*drawn, strict=True)))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -488,6 +494,8 @@ def main(argv: list[str] | None = None) -> None:
     ana.add_argument("--window", type=float, default=1.5, help="averaging window [τ]")
     ana.add_argument("--window-for", nargs="*", default=[], metavar="RUN=TAU",
                      help="another window for a named run")
+    ana.add_argument("--plot", nargs="*", default=["*"], metavar="PATTERN",
+                     help="draw only the runs whose names match (shell patterns); all by default")
     ana.set_defaults(func=cmd_analyse)
     args = parser.parse_args(argv)
     args.func(args)
