@@ -127,7 +127,11 @@ def cmd_run(args: argparse.Namespace) -> None:
     from soft_wetting.config import load_scene
     from soft_wetting.run import run_scene
 
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    from mpi4py import MPI
+
+    # one log under mpiexec: the other ranks report warnings only
+    logging.basicConfig(level=logging.INFO if MPI.COMM_WORLD.rank == 0 else logging.WARNING,
+                        format="%(asctime)s %(message)s")
     overrides = scene_overrides(args.speed, args.end, args.wall, args.radius, args.thickness,
                                 args.length, args.h_cl, args.dt, args.fields_every)
     if args.band is not None:
