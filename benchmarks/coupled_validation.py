@@ -124,10 +124,10 @@ def add_material_frame_observables() -> None:
 def cmd_run(args: argparse.Namespace) -> None:
     import logging
 
+    from mpi4py import MPI
+
     from soft_wetting.config import load_scene
     from soft_wetting.run import run_scene
-
-    from mpi4py import MPI
 
     # one log under mpiexec: the other ranks report warnings only
     logging.basicConfig(level=logging.INFO if MPI.COMM_WORLD.rank == 0 else logging.WARNING,
