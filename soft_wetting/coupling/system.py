@@ -247,9 +247,7 @@ class CoupledSoftWetting:
     def save_state(self) -> dict:
         return {"fluid": self.fluid.save_state(), "solid": self.solid.save_state(),
                 "coupler": self.coupler.save_state(), "mesh_motion": self.motion.state(),
-                "observer": {"mass0": self.observer.mass0, "outflow": self.observer.outflow,
-                             "last_cl": _nan_if_none(self.observer.last_cl),
-                             "last_t": _nan_if_none(self.observer.last_t)}}
+                "observer": self.observer.state()}
 
     def restore_state(self, state: dict) -> None:
         self.fluid.restore_state(state["fluid"])
@@ -257,10 +255,7 @@ class CoupledSoftWetting:
         self.coupler.restore_state(state["coupler"])
         self.motion.m.x.array[:] = state["mesh_motion"]["m"]
         self.motion.m_old.x.array[:] = state["mesh_motion"]["m_old"]
-        ob = state["observer"]
-        self.observer.mass0, self.observer.outflow = ob["mass0"], ob["outflow"]
-        self.observer.last_cl = None if math.isnan(ob["last_cl"]) else ob["last_cl"]
-        self.observer.last_t = None if math.isnan(ob["last_t"]) else ob["last_t"]
+        self.observer.restore(state["observer"])
 
     def open_writers(self, rundir) -> None:
         """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""
@@ -297,7 +292,3 @@ class CoupledSoftWetting:
         return {"fluid_dofs": W.dofmap.index_map.size_global * W.dofmap.index_map_bs,
                 "solid_dofs": self.solid.dofs_global(),
                 "interface_dofs": int(self.comm.allreduce(len(self.solid.interface_dofs())))}
-
-
-def _nan_if_none(x) -> float:
-    return math.nan if x is None else float(x)

@@ -169,6 +169,23 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
     return Problem(solver=solver, case=case, coeffs=coeffs, radius=R, length=L)
 
 
+CL_SPEED_STATES = 5  # v_cl is the slope of z_cl(t) fitted over this many accepted states
+
+
+def contact_line_speed(history: list[tuple[float, float]]) -> float:
+    """v_cl: the least-squares slope of z_cl(t) over the (t, z_cl) pairs of `history`.
+
+    MODEL §8 asks for dz_cl/dt "smoothed over a few steps": z_cl hops by a fraction of a cell
+    as the contact line crosses wall nodes, and a one-step difference turns that into spikes
+    of hop/Δt (a 0.007τ step gave 0.81 at V̄ = 0.3). A uniform motion is returned exactly.
+    """
+    pts = np.array([(t, z) for t, z in history if math.isfinite(z)], dtype=float)
+    if len(pts) < 2 or np.ptp(pts[:, 0]) <= 0.0:
+        return float("nan")
+    t = pts[:, 0] - pts[:, 0].mean()
+    return float(np.dot(t, pts[:, 1] - pts[:, 1].mean()) / np.dot(t, t))
+
+
 class Observer:
     """The per-step observables of a set-up, as one flat dict (the metrics.csv row)."""
 
@@ -176,9 +193,23 @@ class Observer:
         self.p = problem
         self.mass0 = problem.solver.mass()
         self.size0 = None
-        self.last_cl = None
-        self.last_t = None
+        self.cl_history: list[tuple[float, float]] = []  # (t, z_cl) of the last few states
         self.outflow = 0.0  # ∫ boundary flux dt of the accepted steps
+
+    def state(self) -> dict:
+        """What the observables carry from step to step (checkpointed)."""
+        t, z = zip(*self.cl_history, strict=True) if self.cl_history else ((), ())
+        return {"mass0": self.mass0, "outflow": self.outflow,
+                "cl_t": np.asarray(t, dtype=float), "cl_z": np.asarray(z, dtype=float)}
+
+    def restore(self, state: dict) -> None:
+        self.mass0, self.outflow = state["mass0"], state["outflow"]
+        if "cl_t" in state:
+            self.cl_history = [(float(t), float(z))
+                               for t, z in zip(state["cl_t"], state["cl_z"], strict=True)]
+        else:  # a checkpoint written before v_cl was smoothed: its last point only
+            last = (state["last_t"], state["last_cl"])
+            self.cl_history = [] if math.isnan(last[0]) else [last]
 
     def accepted(self, dt: float) -> None:
         """Book the step's boundary flux (call between solve and advance)."""
@@ -202,11 +233,9 @@ class Observer:
             z_cl = pts[0][1] if pts else float("nan")
             r_cl = pts[0][0] if pts else float("nan")
             row["z_cl"] = z_cl
-            if self.last_cl is not None and s.t > self.last_t:
-                row["v_cl"] = (z_cl - self.last_cl) / (s.t - self.last_t)
-            else:
-                row["v_cl"] = float("nan")
-            self.last_cl, self.last_t = z_cl, s.t
+            if not self.cl_history or s.t > self.cl_history[-1][0]:
+                self.cl_history = [*self.cl_history, (s.t, z_cl)][-CL_SPEED_STATES:]
+            row["v_cl"] = contact_line_speed(self.cl_history)
             row["apex"] = obs.axis_crossing(s)
             iso = obs.isoline_points(s)
             window = tuple(w * eps for w in case.isoline_window_over_eps)
@@ -320,10 +349,7 @@ class RigidWallFluid:
     def save_state(self) -> dict:
         ob = self.observer
         return {"fluid": self.solver.save_state(),
-                "observer": {"mass0": ob.mass0, "outflow": ob.outflow,
-                             "last_cl": math.nan if ob.last_cl is None else float(ob.last_cl),
-                             "last_t": math.nan if ob.last_t is None else float(ob.last_t)},
-                "totals": dict(self.totals)}
+                "observer": ob.state(), "totals": dict(self.totals)}
 
     def restore_state(self, state: dict) -> None:
         fluid = state["fluid"]
@@ -333,10 +359,7 @@ class RigidWallFluid:
                               f"{self.solver.x_old.x.array.size}): were mesh or geometry keys "
                               "changed?")
         self.solver.restore_state(fluid)
-        ob = state["observer"]
-        self.observer.mass0, self.observer.outflow = ob["mass0"], ob["outflow"]
-        self.observer.last_cl = None if math.isnan(ob["last_cl"]) else ob["last_cl"]
-        self.observer.last_t = None if math.isnan(ob["last_t"]) else ob["last_t"]
+        self.observer.restore(state["observer"])
         self.totals = dict(state["totals"])
         self.totals["rejected_steps"] = int(self.totals["rejected_steps"])
         self._failed = 0

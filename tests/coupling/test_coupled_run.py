@@ -93,8 +93,9 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm):
     assert [r["step"] for r in a] == [r["step"] for r in b]
     # same arrays restored, same factorisations: equal far below the coupling tolerance 1e-6
     for ra, rb in zip(a, b, strict=True):
-        for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg"):
-            assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9), key
+        for key in ("z_cl", "v_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg"):
+            # v_cl: fitted over the last few states, which the checkpoint carries
+            assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9, nan_ok=True), key
 
 
 @pytest.mark.serial
