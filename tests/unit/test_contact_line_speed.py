@@ -1,4 +1,4 @@
-"""v_cl, the contact-line speed in metrics.csv: a slope fitted over the last few states (MODEL §8)."""
+"""v_cl in metrics.csv: the slope of z_cl(t) fitted over the last few states (MODEL §8)."""
 
 import math
 
