@@ -1,9 +1,11 @@
 """VALIDATION "Coupled soft wetting" rung 1: steady braking at V̄ = 0.1 and 0.3 against MODEL §5.4.
 
-Two sub-commands:
+Sub-commands (each has --help):
 
     .venv/bin/python benchmarks/coupled_validation.py run --speed 0.3 [--end 6 --wall 1200]
-    .venv/bin/python benchmarks/coupled_validation.py analyse
+    .venv/bin/python benchmarks/coupled_validation.py analyse [--plot PATTERN ...]
+    .venv/bin/python benchmarks/coupled_validation.py state|continue|freeze RUN   # probes of a run
+    .venv/bin/python benchmarks/coupled_validation.py solid RUN ...   # the solid alone, ideal load
 
 `run` drives one coupled run (`soft_wetting.run.run_scene`) into
 ``results/coupled_validation/`` (untracked: fields and checkpoints are large). `analyse` reads
@@ -208,13 +210,52 @@ def cmd_state(args: argparse.Namespace) -> None:
     out["profile_rms_over_Hmax"] = float(np.sqrt(np.mean((H[window] - H_model) ** 2))
                                          / H_model.max())
     out["Hmax_model"] = float(H_model.max())
-    print(json.dumps(out, indent=1))
-    path = ROOT / "benchmarks" / "results" / f"coupled_validation_state_{args.run}.json"
-    path.write_text(json.dumps(out, indent=1))
-    np.savetxt(ROOT / "benchmarks" / "results" / f"coupled_validation_profile_{args.run}.csv",
-               np.column_stack([xi, H[window], H_model]), delimiter=",",
-               header="xi_material_over_ell,H_over_ell,H_model_over_ell", comments="")
+    if system.comm.rank == 0:  # the values are global; one rank reports them
+        print(json.dumps(out, indent=1))
+        path = ROOT / "benchmarks" / "results" / f"coupled_validation_state_{args.run}.json"
+        path.write_text(json.dumps(out, indent=1))
+        np.savetxt(ROOT / "benchmarks" / "results" / f"coupled_validation_profile_{args.run}.csv",
+                   np.column_stack([xi, H[window], H_model]), delimiter=",",
+                   header="xi_material_over_ell,H_over_ell,H_model_over_ell", comments="")
     system.close()
+
+
+def cmd_solid(args: argparse.Namespace) -> None:
+    """The solid alone on each run's own solid mesh, under the ideal phase-field traction T(z −
+    z_m − V̄t) of MODEL §5.1, stepped like the run (Δt, end time): the ridge-tip slope at the
+    load centre against −H′(0). Separates the solid's discretisation error from the coupled
+    run's (whose traction is the fluid's)."""
+    from mpi4py import MPI
+
+    from soft_wetting.analytic import ridge
+    from soft_wetting.config import load_scene
+    from soft_wetting.config.scales import derived_groups
+    from soft_wetting.mesh import tube_from_scene
+    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
+
+    comm = MPI.COMM_WORLD
+    for name in args.runs:
+        scene = load_scene(RUNS / name / "scene.toml")
+        g = derived_groups(scene)
+        part = tube_from_scene(scene, comm).parts["solid"]
+        params = SolidParameters(kind=scene.geometry.kind, orientation="wall", viscosity=1.0,
+                                 surface_tension=scene.solid.surface_tension
+                                 / (scene.solid.shear_modulus * g.ell))
+        start = scene.geometry.meniscus_position * scene.geometry.length / g.ell
+        layer = KelvinVoigtLayer(part.mesh, part.facet_tags, params,
+                                 load=LoadSpec(kind="phase_field", start=start,
+                                               speed=g.speed_ratio, eps_over_ell=g.eps_over_ell))
+        dt = scene.time.dt_over_tau
+        for _ in range(round(scene.time.end_time_over_tau / dt)):
+            layer.step(dt)
+        obs = layer.observables()
+        tip, model = math.degrees(obs.phi_rad), math.degrees(float(
+            ridge.rotation(g.speed_ratio, g.alpha_s, g.eps_over_ell)))
+        if comm.rank == 0:
+            print(f"{name}: solid alone, V̄ = {g.speed_ratio:g}, t = {layer.t:.3g}τ: tip "
+                  f"{tip:.4f}° against −H′(0) = {model:.4f}° ({tip / model - 1:+.2%}); ridge "
+                  f"height {obs.ridge_height:.4f}ℓ, lag {obs.ridge_lag:.4f}ℓ", flush=True)
+        layer.destroy()
 
 
 def _restored(run_name: str, band: float | None):
@@ -494,6 +535,10 @@ def main(argv: list[str] | None = None) -> None:
     fr.add_argument("--dt", type=float, default=0.1, help="time step [τ]")
     fr.add_argument("--band", type=float, default=None, help="as the run's --band")
     fr.set_defaults(func=cmd_freeze)
+    so = sub.add_parser("solid", help="the solid alone on runs' meshes under the ideal traction")
+    so.add_argument("runs", nargs="+", help="run directory names under results/coupled_validation")
+    so.set_defaults(func=cmd_solid)
+
     ana = sub.add_parser("analyse", help="compare the finished runs with MODEL §5.4")
     ana.add_argument("--window", type=float, default=1.5, help="averaging window [τ]")
     ana.add_argument("--window-for", nargs="*", default=[], metavar="RUN=TAU",
