@@ -187,7 +187,28 @@ def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, floa
                 -float(np.sum(f_n * slopes / stretch) / np.sum(f_n))),
             "phi_force_nodal_deg": math.degrees(math.atan2(float(np.sum(f_z)),
                                                            float(np.sum(f_n)))),
-            "capillary_force_normal_sum": float(np.sum(f_n))}
+            "capillary_force_normal_sum": float(np.sum(f_n)),
+            **load_moments(s_all[near] - s_cl, f_n, system.eps, window_over_eps)}
+
+
+def load_moments(xi: np.ndarray, f_n: np.ndarray, eps: float, window_over_eps: float
+                 ) -> dict[str, float]:
+    """Where the fluid's normal load sits and how wide it is, against the ideal T of §5.1.
+
+    Nodal forces F_i = ∫T φ_i of P2 functions reproduce the first two moments of T exactly
+    (Σφ_i s_i^k = s^k for k ≤ 2 on straight edges), so Σ F_i ξ_i / Σ F_i is the load's centroid
+    relative to the contact point's material point and the second moment its rms width.
+    """
+    from soft_wetting.analytic import ridge
+
+    total = float(np.sum(f_n))
+    centre = float(np.sum(f_n * xi)) / total
+    width = math.sqrt(float(np.sum(f_n * (xi - centre) ** 2)) / total)
+    x = np.linspace(-window_over_eps * eps, window_over_eps * eps, 4001)
+    T = np.asarray(ridge.traction(x, eps), dtype=float)
+    ideal = math.sqrt(float(np.trapezoid(T * x**2, x) / np.trapezoid(T, x)))
+    return {"load_centroid_minus_s_cl_over_ell": centre, "load_rms_width_over_eps": width / eps,
+            "load_rms_width_ideal_over_eps": ideal / eps}
 
 
 def cmd_state(args: argparse.Namespace) -> None:
