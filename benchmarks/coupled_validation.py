@@ -251,19 +251,17 @@ def cmd_solid(args: argparse.Namespace) -> None:
     from soft_wetting.analytic import ridge
     from soft_wetting.config import load_scene
     from soft_wetting.config.scales import derived_groups
+    from soft_wetting.coupling.system import solid_parameters
     from soft_wetting.mesh import tube_from_scene
-    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
+    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec
 
     comm = MPI.COMM_WORLD
     for name in args.runs:
         scene = load_scene(RUNS / name / "scene.toml")
         g = derived_groups(scene)
         part = tube_from_scene(scene, comm).parts["solid"]
-        params = SolidParameters(kind=scene.geometry.kind, orientation="wall", viscosity=1.0,
-                                 surface_tension=scene.solid.surface_tension
-                                 / (scene.solid.shear_modulus * g.ell))
         start = scene.geometry.meniscus_position * scene.geometry.length / g.ell
-        layer = KelvinVoigtLayer(part.mesh, part.facet_tags, params,
+        layer = KelvinVoigtLayer(part.mesh, part.facet_tags, solid_parameters(scene),
                                  load=LoadSpec(kind="phase_field", start=start,
                                                speed=g.speed_ratio, eps_over_ell=g.eps_over_ell))
         dt = scene.time.dt_over_tau

@@ -62,6 +62,18 @@ class CoupledParts:
     mesh_transfer: LineInterfaceTransfer  # solid P2 trace -> fluid P1 wall nodes (mesh motion)
 
 
+def solid_parameters(scene: Scene):
+    """The wall's `SolidParameters` in scaled units (the tube's or the channel's wall)."""
+    from soft_wetting.solid.kelvin_voigt import SolidParameters
+
+    g = derived_groups(scene)
+    return SolidParameters(
+        kind=scene.geometry.kind, orientation="wall",
+        viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
+        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell),
+        load_direction=scene.solid.interface_load)
+
+
 def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     """Mesh the tube and build both modules, the transfers and the mesh motion.
 
@@ -71,20 +83,14 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     """
     from soft_wetting.fluid.driver import build_problem
     from soft_wetting.mesh import tube_from_scene
-    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, SolidParameters
+    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
 
-    g = derived_groups(scene)
     if meshes is None:
         tube = tube_from_scene(scene, comm)
         meshes = (tube.parts["fluid"], tube.parts["solid"])
     fluid_part, solid_part = meshes
     problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
-    params = SolidParameters(
-        kind=scene.geometry.kind, orientation="wall",  # the tube's or the channel's wall
-        viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
-        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell),
-        load_direction=scene.solid.interface_load)
-    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags, params,
+    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags, solid_parameters(scene),
                              scheme=scene.time.scheme, interface_load="force",
                              petsc_options=dict(scene.petsc.get("solid", {})))
     s_solid = _node_coordinate(solid.interface_coordinates(), 2)
