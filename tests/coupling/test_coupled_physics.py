@@ -199,10 +199,10 @@ def test_normal_load_does_not_drag_the_wall_along_itself(comm, kind):
     the wall less than half as far, and the ridge heights agree to 2 % (the along-wall load
     hardly changes the normal displacement of an incompressible layer).
     """
+    from soft_wetting.coupling.system import CoupledSoftWetting
+
     shift, height = {}, {}
     for mode in ("normal", "vector"):
-        from soft_wetting.coupling.system import CoupledSoftWetting
-
         scene = load_scene(overrides=[*TINY, "forcing.speed_ratio=0.3", f'geometry.kind="{kind}"',
                                       f"time.dt_over_tau={DT!r}", f"time.dt_max_over_tau={DT!r}",
                                       f"solid.interface_load={mode}"])
