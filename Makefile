@@ -17,10 +17,14 @@ $(STAMP): pyproject.toml scripts/find_python.sh
 	  echo "setup: creating $(VENV) with $$base"; \
 	  "$$base" -m venv $(VENV); \
 	fi; \
-	$(PY) -m pip install -q --upgrade pip >/dev/null 2>&1 || true; \
+	$(PY) -m pip install -q --upgrade pip >/dev/null 2>&1 || echo "setup: pip upgrade skipped"; \
 	echo "setup: installing soft_wetting[fenicsx,dev] (first time: a few minutes)"; \
-	$(PY) -m pip install -q --disable-pip-version-check -e '.[fenicsx,dev]' 2>&1 \
-	  | grep -v "is ignored: it is neither a file nor a directory" || true; \
+	if ! $(PY) -m pip install -q --disable-pip-version-check -e '.[fenicsx,dev]' \
+	    > $(VENV)/pip-install.log 2>&1; then \
+	  grep -v "is ignored: it is neither a file nor a directory" $(VENV)/pip-install.log >&2; \
+	  echo "setup: pip install failed (full log: $(VENV)/pip-install.log)" >&2; \
+	  exit 1; \
+	fi; \
 	$(PY) -c "import soft_wetting._petsc, dolfinx; print('setup: dolfinx', dolfinx.__version__)"; \
 	touch $(STAMP)
 
