@@ -108,10 +108,18 @@ def cmd_mesh(args) -> int:
     scene = _load(args)
     result = build_for_scene(scene, MPI.COMM_WORLD)
     out = Path(args.out)
-    write_mesh(result, out)
+    paths = write_mesh(result, out)
     report = result.report()
+    converted = []
+    if args.formats and MPI.COMM_WORLD.rank == 0:
+        from soft_wetting.mesh.from_file import convert
+
+        for name, path in paths.items():
+            if name.endswith(".msh"):
+                converted += convert(path, args.formats, out)
     if MPI.COMM_WORLD.rank == 0:
         lines = [f"mesh written to {out}"] + [f"  {k}: {v}" for k, v in report.items()]
+        lines += [f"  also as {p.name} (meshio)" for p in converted]
         print("\n".join(lines))
     return 0
 
@@ -169,6 +177,10 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     p = sub.add_parser("mesh", help="build the scene's mesh and write .msh + XDMF")
     _add_scene_args(p)
     p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--format", dest="formats", action="append", default=[], metavar="EXT",
+                   help="also write the gmsh mesh in this meshio format (vtu, vtk, med, ...: a "
+                        "file suffix meshio writes; repeatable); a scene reads it back with "
+                        "mesh.file")
     p.set_defaults(func=cmd_mesh)
 
     if "analytic" in (argv or ()):

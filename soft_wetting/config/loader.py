@@ -35,14 +35,26 @@ def load_scene(path: str | Path | None = None, overrides: list[str] | tuple[str,
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"scene file '{path}' is not valid TOML: {exc}") from None
+        _resolve_mesh_file(data, path.parent)
     if extra:
         _merge(data, extra)
     for item in overrides:
         key, value = parse_override(item)
         _merge(data, _nest(key, value))
+        if key == "mesh.file":
+            _resolve_mesh_file(data, Path.cwd())
     scene = build_scene(data)
     check_consistency(scene)
     return scene
+
+
+def _resolve_mesh_file(data: dict, base: Path) -> None:
+    """A relative `mesh.file` names a file beside the scene (or, from `--set`, the working
+    directory): make it absolute, so the run directory's scene.toml finds it from anywhere."""
+    mesh = data.get("mesh")
+    value = mesh.get("file") if isinstance(mesh, dict) else None
+    if isinstance(value, str) and value and not Path(value).is_absolute():
+        mesh["file"] = str((base / value).resolve())
 
 
 def parse_override(item: str) -> tuple[str, Any]:
@@ -225,6 +237,12 @@ def check_consistency(scene: Scene) -> None:
     if not t.dt_min_over_tau <= t.dt_over_tau <= t.dt_max_over_tau:
         raise SceneError(f"time.dt_over_tau = {t.dt_over_tau:g} must lie in [dt_min_over_tau, "
                          f"dt_max_over_tau] = [{t.dt_min_over_tau:g}, {t.dt_max_over_tau:g}]")
+    if m.file and not Path(m.file).is_file():
+        raise SceneError(f"mesh.file = '{m.file}' does not exist (allowed: a mesh file meshio "
+                         "reads, or empty to mesh the scene)")
+    if m.file and f.model == "none":
+        raise SceneError(f"mesh.file = '{m.file}' is read by fluid and coupled scenes; a "
+                         "solid-only scene meshes its layer itself (allowed: empty)")
     if m.bulk_size_over_ell < m.interface_size_over_ell:
         raise SceneError(f"mesh.bulk_size_over_ell = {m.bulk_size_over_ell:g} is finer than "
                          f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "

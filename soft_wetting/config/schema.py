@@ -123,6 +123,9 @@ class Mesh:
                                             "far ahead (+z) of the initial meniscus: the path a "
                                             "lab-frame run travels, about V̄·end_time")
     conforming: bool = flag(True, doc="one mesh with fluid/solid submeshes (else two meshes)")
+    file: str = text("", doc="the scene's own tube mesh in any format meshio reads (coordinates "
+                             "in ℓ, tags of soft_wetting.mesh.tags; relative to the scene file); "
+                             "empty: mesh the scene with gmsh")
 
 
 @dataclass(frozen=True, slots=True)

@@ -49,6 +49,12 @@ def sizes_from_scene(scene: Scene) -> MeshSizes:
 def tube_from_scene(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD,
                     parts: tuple[str, ...] = ("fluid", "solid")) -> MeshResult:
     geo = scaled_geometry(scene)
+    if scene.mesh.file:
+        from soft_wetting.mesh.from_file import read_mesh_file
+
+        plan_kind = "fluid_only" if tuple(parts) == ("fluid",) else "coupled"
+        return read_mesh_file(scene.mesh.file, geo.kind, plan_kind, comm,
+                              geometry=(geo.radius, geo.wall_thickness, geo.length))
     return tube(geo.radius, geo.wall_thickness, geo.length, geo.meniscus_z,
                 sizes_from_scene(scene), kind=geo.kind, conforming=scene.mesh.conforming,
                 parts=parts, comm=comm)
