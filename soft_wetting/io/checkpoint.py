@@ -19,6 +19,7 @@ import h5py
 import numpy as np
 
 from soft_wetting.errors import SolverError
+from soft_wetting.parallel import collective, on_root
 
 
 def _write_group(group: h5py.Group, state: dict[str, Any]) -> None:
@@ -48,6 +49,13 @@ def _read_group(group: h5py.Group) -> dict[str, Any]:
 
 
 class Checkpointer:
+    """Collective checkpoints of every rank's state (see the module docstring for the layout).
+
+    Every step that one rank does while the others wait (rank 0's folder and latest.json, each
+    rank's file) is wrapped in `parallel.collective`: a failure on any rank raises the same
+    error on all ranks, naming the file, what is wrong with it and what the user can do.
+    """
+
     def __init__(self, directory: str | Path, comm, keep: int = 2):
         self.directory = Path(directory)
         self.comm = comm
@@ -56,34 +64,57 @@ class Checkpointer:
     def save(self, step: int, time: float, state: dict[str, Any]) -> Path:
         """Write this rank's `state` for `step`; collective."""
         folder = self.directory / f"step_{step:08d}"
-        if self.comm.rank == 0:
-            folder.mkdir(parents=True, exist_ok=True)
-        self.comm.barrier()
+        with collective(self.comm, f"creating the checkpoint folder {folder}"):
+            if self.comm.rank == 0:
+                folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"rank_{self.comm.rank}.h5"
         tmp = folder / f".rank_{self.comm.rank}.h5.tmp"
-        with h5py.File(tmp, "w") as fh:
-            fh.attrs["step"] = step
-            fh.attrs["time"] = time
-            fh.attrs["ranks"] = self.comm.size
-            _write_group(fh, state)
-        os.replace(tmp, path)
-        self.comm.barrier()
-        if self.comm.rank == 0:
-            latest = {"step": step, "time": time, "ranks": self.comm.size, "folder": folder.name}
-            tmp_json = self.directory / ".latest.json.tmp"
-            tmp_json.write_text(json.dumps(latest))
-            os.replace(tmp_json, self.directory / "latest.json")
-            steps = sorted(p for p in self.directory.glob("step_*") if p.is_dir())
-            for old in steps[: -self.keep]:
-                shutil.rmtree(old, ignore_errors=True)
-        self.comm.barrier()
+        with collective(self.comm, f"writing the checkpoint file {path}"):
+            with h5py.File(tmp, "w") as fh:
+                fh.attrs["step"] = step
+                fh.attrs["time"] = time
+                fh.attrs["ranks"] = self.comm.size
+                _write_group(fh, state)
+            os.replace(tmp, path)
+        with collective(self.comm, f"writing {self.directory / 'latest.json'}"):
+            if self.comm.rank == 0:
+                latest = {"step": step, "time": time, "ranks": self.comm.size,
+                          "folder": folder.name}
+                tmp_json = self.directory / ".latest.json.tmp"
+                tmp_json.write_text(json.dumps(latest))
+                os.replace(tmp_json, self.directory / "latest.json")
+                steps = sorted(p for p in self.directory.glob("step_*") if p.is_dir())
+                for old in steps[: -self.keep]:
+                    shutil.rmtree(old, ignore_errors=True)
         return folder
 
     def latest(self) -> dict | None:
+        """latest.json read on rank 0 and checked, the same dict on every rank (None if absent).
+
+        Collective; a latest.json that is not the one `save` writes is an error naming it.
+        """
+        return on_root(self.comm, self._read_latest,
+                       f"reading {self.directory / 'latest.json'}")
+
+    def _read_latest(self) -> dict | None:
         path = self.directory / "latest.json"
         if not path.exists():
             return None
-        return json.loads(path.read_text())
+        try:
+            info = json.loads(path.read_text())
+            info = {"step": int(info["step"]), "time": float(info["time"]),
+                    "ranks": int(info["ranks"]), "folder": str(info["folder"])}
+        except (ValueError, KeyError, TypeError) as exc:
+            raise SolverError(f"{path} is damaged ({type(exc).__name__}: {exc}); "
+                              f"{self._advice()}") from None
+        return info
+
+    def _advice(self) -> str:
+        """What a user can do about a damaged checkpoint: the complete ones left, or run afresh."""
+        steps = sorted(p.name for p in self.directory.glob("step_*") if p.is_dir())
+        older = (f"point latest.json at an older complete folder ({', '.join(steps)}) or "
+                 if steps else "")
+        return f"{older}run afresh without --restart"
 
     def load(self) -> tuple[int, float, dict[str, Any]]:
         """Read the newest complete checkpoint of this rank; collective."""
@@ -94,10 +125,30 @@ class Checkpointer:
             raise SolverError(f"checkpoint {self.directory / info['folder']} was written by "
                               f"{info['ranks']} ranks; restart with mpiexec -n {info['ranks']} "
                               f"(this run has {self.comm.size})")
-        path = self.directory / info["folder"] / f"rank_{self.comm.rank}.h5"
-        with h5py.File(path, "r") as fh:
-            state = _read_group(fh)
+        folder = self.directory / info["folder"]
+        path = folder / f"rank_{self.comm.rank}.h5"
+        with collective(self.comm, f"reading the checkpoint file {path}"):
+            state = self._read_rank_file(folder, path, info)
         step = int(state.pop("step"))
         time = float(state.pop("time"))
         state.pop("ranks")
         return step, time, state
+
+    def _read_rank_file(self, folder: Path, path: Path, info: dict) -> dict[str, Any]:
+        if not folder.is_dir():
+            raise SolverError(f"checkpoint folder {folder} named by latest.json is missing; "
+                              f"{self._advice()}")
+        if not path.is_file():
+            raise SolverError(f"checkpoint file {path} of rank {self.comm.rank} is missing; "
+                              f"{self._advice()}")
+        try:
+            with h5py.File(path, "r") as fh:
+                state = _read_group(fh)
+            if int(state["step"]) != info["step"]:
+                raise ValueError(f"it holds step {state['step']}, latest.json says "
+                                 f"{info['step']}")
+        except (OSError, ValueError, KeyError) as exc:
+            text = " ".join(str(exc).split())
+            raise SolverError(f"checkpoint file {path} of rank {self.comm.rank} is damaged "
+                              f"({text}); {self._advice()}") from None
+        return state

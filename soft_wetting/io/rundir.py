@@ -23,6 +23,8 @@ from typing import Any
 
 from soft_wetting.config.loader import scene_to_dict, scene_to_toml
 from soft_wetting.config.schema import Scene
+from soft_wetting.errors import SceneError, SolverError
+from soft_wetting.parallel import collective, describe, is_collective, on_root
 
 LOG = logging.getLogger("soft_wetting")
 
@@ -99,33 +101,51 @@ def library_versions() -> dict[str, str]:
 
 
 class MetricsWriter:
-    """Append one CSV row per step; the header is fixed by the first row; flushed every row."""
+    """Append one CSV row per step; the header is fixed by the first row; flushed every row.
 
-    def __init__(self, path: Path, active: bool, resume: bool = False):
+    With `comm`, every append is collective (one small allreduce per step): a row that rank 0
+    cannot write (a resumed header that does not match, a full disk) stops every rank alike.
+    """
+
+    def __init__(self, path: Path, active: bool, resume: bool = False, comm=None):
         self.path = path
         self.active = active
+        self.comm = comm
         self._fh = None
         self._writer: csv.DictWriter | None = None
         self._columns: list[str] | None = None
-        if active and resume and path.exists():
-            with open(path) as fh:
-                header = fh.readline().strip()
-            if header:
-                self._columns = header.split(",")
-                self._fh = open(path, "a", newline="")
-                self._writer = csv.DictWriter(self._fh, self._columns, extrasaction="raise")
+        self._resumed = False
+        with collective(comm, f"reading the header of {path}"):
+            if active and resume and path.exists():
+                with open(path) as fh:
+                    header = fh.readline().strip()
+                if header:
+                    self._columns = header.split(",")
+                    self._resumed = True
+                    self._fh = open(path, "a", newline="")
+                    self._writer = csv.DictWriter(self._fh, self._columns, extrasaction="raise")
 
     def append(self, row: dict[str, Any]) -> None:
-        if not self.active:
-            return
+        with collective(self.comm, f"appending a row to {self.path}"):
+            if self.active:
+                self._append(row)
+
+    def _append(self, row: dict[str, Any]) -> None:
         if self._writer is None:
             self._columns = list(row)
             self._fh = open(self.path, "w", newline="")
             self._writer = csv.DictWriter(self._fh, self._columns, extrasaction="raise")
             self._writer.writeheader()
         missing = [c for c in self._columns if c not in row]
-        if missing:
-            raise KeyError(f"metrics row lacks columns {missing}")
+        extra = [c for c in row if c not in self._columns]
+        if (missing or extra) and not self._resumed:
+            raise SolverError(f"{self.path}: a metrics row lacks columns {missing} or has "
+                              f"unknown ones {extra} (the first row fixed the header)")
+        if missing or extra:
+            raise SolverError(
+                f"{self.path}: its header does not match this run's metrics (missing "
+                f"{missing or 'none'}, unknown {extra or 'none'}): was the scene or the code "
+                "changed before the restart? Move metrics.csv aside to restart, or run afresh")
         self._writer.writerow({k: _fmt(v) for k, v in row.items()})
         self._fh.flush()
 
@@ -151,12 +171,17 @@ class _RankFilter(logging.Filter):
 
 
 class RunDirectory:
-    """Owns the folder of one run. Create it with `RunDirectory.create(scene, comm)`."""
+    """Owns the folder of one run. Create it with `RunDirectory.create(scene, comm)`.
 
-    def __init__(self, path: Path, scene: Scene, rank: int):
+    Every method that rank 0 alone does work in is collective (`soft_wetting.parallel`): call it
+    on every rank, and a failure on any rank raises the same error on all of them.
+    """
+
+    def __init__(self, path: Path, scene: Scene, rank: int, comm=None):
         self.path = path
         self.scene = scene
         self.rank = rank
+        self.comm = comm
         self.is_root = rank == 0
         self.fields_dir = path / "fields"
         self.checkpoint_dir = path / "checkpoint"
@@ -164,6 +189,7 @@ class RunDirectory:
         self.started = time.perf_counter()
         self._writers: list[MetricsWriter] = []
         self._log_handler: logging.Handler | None = None
+        self.failure_written = False
 
     @classmethod
     def create(cls, scene: Scene, comm=None, root: str | Path | None = None,
@@ -171,16 +197,30 @@ class RunDirectory:
         rank = comm.rank if comm is not None else 0
         parent = Path(root) if root is not None else Path(scene.output.directory)
         run_id = scene.output.run_id or run_id_for(scene)
-        rd = cls(parent / run_id, scene, rank)
-        if rd.is_root:
-            for d in (rd.path, rd.fields_dir, rd.checkpoint_dir, rd.figures_dir):
-                d.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(rd.path / "scene.toml", scene_to_toml(scene))
-            atomic_write_json(rd.path / "versions.json", library_versions())
-        if comm is not None:
-            comm.barrier()
-        rd._attach_log(resume)
+        rd = cls(parent / run_id, scene, rank, comm)
+        with collective(comm, f"creating the run directory {rd.path}", SceneError):
+            if rd.is_root:
+                rd._make_folders(parent)
+                atomic_write_text(rd.path / "scene.toml", scene_to_toml(scene))
+                atomic_write_json(rd.path / "versions.json", library_versions())
+        with collective(comm, f"opening {rd.path / 'log.txt'}", SceneError):
+            rd._attach_log(resume)
         return rd
+
+    def _make_folders(self, parent: Path) -> None:
+        """mkdir the run's folders; a path in the way is named, with the key that chose it."""
+        key = ("output.directory" if self.scene.output.run_id is None
+               else "output.directory / output.run_id")
+        for d in (self.path, self.fields_dir, self.checkpoint_dir, self.figures_dir):
+            blocker = next((p for p in (d, *d.parents) if p.exists() and not p.is_dir()), None)
+            if blocker is not None:
+                raise SceneError(f"{key} = '{parent}': {blocker} is a file, not a folder; "
+                                 "choose another output.directory or remove the file")
+            try:
+                d.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise SceneError(f"{key} = '{parent}': cannot create {d}: "
+                                 f"{exc.strerror or exc}") from exc
 
     def _attach_log(self, resume: bool) -> None:
         if not self.is_root:
@@ -194,23 +234,50 @@ class RunDirectory:
         self._log_handler = handler
 
     def metrics(self, name: str = "metrics.csv", resume: bool = False) -> MetricsWriter:
-        writer = MetricsWriter(self.path / name, self.is_root, resume)
+        writer = MetricsWriter(self.path / name, self.is_root, resume, self.comm)
         self._writers.append(writer)
         return writer
 
     def write_summary(self, summary: dict[str, Any], name: str = "summary.json") -> None:
-        if self.is_root:
-            data = dict(summary)
-            data.setdefault("wall_time_s", time.perf_counter() - self.started)
-            atomic_write_json(self.path / name, data)
+        """Rank 0 writes `name`; collective."""
+        with collective(self.comm, f"writing {self.path / name}"):
+            if self.is_root:
+                data = dict(summary)
+                data.setdefault("wall_time_s", time.perf_counter() - self.started)
+                atomic_write_json(self.path / name, data)
 
     def write_json(self, name: str, data: Any) -> None:
-        if self.is_root:
-            atomic_write_json(self.path / name, data)
+        """Rank 0 writes `name`; collective."""
+        with collective(self.comm, f"writing {self.path / name}"):
+            if self.is_root:
+                atomic_write_json(self.path / name, data)
+
+    def write_failure(self, exc: BaseException, summary: dict[str, Any] | None = None) -> None:
+        """summary.json of a failed run: status "failed", the cause and the last checkpoint.
+
+        Not collective, so that it also works when only this rank failed and the others are
+        stuck: an error every rank raised alike (`parallel.collective`) is written by rank 0,
+        any other by each rank that has it (the same file, each write atomic).
+        """
+        self.failure_written = True
+        if is_collective(exc) and not self.is_root:
+            return
+        name, message = describe(exc, "the run")
+        cause = f"{name or type(exc).__name__}: {message}"
+        data = {**(summary or {}), "status": "failed", "cause": cause, "message": message,
+                "checkpoint": last_checkpoint(self.checkpoint_dir)}
+        if not is_collective(exc) and self.comm is not None and self.comm.size > 1:
+            data["failed_rank"] = self.rank
+        data.setdefault("wall_time_s", time.perf_counter() - self.started)
+        try:
+            atomic_write_json(self.path / "summary.json", data)
+        except OSError as write_error:
+            LOG.error("could not write the failed run's summary.json: %s", write_error)
 
     def stop_requested(self) -> bool:
-        """A file named STOP in the run directory asks the run to end cleanly."""
-        return (self.path / "STOP").exists()
+        """A file named STOP in the run directory asks the run to end cleanly; collective."""
+        return bool(on_root(self.comm, (self.path / "STOP").exists,
+                            f"looking for {self.path / 'STOP'}"))
 
     def close(self) -> None:
         for w in self._writers:
@@ -219,3 +286,13 @@ class RunDirectory:
             LOG.removeHandler(self._log_handler)
             self._log_handler.close()
             self._log_handler = None
+
+
+def last_checkpoint(directory: Path) -> dict[str, Any] | None:
+    """{step, t_over_tau, folder} of checkpoint/latest.json, or None (missing or unreadable)."""
+    try:
+        info = json.loads((Path(directory) / "latest.json").read_text())
+        return {"step": int(info["step"]), "t_over_tau": float(info["time"]),
+                "folder": str(Path(directory) / info["folder"])}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None

@@ -30,6 +30,7 @@ from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SolverError
 from soft_wetting.io.checkpoint import Checkpointer
 from soft_wetting.io.rundir import RunDirectory
+from soft_wetting.parallel import collective
 
 LOG = logging.getLogger("soft_wetting")
 
@@ -72,17 +73,47 @@ class LoopState:
     retries: int = 0
 
 
-def _truncate_metrics(rundir: RunDirectory, step: int) -> None:
-    """Drop rows of steps after `step` (written after the checkpoint a restart resumes from)."""
+def _truncate_metrics(rundir: RunDirectory, step: int, comm=None) -> None:
+    """Drop rows of steps after `step` (written after the checkpoint a restart resumes from).
+
+    Collective. A last line without its line end is a row torn by a kill while it was being
+    written; rows are written before their step's checkpoint, so it is always one after the
+    checkpoint and is dropped like the others. Any other unreadable row is an error that names
+    the file and the line.
+    """
     path = rundir.path / "metrics.csv"
-    if not rundir.is_root or not path.exists():
-        return
-    lines = path.read_text().splitlines()
+    with collective(comm, f"reading {path} for the restart"):
+        if rundir.is_root and path.exists():
+            _truncate_rows(path, step)
+
+
+def _truncate_rows(path, step: int) -> None:
+    text = path.read_text()
+    lines = text.splitlines()
     if not lines:
         return
+    if not text.endswith(("\n", "\r")) and len(lines) > 1:
+        LOG.warning("%s: dropping its last row, torn by the end of the previous run: %r",
+                    path, lines[-1][:60])
+        lines = lines[:-1]
     header = lines[0].split(",")
+    if "step" not in header:
+        raise SolverError(f"{path}: its header {lines[0][:80]!r} has no 'step' column, so the "
+                          "rows after the checkpoint cannot be found: move it aside to restart "
+                          "without the earlier rows, or run afresh")
     col = header.index("step")
-    keep = [lines[0]] + [ln for ln in lines[1:] if int(ln.split(",")[col]) <= step]
+    keep = [lines[0]]
+    for number, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        try:
+            if len(fields) != len(header):
+                raise ValueError(f"{len(fields)} fields, the header has {len(header)}")
+            row_step = int(fields[col])
+        except ValueError as exc:
+            raise SolverError(f"{path}, line {number}: unreadable row ({exc}): repair or "
+                              f"delete line {number}, then restart") from None
+        if row_step <= step:
+            keep.append(line)
     path.write_text("\n".join(keep) + "\n")
 
 
@@ -104,8 +135,7 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
         loop.step, loop.t, state = checkpointer.load()
         loop.dt = float(state["loop"]["dt"])
         stepper.restore_state(state["system"])
-        _truncate_metrics(rundir, loop.step)
-        comm.barrier()
+        _truncate_metrics(rundir, loop.step, comm)
         LOG.info("restart from step %d, t = %.6g τ", loop.step, loop.t)
     metrics = rundir.metrics(resume=restart)
     started = wallclock.perf_counter()
@@ -156,8 +186,7 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
             if loop.t >= tc.end_time_over_tau * (1 - 1e-12):
                 break  # done: a stop request now would only cost a restart
             elapsed = wallclock.perf_counter() - started
-            stop_file = comm.bcast(rundir.stop_requested() if comm.rank == 0 else None, root=0)
-            if stop_file:
+            if rundir.stop_requested():
                 status = "stop_file"
                 break
             if comm.allreduce(terminated.is_set(), op=_lor()):

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from soft_wetting.config import load_scene
+from soft_wetting.errors import SolverError
 from soft_wetting.io.rundir import MetricsWriter, RunDirectory, atomic_write_text, run_id_for
 
 
@@ -41,7 +42,7 @@ def test_metrics_resume_appends_and_rejects_missing_columns(tmp_path):
     w.close()
     w = MetricsWriter(path, active=True, resume=True)
     w.append({"a": 2, "b": 3.5})
-    with pytest.raises(KeyError, match="lacks columns"):
+    with pytest.raises(SolverError, match="does not match this run"):
         w.append({"a": 3})
     w.close()
     assert path.read_text().splitlines() == ["a,b", "1,2.5", "2,3.5"]
