@@ -27,7 +27,11 @@ DRIVERS = {
 
 def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False,
               comm=None) -> dict:
-    """Run `scene`; return the summary (also written to summary.json)."""
+    """Run `scene`; return the summary (also written to summary.json).
+
+    Any exception in the driver leaves summary.json with status "failed", the cause (the
+    exception's class and message) and the last checkpoint, then propagates.
+    """
     plan = physics_plan(scene)
     if plan.kind == "nothing":
         raise SceneError("the scene simulates nothing: fluid.model = 'none' and no deformable "
@@ -51,16 +55,25 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     for warning in scene_warnings(scene) if comm.rank == 0 else ():  # once, not once per rank
         LOG.warning("warning: %s", warning)
     try:
-        if restart:
-            summary = driver.run(scene, rundir, comm, restart=True)
-        else:
-            summary = driver.run(scene, rundir, comm)
-    except TypeError as exc:
-        if restart and "restart" in str(exc):
-            raise NotYetImplemented(f"the {plan.kind} driver cannot restart yet") from None
+        summary = _run_driver(driver, plan.kind, scene, rundir, comm, restart)
+    except Exception as exc:
+        # the one failure path of every driver: a sweep tells a failed point from a stopped one
+        if not rundir.failure_written:
+            rundir.write_failure(exc, {"driver": plan.kind, "ranks": comm.size})
         raise
     finally:
         rundir.close()
     summary = dict(summary or {})
     summary["run_directory"] = str(rundir.path)
     return summary
+
+
+def _run_driver(driver, kind: str, scene: Scene, rundir, comm, restart: bool) -> dict:
+    try:
+        if restart:
+            return driver.run(scene, rundir, comm, restart=True)
+        return driver.run(scene, rundir, comm)
+    except TypeError as exc:
+        if restart and "restart" in str(exc):
+            raise NotYetImplemented(f"the {kind} driver cannot restart yet") from None
+        raise

@@ -23,11 +23,19 @@ LOG_KEYS = ("coupling_iterations", "coupling_residual", "z_cl", "v_cl", "phi_iso
             "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell", "mesh_quality")
 
 
-def analytic_reference(scene: Scene) -> dict[str, float]:
-    """The plane-strain model's rotations at the scene's V̄, α_s, ε/ℓ (MODEL §5.4), degrees."""
+def analytic_reference(scene: Scene) -> dict[str, Any]:
+    """The plane-strain model's rotations at the scene's V̄, α_s, ε/ℓ (MODEL §5.4), degrees.
+
+    At α_s = 0 (no solid surface tension, valid physics) the model has no answer: the summary
+    says so (``analytic_reference``) and the figures leave out its lines.
+    """
     from soft_wetting.analytic import ridge
+    from soft_wetting.solid.driver import analytic_not_applicable
 
     g = derived_groups(scene)
+    why = analytic_not_applicable(g.alpha_s)
+    if why:
+        return {"analytic_reference": why}
     args = (g.speed_ratio, g.alpha_s, g.eps_over_ell, g.gamma_ratio)
     return {"analytic_phi_tip_deg": math.degrees(float(ridge.rotation(*args))),
             "analytic_phi_w_deg": math.degrees(float(ridge.interface_rotation(*args))),
@@ -55,8 +63,10 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
                                "scales": {"ell_m": g.ell, "tau_s": g.tau,
                                           "v_ell_m_per_s": g.v_ell}}
     summary.update(analytic_reference(scene))
-    if scene.output.figures and comm.rank == 0:
-        draw_figures(rundir, summary)
+    if scene.output.figures:
+        figures = rundir.draw(draw_figures, rundir, summary)
+        if figures:
+            summary["figures"] = figures
     rundir.write_summary(summary)
     return summary
 
@@ -79,10 +89,11 @@ def draw_figures(rundir, summary: dict[str, Any]) -> None:
                        ("phi_ridge_tip_deg", "ridge tip −H′")):
         if key in col:
             ax1.plot(t, col[key], label=label)
-    ax1.axhline(summary["analytic_phi_w_deg"], color="k", ls="--", lw=0.8,
-                label="analytic φ_w")
-    ax1.axhline(summary["analytic_phi_tip_deg"], color="k", ls=":", lw=0.8,
-                label="analytic −H′(0)")
+    if "analytic_phi_w_deg" in summary:
+        ax1.axhline(summary["analytic_phi_w_deg"], color="k", ls="--", lw=0.8,
+                    label="analytic φ_w")
+        ax1.axhline(summary["analytic_phi_tip_deg"], color="k", ls=":", lw=0.8,
+                    label="analytic −H′(0)")
     ax1.set_ylabel("rotation [deg]")
     ax1.legend(fontsize=7)
     ax2.plot(t, col["z_cl"])
@@ -131,9 +142,10 @@ def _profile_figure(rundir, summary: dict[str, Any], plt) -> None:
         xi = np.array([float(r["z_minus_z_cl_over_ell"]) for r in sel])
         ax.plot(xi, [float(r["H_over_ell"]) for r in sel], lw=1, label=f"t = {t:.2f} τ")
     xi = np.linspace(-6, 6, 241)
-    ax.plot(xi, ridge.profile(xi, summary["speed_ratio"], summary["alpha_s"],
-                              summary["eps_over_ell"]), "k--", lw=1,
-            label=f"plane-strain model, V = {summary['speed_ratio']:.3g}")
+    if "analytic_reference" not in summary:  # α_s = 0: no plane-strain model to compare with
+        ax.plot(xi, ridge.profile(xi, summary["speed_ratio"], summary["alpha_s"],
+                                  summary["eps_over_ell"]), "k--", lw=1,
+                label=f"plane-strain model, V = {summary['speed_ratio']:.3g}")
     ax.set_xlim(-6, 6)
     ax.set_xlabel("(z − z_cl) / ℓ   (liquid at < 0)")
     ax.set_ylabel("H / ℓ")

@@ -390,20 +390,20 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
     solver = problem.solver
     stepper = RigidWallFluid(problem, scene.time.adaptive,
                              field_writers(solver, rundir, scene.output.fields_every > 0))
-    loop, message = None, ""
+    loop, failure = None, None
     try:
         loop = run_time_loop(stepper, scene, rundir, comm, restart=restart,
                              steady_keys=STEADY_KEYS[problem.case.setup], log_keys=LOG_KEYS,
                              initial_metrics=STEP_METRICS_BEFORE_ANY_STEP)
     except SolverError as exc:
-        message = str(exc)
+        failure = exc
         LOG.error("fluid run failed: %s", exc)
     finally:
         stepper.close()
     groups = derived_groups(scene)
     summary = {
         "driver": "fluid_only", "status": "failed" if loop is None else loop["status"],
-        "message": message, "setup": problem.case.setup,
+        "message": "" if failure is None else str(failure), "setup": problem.case.setup,
         "steps": solver.step_count, "t_over_tau": solver.t, "t_end_over_tau": solver.t,
         "retries": None if loop is None else loop["retries"],
         "rejected_steps": stepper.totals["rejected_steps"],
@@ -417,10 +417,13 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
         "loop_wall_time_s": None if loop is None else loop["loop_wall_time_s"],
     }
     if scene.output.figures:
-        _figures(rundir, problem)
+        figures = rundir.draw(_draw_figures, rundir, *_gather_phase(problem))
+        if figures:
+            summary["figures"] = figures
+    if failure is not None:  # the summary of every failed run (status, cause, checkpoint)
+        rundir.write_failure(failure, summary)
+        raise failure
     rundir.write_summary(summary)
-    if loop is None:
-        raise SolverError(message)
     return summary
 
 
@@ -472,16 +475,17 @@ def write_fields(writers, solver: FluidSolver, t: float) -> None:
         w.write(t)
 
 
-def _figures(rundir, problem: Problem) -> None:
-    """Time series of the main observables and the final phase field (rank 0 draws)."""
+def _gather_phase(problem: Problem) -> tuple:
+    """The final phase field's dof points and values, gathered on rank 0 (None elsewhere)."""
     solver = problem.solver
     c = solver.field("c", "old")
     coords = c.function_space.tabulate_dof_coordinates()[:, :2]
     n = c.function_space.dofmap.index_map.size_local
-    pts = solver.comm.gather(coords[:n], root=0)
-    vals = solver.comm.gather(c.x.array[:n], root=0)
-    if solver.comm.rank != 0:
-        return
+    return (solver.comm.gather(coords[:n], root=0), solver.comm.gather(c.x.array[:n], root=0))
+
+
+def _draw_figures(rundir, pts, vals) -> None:
+    """Time series of the main observables and the final phase field (rank 0 draws)."""
     pts = np.concatenate(pts)
     import csv
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from soft_wetting.config.loader import scene_to_dict, scene_to_toml
 from soft_wetting.config.schema import Scene
-from soft_wetting.errors import SceneError, SolverError
+from soft_wetting.errors import SceneError, SoftWettingError, SolverError
 from soft_wetting.parallel import collective, describe, is_collective, on_root
 
 LOG = logging.getLogger("soft_wetting")
@@ -209,7 +209,7 @@ class RunDirectory:
 
     def _make_folders(self, parent: Path) -> None:
         """mkdir the run's folders; a path in the way is named, with the key that chose it."""
-        key = ("output.directory" if self.scene.output.run_id is None
+        key = ("output.directory" if not self.scene.output.run_id
                else "output.directory / output.run_id")
         for d in (self.path, self.fields_dir, self.checkpoint_dir, self.figures_dir):
             blocker = next((p for p in (d, *d.parents) if p.exists() and not p.is_dir()), None)
@@ -251,6 +251,19 @@ class RunDirectory:
         with collective(self.comm, f"writing {self.path / name}"):
             if self.is_root:
                 atomic_write_json(self.path / name, data)
+
+    def draw(self, draw: Any, *args: Any) -> str | None:
+        """`draw(*args)` on rank 0; collective. Figures are a by-product of a finished run, so
+        a failure is logged and returned as "not drawn: <cause>" (for the summary), not raised.
+        """
+        try:
+            with collective(self.comm, f"drawing {getattr(draw, '__name__', 'figures')}"):
+                if self.is_root:
+                    draw(*args)
+        except SoftWettingError as exc:
+            LOG.warning("figures not drawn: %s", exc)
+            return f"not drawn: {exc}"
+        return None
 
     def write_failure(self, exc: BaseException, summary: dict[str, Any] | None = None) -> None:
         """summary.json of a failed run: status "failed", the cause and the last checkpoint.

@@ -92,9 +92,20 @@ def _comoving(msh, tags, params, load, comm) -> tuple[dict[str, Any], Any]:
     return out, (xi, H)
 
 
+def analytic_not_applicable(alpha_s: float) -> str | None:
+    """Why the plane-strain reference (MODEL §5.3) does not apply, or None if it does.
+
+    Its layer kernel is written in q/α_s: a wall without surface tension (valid physics) has
+    no reference, and the run reports that instead of failing after its time loop.
+    """
+    if not alpha_s > 0.0:
+        return f"not applicable: α_s = {alpha_s:g} (solid.surface_tension = 0)"
+    return None
+
+
 def _analytic(load: LoadSpec, alpha_s: float, xi: np.ndarray) -> dict[str, Any] | None:
     """The plane-strain analytical ridge for a phase-field load, or None if not applicable."""
-    if load.kind != "phase_field":
+    if load.kind != "phase_field" or analytic_not_applicable(alpha_s):
         return None
     from soft_wetting.analytic import ridge
 
@@ -195,9 +206,13 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
     if ana is not None:
         summary["analytic_phi_rad"] = ana["phi_rad"]
         summary["analytic_height_at_centre_over_ell"] = ana["height_at_centre_over_ell"]
+    elif load.kind == "phase_field" and analytic_not_applicable(groups.alpha_s):
+        summary["analytic_reference"] = analytic_not_applicable(groups.alpha_s)
     summary["wall_time_s"] = time.perf_counter() - wall0
-    if scene.output.figures and comm.rank == 0:
-        _profile_figure(rundir, xi_lab, H_lab, profile_steady, ana, load)
+    if scene.output.figures:
+        figures = rundir.draw(_profile_figure, rundir, xi_lab, H_lab, profile_steady, ana, load)
+        if figures:
+            summary["figures"] = figures
     model.destroy()
     rundir.write_summary(summary)
     return summary
