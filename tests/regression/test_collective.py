@@ -63,3 +63,26 @@ def test_solid_without_surface_tension_finishes(comm, mpi_tmp_path):
     if comm.rank == 0:
         assert json.loads((path / "summary.json").read_text())["status"] == "end_time"
         assert (path / "figures" / "solid_profile.png").stat().st_size > 1000
+
+
+def test_coupled_reference_not_applicable_at_zero_surface_tension(comm, mpi_tmp_path):
+    """The coupled driver's summary and figures at α_s = 0 (no coupled solve: the pieces)."""
+    from soft_wetting.coupling.driver import analytic_reference, draw_figures
+    from soft_wetting.io.rundir import RunDirectory
+
+    coupled = SCENE.parent / "soft_wetting.toml"
+    assert "analytic_phi_tip_deg" in analytic_reference(load_scene(coupled))
+    scene = load_scene(coupled, overrides=("solid.surface_tension=0",))
+    assert analytic_reference(scene) == {
+        "analytic_reference": "not applicable: α_s = 0 (solid.surface_tension = 0)"}
+    rd = RunDirectory.create(scene, comm, root=mpi_tmp_path)
+    metrics = rd.metrics()
+    for step in range(4):
+        metrics.append({"t_over_tau": 0.1 * step, "z_cl": 1.0 + 0.1 * step, "v_cl": 1.0,
+                        "phi_iso_deg": 2.0 + step})
+    summary = {"speed_ratio": 1.0, "alpha_s": 0.0, "eps_over_ell": 0.1,
+               **analytic_reference(scene)}
+    assert rd.draw(draw_figures, rd, summary) is None  # drawn, without the analytic lines
+    rd.close()
+    if comm.rank == 0:
+        assert (rd.figures_dir / "rotation_and_contact_line.png").stat().st_size > 1000
