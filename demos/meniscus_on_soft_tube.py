@@ -15,7 +15,7 @@
 # line, the interface rotates, and the contact line brakes. At the end the rotations are compared
 # with the plane-strain ridge model at the same V̄, α_s and ε/ℓ.
 #
-# Run: `mpirun -n 2 .venv/bin/python demos/soft_wetting.py [--scene S] [--speed V]` (or this file)
+# Run: `mpirun -n 2 .venv/bin/python demos/meniscus_on_soft_tube.py [--scene S] [--speed V]`
 # (default scene: demos/scenes/demo.toml, a coarse, quick version of
 # demos/scenes/soft_wetting.toml).
 

@@ -1,4 +1,4 @@
-"""`soft-wetting` command line: run, validate, mesh, analytic, sweep, post, info.
+"""`soft-wetting` command line: run, validate, mesh, analytic, sweep, info.
 
 dolfinx and PETSc are imported lazily, so `--help`, `validate` and `analytic` work without them.
 Flags the parser does not know (`-ksp_view`, `-sw_solid_pc_factor_mat_solver_type mumps` ...) are
@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from soft_wetting import __version__
-from soft_wetting.errors import NotYetImplemented, SceneError, SoftWettingError
+from soft_wetting.errors import SceneError, SoftWettingError
 
 LOG = logging.getLogger("soft_wetting")
 
@@ -146,11 +146,6 @@ def cmd_info(args) -> int:
     return 0
 
 
-def cmd_later(args) -> int:
-    raise NotYetImplemented(f"'soft-wetting {args.command}' is not implemented yet: "
-                            f"{args.later_reason}")
-
-
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The full parser; `argv` tells which heavy sub-command modules are worth importing."""
     parser = argparse.ArgumentParser(
@@ -194,11 +189,6 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     from soft_wetting.sweep.cli import register as register_sweep
 
     register_sweep(sub)
-    p = sub.add_parser("post", help="post-processing of run directories (regimes, plots)")
-    p.add_argument("rest", nargs=argparse.REMAINDER)
-    p.set_defaults(func=cmd_later, later_reason="regime classification comes with the "
-                                                "stick-slip runs (after issue 6)")
-
     p = sub.add_parser("info", help="versions of dolfinx, PETSc, MPI, gmsh; PETSc packages")
     p.set_defaults(func=cmd_info)
     return parser

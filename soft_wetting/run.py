@@ -13,7 +13,7 @@ from pathlib import Path
 
 from soft_wetting.config.loader import scene_warnings
 from soft_wetting.config.schema import Scene
-from soft_wetting.errors import NotYetImplemented, SceneError
+from soft_wetting.errors import SceneError
 from soft_wetting.plan import physics_plan
 
 LOG = logging.getLogger("soft_wetting")
@@ -36,11 +36,7 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     if plan.kind == "nothing":
         raise SceneError("the scene simulates nothing: fluid.model = 'none' and no deformable "
                          "solid with a load")
-    try:
-        driver = importlib.import_module(DRIVERS[plan.kind])
-    except ModuleNotFoundError as exc:
-        raise NotYetImplemented(f"the {plan.kind} driver ({DRIVERS[plan.kind]}) is not "
-                                f"available yet: {exc}") from None
+    driver = importlib.import_module(DRIVERS[plan.kind])
     import soft_wetting._petsc  # noqa: F401
 
     from mpi4py import MPI
@@ -55,7 +51,7 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     for warning in scene_warnings(scene) if comm.rank == 0 else ():  # once, not once per rank
         LOG.warning("warning: %s", warning)
     try:
-        summary = _run_driver(driver, plan.kind, scene, rundir, comm, restart)
+        summary = driver.run(scene, rundir, comm, restart=restart)
     except Exception as exc:
         # the one failure path of every driver: a sweep tells a failed point from a stopped one
         if not rundir.failure_written:
@@ -67,13 +63,3 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     summary["run_directory"] = str(rundir.path)
     return summary
 
-
-def _run_driver(driver, kind: str, scene: Scene, rundir, comm, restart: bool) -> dict:
-    try:
-        if restart:
-            return driver.run(scene, rundir, comm, restart=True)
-        return driver.run(scene, rundir, comm)
-    except TypeError as exc:
-        if restart and "restart" in str(exc):
-            raise NotYetImplemented(f"the {kind} driver cannot restart yet") from None
-        raise

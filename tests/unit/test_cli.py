@@ -1,11 +1,11 @@
-"""The command line: lazy imports, PETSc flag pass-through, clear exits for later commands."""
+"""The command line: lazy imports, PETSc flag pass-through, only working commands listed."""
 
 import subprocess
 import sys
 
 import pytest
 
-from soft_wetting.cli import build_parser, main
+from soft_wetting.cli import main
 
 
 @pytest.mark.serial
@@ -23,17 +23,18 @@ def test_python_dash_m_is_the_same_command():
     assert done.returncode == 0 and "soft_wetting" in done.stdout
 
 
-@pytest.mark.parametrize("command", ["post"])
-def test_later_commands_say_so_and_fail(command, capsys):
-    status = main([command])
-    assert status != 0
-    assert "not implemented yet" in capsys.readouterr().err
-
-
-def test_all_documented_commands_exist():
-    parser = build_parser(["analytic"])
-    sub = next(a for a in parser._actions if a.dest == "command")
-    assert {"run", "validate", "mesh", "analytic", "sweep", "post", "info"} <= set(sub.choices)
+def test_every_command_in_the_help_works_and_no_other_is_advertised(capsys):
+    """A command appears in --help when it works: `post` (regimes) comes with the stick-slip
+    issue, so it is neither listed nor accepted."""
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    listed = capsys.readouterr().out
+    for command in ("run", "validate", "mesh", "analytic", "sweep", "info"):
+        assert command in listed
+    assert "post" not in listed
+    with pytest.raises(SystemExit) as exit_:
+        main(["post"])
+    assert exit_.value.code == 2  # argparse: invalid choice
 
 
 def test_petsc_flags_reach_the_options_database():
