@@ -12,6 +12,7 @@ import logging
 import os
 import re
 import sys
+import traceback
 from pathlib import Path
 
 from soft_wetting import __version__
@@ -152,6 +153,9 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"soft_wetting {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     parser.add_argument("--log-all-ranks", action="store_true", help="log on every MPI rank")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an error (default: one line and an exit "
+                             "status)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("validate", help="check a scene; print scales, groups and physics plan")
@@ -228,8 +232,15 @@ def _is_number(tok: str) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command; building the parser and the PETSc options are guarded like the handler."""
     argv = sys.argv[1:] if argv is None else argv
     ours, petsc_flags = split_petsc_flags(argv)
+    # --debug must act before the parser exists (an import in build_parser can fail too)
+    early = argparse.Namespace(debug="--debug" in ours)
+    return call_reporting_errors(lambda _: _parse_and_run(ours, petsc_flags), early)
+
+
+def _parse_and_run(ours: list[str], petsc_flags: list[str]) -> int:
     parser = build_parser(ours)
     args = parser.parse_args(ours)
     setup_logging(args.verbose, args.log_all_ranks)
@@ -240,19 +251,57 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"PETSc flags given ({' '.join(petsc_flags)}) but petsc4py is not "
                          "installed")
         add_petsc_options(petsc_flags)
-    return call_reporting_errors(args.func, args)
+    return args.func(args)
+
+
+INTERRUPTED = 130  # the shell's status for a process ended by SIGINT (128 + 2)
+
+
+def _world_size_and_rank() -> tuple[int, int]:
+    """MPI size and rank without importing mpi4py for the commands that do not need it."""
+    mpi = sys.modules.get("mpi4py.MPI")
+    if mpi is not None and mpi.Is_initialized() and not mpi.Is_finalized():
+        return mpi.COMM_WORLD.size, mpi.COMM_WORLD.rank
+    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE", "SLURM_NTASKS"):
+        if var in os.environ:
+            try:
+                return int(os.environ[var]), _rank_from_env()
+            except ValueError:
+                pass
+    return 1, 0
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 def call_reporting_errors(func, args) -> int:
-    """Run a command handler; a project error becomes one line on stderr and its exit status."""
+    """Run a command handler; any error becomes one line on stderr and a non-zero exit status.
+
+    Project errors keep their status (SceneError 2, SolverError 3); an interrupt is 130; anything
+    else is an unexpected error, status 1. `--debug` adds the traceback above the line. Under MPI
+    with more than one rank each failing rank prints its line, prefixed with its rank.
+    """
+    debug = getattr(args, "debug", False)
     try:
         return func(args)
+    except KeyboardInterrupt as exc:
+        error, line, status = exc, "interrupted", INTERRUPTED
     except SceneError as exc:
-        print(f"scene error: {exc}", file=sys.stderr)
-        return exc.exit_status
+        error, line, status = exc, f"scene error: {exc}", exc.exit_status
     except SoftWettingError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return exc.exit_status
+        error, line, status = exc, f"error: {exc}", exc.exit_status
+    except Exception as exc:
+        detail = _one_line(str(exc))
+        hint = "" if debug else " (run with --debug for the traceback)"
+        error, status = exc, 1
+        line = f"unexpected error: {type(exc).__name__}" + (f": {detail}" if detail else "") + hint
+    if debug:
+        traceback.print_exception(error)
+    size, rank = _world_size_and_rank()
+    prefix = f"[rank {rank}] " if size > 1 else ""
+    print(prefix + _one_line(line), file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":

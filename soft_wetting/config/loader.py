@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import fields, is_dataclass
 from pathlib import Path
@@ -114,12 +115,17 @@ def _build_section(cls, raw: dict, section: str):
     return cls(**values)
 
 
+def _fmt(x: float) -> str:
+    return "nan" if math.isnan(x) else "inf" if x == math.inf else "-inf" if x == -math.inf \
+        else f"{x:g}"
+
+
 def _interval(meta: dict) -> str:
     lo, hi = meta["lo"], meta["hi"]
     left = "(" if meta.get("lo_open") or lo == -math.inf else "["
-    right = ")" if meta.get("hi_open") or hi == math.inf else "]"
-    fmt = lambda x: "inf" if x == math.inf else "-inf" if x == -math.inf else f"{x:g}"  # noqa: E731
-    return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
+    inf_allowed = hi == math.inf and meta.get("allow_inf")
+    right = ")" if (meta.get("hi_open") or hi == math.inf) and not inf_allowed else "]"
+    return f"{left}{_fmt(lo)}, {_fmt(hi)}{right}"
 
 
 def _check_value(key: str, value: Any, meta: dict) -> Any:
@@ -130,7 +136,11 @@ def _check_value(key: str, value: Any, meta: dict) -> Any:
             raise SceneError(f"{key} = {value!r}: expected a number{unit}")
         value = float(value)
         if math.isnan(value):
-            raise SceneError(f"{key} = nan: expected a number in {_interval(meta)}{unit}")
+            raise SceneError(f"{key} = nan is not a number: allowed {_interval(meta)}{unit}")
+        if math.isinf(value) and not (value > 0 and meta.get("allow_inf")):
+            finite = "" if meta.get("allow_inf") else ", a finite number"
+            raise SceneError(f"{key} = {_fmt(value)} is out of range: allowed {_interval(meta)}"
+                             f"{unit}{finite}")
         lo, hi = meta["lo"], meta["hi"]
         below = value <= lo if meta.get("lo_open") else value < lo
         above = value >= hi if meta.get("hi_open") else value > hi
@@ -182,6 +192,7 @@ def _check_petsc(raw: Any) -> dict:
 
 def check_consistency(scene: Scene) -> None:
     """Cross-field rules: combinations that no physics or numerics can honour."""
+    _check_scales(scene)
     f, s, g, fo = scene.fluid, scene.solid, scene.geometry, scene.forcing
     m, t = scene.mesh, scene.time
     ell = (s.surface_tension or f.surface_tension) / s.shear_modulus
@@ -229,6 +240,135 @@ def check_consistency(scene: Scene) -> None:
         raise SceneError(f"mesh.bulk_size_over_ell = {m.bulk_size_over_ell:g} is finer than "
                          f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "
                          f"[{m.interface_size_over_ell:g}, inf)")
+    _check_mesh_sizes(scene, ell)
+    _check_tube_lengths(scene, ell)
+    _check_time(scene, ell)
+    _check_output(scene)
+
+
+# The smallest cell a scene may ask for, as a fraction of the narrowest width it must resolve
+# (ε, or a gaussian load's width). The phase-field profile tanh(x/(√2 ε)) is resolved once a few
+# cells span ε; at ε/100 a single 2-D feature of width ε already costs ~10⁴ cells per ε², and
+# finer cells add dofs (∝ h⁻²) and round-off, not accuracy.
+MIN_CELL_OVER_WIDTH = 0.01
+# The initial meniscus must sit this many ε from the tube ends: tanh(5/√2) = 0.998, so the ends,
+# where the inflow and outflow conditions assume a pure phase, start within 0.2 % of ±1.
+MENISCUS_CLEARANCE_EPS = 5.0
+# More steps than this (end_time / largest step) cannot finish: even at a millisecond a step it
+# is over a day of wall time, and it is what an unintended end time (1e12 τ) looks like.
+MAX_STEPS = 1e8
+# A plain folder name: what output.run_id may be (no separators, no '.' or '..').
+RUN_ID = re.compile(r"[A-Za-z0-9_.\-]+")
+
+
+def meniscus_in_tube(scene: Scene) -> bool:
+    """True when the run puts a phase-field meniscus across a tube (not a drop or a bubble box).
+
+    The same rule as `soft_wetting.fluid.driver.case_from_scene` (which needs dolfinx to import).
+    """
+    f, fo = scene.fluid, scene.forcing
+    if f.model != "two_phase":
+        return False
+    no_speed = all(getattr(fo, k) in (None, 0.0) for k in ("speed_ratio", "speed", "flux"))
+    bubble = f.inertia and f.gravity > 0.0 and no_speed
+    drop = no_speed and scene.geometry.kind == "planar" and abs(f.contact_angle_deg - 90.0) > 1e-9
+    return not (bubble or drop)
+
+
+def _check_scales(scene: Scene) -> None:
+    """Inputs that are each finite but whose ratios over- or underflow (η_s = 1e300 Pa s ...)."""
+    from soft_wetting.config.scales import derived_groups
+
+    s = scene.solid
+    keys = (f"solid.surface_tension = {s.surface_tension:g}, solid.shear_modulus = "
+            f"{s.shear_modulus:g}, solid.viscosity = {s.viscosity:g}")
+    try:
+        g = derived_groups(scene)
+    except (ZeroDivisionError, OverflowError, ValueError):
+        g = None
+    bad = g is None or not all(math.isfinite(v) for v in g.as_dict().values()) \
+        or not (g.ell > 0 and g.tau > 0 and g.v_ell > 0)
+    if bad:
+        raise SceneError(f"the scales ℓ = γ_s/G0, τ = η_s/G0, v_ℓ = γ_s/η_s are not finite and "
+                         f"positive for {keys} (and the other inputs): allowed are values whose "
+                         "ratios stay within the floating-point range")
+
+
+def _check_mesh_sizes(scene: Scene, ell: float) -> None:
+    """Every cell size at least MIN_CELL_OVER_WIDTH of the narrowest width the run resolves."""
+    f, fo, m = scene.fluid, scene.forcing, scene.mesh
+    if fo.load == "gaussian" and f.model == "none":
+        width, name = fo.load_width, "forcing.load_width"
+    else:
+        width, name = f.interface_width, "ε"
+    floor = MIN_CELL_OVER_WIDTH * width / ell
+    for key in ("contact_line_size_over_ell", "interface_size_over_ell", "wall_size_over_ell",
+                "bulk_size_over_ell"):
+        h = getattr(m, key)
+        if h < floor:
+            raise SceneError(f"mesh.{key} = {h:g} (= {h * ell:g} m) is finer than {name}/100 = "
+                             f"{floor * ell:g} m: allowed [{floor:g}, inf) (more cells, no "
+                             "accuracy)")
+
+
+def _check_tube_lengths(scene: Scene, ell: float) -> None:
+    """The tube holds the meniscus with clearance; the soft wall holds cells across."""
+    f, g, m = scene.fluid, scene.geometry, scene.mesh
+    eps = f.interface_width
+    if meniscus_in_tube(scene):
+        clearance = max(MENISCUS_CLEARANCE_EPS * eps, m.interface_band_over_ell * ell)
+        what = (f"max({MENISCUS_CLEARANCE_EPS:g}ε, mesh.interface_band_over_ell·ℓ) = "
+                f"{clearance:g} m")
+        if g.length < 2 * clearance:
+            raise SceneError(f"geometry.length = {g.length:g} m cannot hold the meniscus with "
+                             f"{what} on both sides: allowed [{2 * clearance:g}, inf) m")
+        lo, hi = clearance / g.length, 1.0 - clearance / g.length
+        if not lo <= g.meniscus_position <= hi:
+            raise SceneError(f"geometry.meniscus_position = {g.meniscus_position:g} puts the "
+                             f"meniscus at z = {g.meniscus_position * g.length:g} m, closer than "
+                             f"{what} to a tube end (L = {g.length:g} m): allowed "
+                             f"[{lo:.4g}, {hi:.4g}]")
+    elif f.model == "two_phase" and g.length <= 4 * eps:
+        raise SceneError(f"geometry.length = {g.length:g} m is not larger than 4ε = "
+                         f"{4 * eps:g} m: the interface would not fit (allowed ({4 * eps:g}, inf) "
+                         "m)")
+    deformable = scene.solid.model != "rigid"
+    if deformable and g.wall_thickness < 2 * m.contact_line_size_over_ell * ell:
+        cells = 2 * m.contact_line_size_over_ell * ell
+        raise SceneError(f"geometry.wall_thickness = {g.wall_thickness:g} m does not hold two "
+                         f"cells of mesh.contact_line_size_over_ell = "
+                         f"{m.contact_line_size_over_ell:g} ℓ across: allowed [{cells:g}, inf) m")
+
+
+def _check_time(scene: Scene, ell: float) -> None:
+    """A run that cannot end, or whose meniscus crosses the whole domain in one step."""
+    from soft_wetting.config.scales import derived_groups
+
+    t = scene.time
+    steps = t.end_time_over_tau / t.dt_max_over_tau
+    if steps > MAX_STEPS:
+        raise SceneError(f"time.end_time_over_tau = {t.end_time_over_tau:g} needs at least "
+                         f"{steps:.3g} steps of dt_max_over_tau = {t.dt_max_over_tau:g}: allowed "
+                         f"(0, {MAX_STEPS * t.dt_max_over_tau:g}] ({MAX_STEPS:.0e} steps)")
+    dt = t.dt_max_over_tau if t.adaptive else t.dt_over_tau
+    key = "time.dt_max_over_tau" if t.adaptive else "time.dt_over_tau"
+    speed = derived_groups(scene).speed_ratio
+    length = scene.geometry.length / ell
+    if speed * dt >= length:
+        raise SceneError(f"V̄ = {speed:g} with {key} = {dt:g} moves the contact line "
+                         f"{speed * dt:g} ℓ per step, more than geometry.length = {length:g} ℓ: "
+                         f"allowed V̄·Δt in [0, {length:g}) ℓ")
+
+
+def _check_output(scene: Scene) -> None:
+    """The run directory stays inside output.directory."""
+    rid = scene.output.run_id
+    if rid and (not RUN_ID.fullmatch(rid) or rid in (".", "..")):
+        raise SceneError(f"output.run_id = {rid!r} is not a plain folder name: allowed letters, "
+                         "digits and -_. (not '.' or '..'), or empty for the scene's hash")
+    if any(c in scene.name for c in "/\\\0"):
+        raise SceneError(f"name = {scene.name!r} names the run directory (name-hash): allowed "
+                         "any text without '/', '\\' or NUL")
 
 
 def scene_to_dict(scene: Scene) -> dict:

@@ -14,16 +14,21 @@ INF = float("inf")
 
 
 def num(default: float, lo: float = -INF, hi: float = INF, *, lo_open=False, hi_open=False,
-        unit: str = "", doc: str = "") -> Any:
-    """A float field with an allowed interval, a unit and a one-line meaning."""
+        allow_inf=False, unit: str = "", doc: str = "") -> Any:
+    """A float field with an allowed interval, a unit and a one-line meaning.
+
+    Values must be finite: an upper bound of INF means "no finite limit", not that inf itself is
+    allowed. `allow_inf` admits +inf for keys where it has a meaning (a wall-time limit: none).
+    """
     return field(default=default, metadata=dict(kind="float", lo=lo, hi=hi, lo_open=lo_open,
-                                                hi_open=hi_open, unit=unit, doc=doc))
+                                                hi_open=hi_open, allow_inf=allow_inf, unit=unit,
+                                                doc=doc))
 
 
 def opt_num(lo: float = -INF, hi: float = INF, *, lo_open=False, unit: str = "", doc: str = ""):
     """An optional float (None means: not given, derive it)."""
     return field(default=None, metadata=dict(kind="float?", lo=lo, hi=hi, lo_open=lo_open,
-                                             hi_open=False, unit=unit, doc=doc))
+                                             hi_open=False, allow_inf=False, unit=unit, doc=doc))
 
 
 def integer(default: int, lo: int = 0, hi: int = 2**31, doc: str = "") -> Any:
@@ -137,8 +142,9 @@ class Time:
     dt_max_over_tau: float = num(0.05, 0.0, lo_open=True, doc="largest adaptive step")
     adaptive: bool = flag(True, doc="adapt the step to the iteration count / error estimate")
     scheme: str = choice("backward_euler", ("backward_euler", "bdf2"), doc="time integrator")
-    wall_time_limit: float = num(INF, 0.0, lo_open=True, unit="s",
-                                 doc="end cleanly with a checkpoint after this wall time")
+    wall_time_limit: float = num(INF, 0.0, lo_open=True, allow_inf=True, unit="s",
+                                 doc="end cleanly with a checkpoint after this wall time "
+                                     "(inf: no limit)")
 
 
 @dataclass(frozen=True, slots=True)
