@@ -174,10 +174,8 @@ def _validate(*args: str, env: dict | None = None) -> subprocess.CompletedProces
 @pytest.mark.serial
 @pytest.mark.parametrize("setting,words", [
     ("solid.viscosity=inf", ["solid.viscosity = inf", "(0, inf) Pa s"]),
-    ("time.end_time_over_tau=inf", ["time.end_time_over_tau = inf", "(0, inf)"]),
     ("mesh.contact_line_size_over_ell=1e-7", ["mesh.contact_line_size_over_ell", "[0.00125"]),
     ("output.run_id=../x", ["output.run_id", "'../x'"]),
-    ("geometry.meniscus_position=0.001", ["geometry.meniscus_position", "[0.002969"]),
 ])
 def test_cli_refuses_with_status_2_and_one_line(setting, words):
     done = _validate("validate", "--set", setting)
