@@ -438,6 +438,21 @@ def scene_warnings(scene: Scene) -> list[str]:
                        "(mesh.refine_travel_over_ell + mesh.refine_radius_over_ell): set "
                        f"mesh.refine_travel_over_ell ≥ {travel:.3g} or the contact line will "
                        "leave its fine cells")
+    if meniscus_in_tube(scene) and g.speed_ratio > 0:
+        z_end = (scene.geometry.meniscus_position * g.length_over_ell
+                 + g.speed_ratio * scene.time.end_time_over_tau)
+        room = g.length_over_ell - MENISCUS_CLEARANCE_EPS * g.eps_over_ell
+        if z_end > room:
+            out.append(f"the meniscus is expected to reach z = {z_end:.4g} ℓ (start + "
+                       f"V̄·end_time) but the tube ends at geometry.length = "
+                       f"{g.length_over_ell:.4g} ℓ: it would leave through the outlet before "
+                       "time.end_time_over_tau; lengthen the tube or shorten the run")
+    fo = scene.forcing
+    if fo.load in ("phase_field", "gaussian", "uniform") \
+            and fo.load_start_time_over_tau >= scene.time.end_time_over_tau:
+        out.append(f"forcing.load_start_time_over_tau = {fo.load_start_time_over_tau:g} is not "
+                   f"before time.end_time_over_tau = {scene.time.end_time_over_tau:g}: the load "
+                   "is never switched on")
     if (scene.fluid.model == "two_phase" and scene.solid.model != "rigid"
             and g.speed_ratio > 0):
         t = scene.time

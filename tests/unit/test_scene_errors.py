@@ -213,7 +213,8 @@ def test_unexpected_exception_is_one_line_without_debug_and_a_traceback_with_it(
     assert debug.returncode == 1
     assert "Traceback (most recent call last)" in debug.stderr
     assert "in boom" in debug.stderr
-    assert debug.stderr.strip().splitlines()[-1] == "unexpected error: RuntimeError: injected failure"
+    last = debug.stderr.strip().splitlines()[-1]
+    assert last == "unexpected error: RuntimeError: injected failure"
 
 
 @pytest.mark.parametrize("exc,status,line", [
@@ -241,3 +242,18 @@ def test_a_failing_parser_build_is_reported_too(monkeypatch, capsys):
     monkeypatch.setattr(cli, "build_parser", broken)
     assert cli.main(["validate"]) == 1
     assert capsys.readouterr().err.startswith("unexpected error: ImportError: no module named")
+
+
+def test_warnings_for_a_meniscus_leaving_the_tube_and_a_load_never_switched_on():
+    from soft_wetting.config import scene_warnings
+
+    # default tube: L = 210.5ℓ, meniscus at 105.3ℓ; V̄ = 10 for 60τ travels 600ℓ
+    (leaves,) = [w for w in scene_warnings(load_scene(overrides=[
+        "forcing.speed_ratio=10", "time.end_time_over_tau=60", "time.dt_max_over_tau=0.0005",
+        "time.dt_over_tau=0.0005"])) if "outlet" in w]
+    assert "z = 705.3 ℓ" in leaves and "geometry.length = 210.5 ℓ" in leaves
+    assert not [w for w in scene_warnings(load_scene(overrides=["forcing.speed_ratio=1"]))
+                if "outlet" in w]
+    (never,) = scene_warnings(load_scene(overrides=[*SOLID_ONLY, "time.end_time_over_tau=2",
+                                                    "forcing.load_start_time_over_tau=2"]))
+    assert "forcing.load_start_time_over_tau = 2" in never and "never switched on" in never
