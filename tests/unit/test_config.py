@@ -96,7 +96,8 @@ def test_cli_exit_status_2_and_no_traceback(capsys):
     status = main(["validate", "--set", "solid.shear_modulus=-5"])
     err = capsys.readouterr().err
     assert status == 2
-    assert err.startswith("scene error: solid.shear_modulus = -5")
+    # under mpiexec -n 2 the line starts with "[rank N] "
+    assert err.split("] ")[-1].startswith("scene error: solid.shear_modulus = -5")
     assert "Traceback" not in err
 
 

@@ -8,6 +8,7 @@ CLI's handling of an unexpected exception (one line, or the traceback with --deb
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,6 +20,12 @@ from soft_wetting.config import load_scene
 from soft_wetting.errors import SceneError
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def unprefixed(err: str) -> str:
+    """The CLI's error line without the "[rank N] " it carries under mpiexec -n 2."""
+    return re.sub(r"^\[rank \d+\] ", "", err.strip())
+
 SOLID_ONLY = ["fluid.model=none", "forcing.load=phase_field", "forcing.speed_ratio=0.5"]
 DROP = ["geometry.kind=planar", "fluid.contact_angle_deg=60", "solid.model=rigid"]
 
@@ -230,9 +237,9 @@ def test_each_error_kind_has_its_status(monkeypatch, capsys, exc, status, line):
 
     monkeypatch.setattr(cli, "cmd_validate", boom)
     assert cli.main(["validate"]) == status
-    err = capsys.readouterr().err
+    err = unprefixed(capsys.readouterr().err)
     assert "Traceback" not in err
-    assert err.strip().splitlines() == [err.strip()] and err.startswith(line)
+    assert err.splitlines() == [err] and err.startswith(line)
 
 
 def test_a_failing_parser_build_is_reported_too(monkeypatch, capsys):
@@ -241,7 +248,8 @@ def test_a_failing_parser_build_is_reported_too(monkeypatch, capsys):
 
     monkeypatch.setattr(cli, "build_parser", broken)
     assert cli.main(["validate"]) == 1
-    assert capsys.readouterr().err.startswith("unexpected error: ImportError: no module named")
+    err = unprefixed(capsys.readouterr().err)
+    assert err.startswith("unexpected error: ImportError: no module named")
 
 
 def test_warnings_for_a_meniscus_leaving_the_tube_and_a_load_never_switched_on():
