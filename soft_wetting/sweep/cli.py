@@ -8,13 +8,13 @@ exit status. No dolfinx or PETSc is imported here: each point runs in its own pr
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import sys
 import time
 from pathlib import Path
 
 from soft_wetting.errors import SceneError
+from soft_wetting.reporting import LOG, call_reporting_errors, setup_logging
 from soft_wetting.sweep.report import (
     collect_rows,
     expansion_rows,
@@ -33,8 +33,6 @@ from soft_wetting.sweep.runner import (
 from soft_wetting.sweep.slurm import submit, write_script
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
 from soft_wetting.sweep.state import read_json
-
-LOG = logging.getLogger(__name__)
 
 
 def _load(args, sticky: bool = True) -> Sweep:
@@ -220,8 +218,6 @@ def register(subparsers) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m soft_wetting.sweep SUBCOMMAND ...`: the sweep commands without the main CLI."""
-    from soft_wetting.cli import call_reporting_errors, setup_logging
-
     parser = argparse.ArgumentParser(prog="python -m soft_wetting.sweep",
                                      description="soft_wetting parameter sweeps")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
