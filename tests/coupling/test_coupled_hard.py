@@ -1,0 +1,394 @@
+"""Hard cases of the coupled run with the real solvers, on the tiny tube (issue 11).
+
+Each case either stays stable — the phase field bounded, ∫c balanced, the coupling converged on
+every step, the fluid mesh far from crushing — or stops with a `SolverError` naming the cause and
+leaves a checkpoint. Failures are injected by wrapping the modules of the `CoupledSoftWetting`
+that the coupled driver builds (`inject` below): the production code runs unchanged, the test
+only swaps a module's method for one that misbehaves.
+
+Scene: `test_coupled_run.TINY` (4ℓ × 12ℓ tube, 4ℓ wall, ε = h = 0.125ℓ at the meniscus,
+Δt = 0.05τ fixed), run by `run_scene` into `<tmp>/hard`. docs/reliability.md lists every case.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from test_coupled_run import ELL, TINY, numeric, rows  # the same tiny tube
+
+from soft_wetting.config import load_scene
+from soft_wetting.errors import SolverError
+from soft_wetting.run import run_scene
+
+RUN_ID = "hard"
+# ∫ r dr dz over the fluid (R = 4ℓ, L = 12ℓ): the scale of the r-weighted ∫c balance
+VOLUME = 4.0**2 / 2 * 12.0
+MAX_ITERATIONS = 30  # coupling.max_iterations, the default
+CELL = 0.125  # ℓ, the cell size at the contact line
+
+
+def scene(*extra):
+    return load_scene(overrides=[*TINY, f'output.run_id="{RUN_ID}"', *extra])
+
+
+def run(out, comm, *extra, **kwargs):
+    """Run the tiny coupled scene; the summary and the metrics rows (numbers)."""
+    summary = run_scene(scene(*extra), out=out, comm=comm, **kwargs)
+    return summary, [numeric(r) for r in rows(out / RUN_ID)]
+
+
+def assert_stable(summary, metrics, steps, c_excess, drift):
+    """The run reached its end time in `steps` steps, each with a converged coupling, |c| ≤
+    1 + c_excess, |∫c balance| ≤ drift·VOLUME, and no cell below half its reference area (the
+    crush limit is 0.05)."""
+    print("MEASURED", summary["steps"], max(max(-1 - r["c_min"], r["c_max"] - 1) for r in metrics),
+          max(abs(r["mass_drift"]) for r in metrics) / VOLUME,
+          min(r["mesh_quality"] for r in metrics), max(r["coupling_iterations"] for r in metrics),
+          summary["final"]["z_cl"], summary["final"]["ridge_height_over_ell"])  # DEBUG
+    assert summary["status"] == "end_time" and summary["steps"] == steps == len(metrics)
+    for r in metrics:
+        step = int(r["step"])
+        assert 1 <= r["coupling_iterations"] < MAX_ITERATIONS, step
+        assert math.isfinite(r["coupling_residual"]), step
+        assert -1.0 - c_excess <= r["c_min"] and r["c_max"] <= 1.0 + c_excess, (step, r)
+        assert abs(r["mass_drift"]) <= drift * VOLUME, (step, r["mass_drift"])
+        assert r["mesh_quality"] > 0.5, step
+        assert math.isfinite(r["z_cl"]) and math.isfinite(r["ridge_height_over_ell"]), step
+
+
+def checkpoint_step(out) -> int:
+    """The step of the newest complete checkpoint (latest.json), and its rank files exist."""
+    folder = out / RUN_ID / "checkpoint"
+    latest = json.loads((folder / "latest.json").read_text())
+    for rank in range(latest["ranks"]):
+        assert (folder / latest["folder"] / f"rank_{rank}.h5").is_file()
+    return latest["step"]
+
+
+@pytest.fixture
+def inject(monkeypatch):
+    """`inject(hook)`: the coupled driver builds its system, then `hook(system)` wraps parts of
+    it; returns the list that receives the built system."""
+    import soft_wetting.coupling.driver as driver
+
+    built = []
+
+    def install(hook):
+        base = driver.CoupledSoftWetting
+
+        class Injected(base):
+            def __init__(self, *args, **kwargs):
+                super().__init__(*args, **kwargs)
+                hook(self)
+                built.append(self)
+
+        monkeypatch.setattr(driver, "CoupledSoftWetting", Injected)
+        return built
+
+    return install
+
+
+def record_step_sizes(system) -> list[float]:
+    """Wrap the coupler so that the Δt of every trial step is recorded."""
+    tried, step = [], system.coupler.step
+
+    def recorded(dt=None, **kwargs):
+        tried.append(dt)
+        return step(dt, **kwargs)
+
+    system.coupler.step = recorded
+    return tried
+
+
+# ------------------------------------------------------------------------- stable hard cases
+# Each: overrides, steps, then the c excess and the ∫c drift (fraction of VOLUME) allowed: about
+# 2.5× the largest measured on 1 rank over the run's steps (a different partition changes only
+# round-off and the coupling residual, rel 1e-6).
+STABLE = {
+    # V̄ = 30, the fast regime: Δt = 0.001τ moves the contact line 0.02–0.03ℓ (≤ 1/4 cell) per
+    # step. Measured: |c| − 1 ≤ 1.4e-3, drift ≤ 2.0e-6, ≤ 3 coupling iterations.
+    "fast_v30": (["forcing.speed_ratio=30.0", "time.dt_over_tau=0.001",
+                  "time.dt_max_over_tau=0.001", "time.end_time_over_tau=0.006"], 6, 4e-3, 5e-6),
+    # η_s → 0: the elastic wall takes its load at once (ridge 0.24ℓ in the first step), the
+    # hardest ratio for Dirichlet–Neumann. Measured: 2.2e-4, 2.7e-4, ≤ 7 iterations, mesh 0.70.
+    "elastic": (["solid.model=elastic", "forcing.speed_ratio=0.3",
+                 "time.end_time_over_tau=0.15"], 3, 6e-4, 7e-4),
+    # α_s = 1: a wall 1ℓ thick, four 0.25ℓ cells across. Measured: 2.3e-4, 1.8e-5.
+    "alpha_s_1": ([f"geometry.wall_thickness={ELL!r}", "mesh.wall_size_over_ell=0.25",
+                   "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.15"], 3, 6e-4, 5e-5),
+    # ε = h = 0.25ℓ: the interface on one cell of the coarsest mesh the scene check allows
+    # (h ≤ ε). Measured: 1.5e-4, 3.7e-5.
+    "eps_equals_h": ([f"fluid.interface_width={0.25 * ELL!r}",
+                      "mesh.contact_line_size_over_ell=0.25", "mesh.interface_size_over_ell=0.25",
+                      "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.15"], 3, 4e-4, 1e-4),
+}
+
+
+@pytest.mark.parametrize("case", sorted(STABLE))
+def test_hard_case_stays_stable(mpi_tmp_path, comm, case):
+    extra, steps, c_excess, drift = STABLE[case]
+    summary, metrics = run(mpi_tmp_path, comm, *extra)
+    assert_stable(summary, metrics, steps, c_excess, drift)
+    z = [6.0] + [r["z_cl"] for r in metrics]
+    assert z[-1] > z[0]  # pushed at V̄ > 0: the contact line advances
+    if case == "fast_v30":
+        # the step was chosen so: ≤ a quarter cell per step (measured ≤ 0.028ℓ = 0.23 cell)
+        assert max(np.diff(z)) <= 0.25 * CELL
+    if case == "alpha_s_1":
+        assert summary["alpha_s"] == pytest.approx(1.0)
+    if case == "elastic":
+        # the elastic wall takes its ridge at once: measured 0.24ℓ after one step, against
+        # 0.022ℓ for the Kelvin–Voigt wall
+        assert metrics[0]["ridge_height_over_ell"] > 0.15
+    for r in metrics:
+        assert abs(r["phi_iso_deg"]) < 45.0  # no wild interface
+
+
+def test_step_ten_times_the_accurate_one(mpi_tmp_path, comm):
+    """Δt = 0.5τ (10× the tiny tube's 0.05τ) at V̄ = 0.3: the interface would move 0.92 (in c)
+    in one step, over the rejection threshold 0.5 of the fluid driver. Fixed Δt: a clean stop
+    naming the phase field, with the step-0 checkpoint. Adaptive: retried with 0.25τ, which
+    passes, then the step shrinks and the run reaches its end stable.
+    """
+    big = ["forcing.speed_ratio=0.3", "time.dt_over_tau=0.5", "time.dt_max_over_tau=0.5",
+           "time.end_time_over_tau=0.5"]
+    with pytest.raises(SolverError, match=r"phase field changed by .* > 0\.5 in one step") as info:
+        run(mpi_tmp_path / "fixed", comm, *big)
+    assert "checkpoint at step 0" in str(info.value)
+    assert checkpoint_step(mpi_tmp_path / "fixed") == 0
+    # TODO(merge): summary.json of mpi_tmp_path/"fixed" has status "failed", the phase-field
+    # cause and checkpoint step 0
+    summary, metrics = run(mpi_tmp_path / "adaptive", comm, *big, "time.adaptive=true",
+                           "time.dt_min_over_tau=0.01")
+    assert summary["retries"] >= 1 and metrics[0]["dt_over_tau"] == pytest.approx(0.25)
+    assert summary["t_over_tau"] == pytest.approx(0.5)
+    # measured (3 steps): |c| − 1 ≤ 3.4e-3, drift ≤ 1.4e-3 VOLUME, ≤ 6 iterations, mesh 0.76
+    assert_stable(summary, metrics, len(metrics), 1e-2, 4e-3)
+
+
+@pytest.mark.parametrize("theta", [30.0, 150.0])
+def test_contact_angle_far_from_ninety_stops_cleanly(mpi_tmp_path, comm, theta):
+    """θ = 30° and 150° on the soft wall, started from the flat (90°) meniscus. The fluid's
+    wetting condition on this mesh drives c far outside [−1, 1] in the first step (measured
+    on a rigid wall too: c ∈ [−5.7, 4.2] at Δt = 0.05τ, [−2.8, 6.7] at 0.001τ, [−5.1, 3.3]
+    with h = ε/2), and the wall force that comes with it would invert the fluid mesh: the run
+    stops at step 1 naming the mesh, nothing committed, with the step-0 checkpoint.
+    """
+    with pytest.raises(SolverError, match="fluid mesh would crush a cell") as info:
+        run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", f"fluid.contact_angle_deg={theta!r}")
+    assert "step 1 at t = 0" in str(info.value) and "checkpoint at step 0" in str(info.value)
+    assert checkpoint_step(mpi_tmp_path) == 0
+    assert rows(mpi_tmp_path / RUN_ID) == []  # no step was accepted
+    # TODO(merge): summary.json has status "failed", the mesh cause and checkpoint step 0
+
+
+# ------------------------------------------------------------------------- injected failures
+def test_forced_coupling_divergence_retries_to_dt_min(mpi_tmp_path, comm, inject):
+    """The solid's interface velocity grows tenfold on every call (an unstable partner): the
+    coupler reports divergence, the loop halves Δt from 0.05τ until the next half would be below
+    dt_min = 0.005τ, then stops with a SolverError naming the coupling and a checkpoint."""
+    from soft_wetting.coupling.errors import CouplingDivergence
+
+    tried = []
+
+    def diverging(system):
+        write, gain = system.solid.write, [1.0]
+
+        def growing():
+            gain[0] *= 10.0
+            return write() + gain[0]
+
+        system.solid.write = growing
+        tried.append(record_step_sizes(system))
+
+    inject(diverging)
+    with pytest.raises(SolverError, match="dt_min_over_tau = 0.005") as info:
+        run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", "time.adaptive=true",
+            "time.dt_min_over_tau=0.005")
+    assert isinstance(info.value.__cause__, CouplingDivergence)
+    assert "coupling step 1" in str(info.value) and "checkpoint at step 0" in str(info.value)
+    assert tried[0] == pytest.approx([0.05, 0.025, 0.0125, 0.00625])
+    assert checkpoint_step(mpi_tmp_path) == 0
+    # TODO(merge): summary.json has status "failed", the coupling cause and checkpoint step 0
+
+
+def failing_fluid(fail):
+    """A hook whose fluid solve raises a SolverError on the calls `fail(n)` says (n = 1, 2, …)."""
+
+    def hook(system):
+        solve, calls = system.fluid.solve, [0]
+
+        def flaky(*args, **kwargs):
+            calls[0] += 1
+            if fail(calls[0]):
+                raise SolverError(f"injected fluid failure at call {calls[0]}")
+            return solve(*args, **kwargs)
+
+        system.fluid.solve = flaky
+
+    return hook
+
+
+ADAPTIVE = ["forcing.speed_ratio=0.3", "time.adaptive=true", "time.dt_min_over_tau=0.01",
+            "time.end_time_over_tau=0.15"]
+
+
+def test_solver_failure_in_the_middle_of_a_step_is_retried(mpi_tmp_path, comm, inject):
+    """The fluid solve fails on its 2nd call, inside the first step's coupling iteration: the
+    step is retried with Δt/2 and the run goes on; its trajectory stays that of the undisturbed
+    run up to the time-step error."""
+    reference, _ = run(mpi_tmp_path / "reference", comm, *ADAPTIVE)
+    assert reference["retries"] == 0
+    inject(failing_fluid(lambda n: n == 2))
+    summary, metrics = run(mpi_tmp_path / "retried", comm, *ADAPTIVE)
+    assert summary["retries"] == 1
+    assert metrics[0]["dt_over_tau"] == pytest.approx(0.025)
+    assert summary["t_over_tau"] == pytest.approx(0.15)
+    assert_stable(summary, metrics, len(metrics), 1e-3, 1e-4)
+    # the contact line advanced monotonically to where the undisturbed run put it: measured
+    # differences ? in z_cl and ? in ridge height (a different sequence of steps)
+    z = [r["z_cl"] for r in metrics]
+    assert all(b > a for a, b in zip(z[:-1], z[1:], strict=True))
+    assert summary["final"]["z_cl"] == pytest.approx(reference["final"]["z_cl"], abs=2e-3)
+    assert summary["final"]["ridge_height_over_ell"] == pytest.approx(
+        reference["final"]["ridge_height_over_ell"], rel=0.05)
+
+
+def test_solver_failing_always_stops_at_dt_min(mpi_tmp_path, comm, inject):
+    inject(failing_fluid(lambda n: True))
+    with pytest.raises(SolverError, match="dt_min_over_tau = 0.01") as info:
+        run(mpi_tmp_path, comm, *ADAPTIVE)
+    message = str(info.value)
+    assert "injected fluid failure" in message and "checkpoint at step 0" in message
+    assert "dt = 0.0125 τ" in message  # 0.05 → 0.025 → 0.0125; the next half is below 0.01
+    assert checkpoint_step(mpi_tmp_path) == 0
+    # TODO(merge): summary.json has status "failed", the fluid cause and checkpoint step 0
+
+
+def test_a_crushing_wall_pull_stops_without_committing_the_mesh(mpi_tmp_path, comm, inject):
+    """From step 3 on the wall displacement handed to the mesh motion is pushed 4.5ℓ inward
+    (past the axis at 4ℓ): every retry would invert the fluid mesh, so the run stops naming the
+    mesh, with the checkpoint and the mesh of step 2."""
+    committed = {}
+
+    def crushing(system):
+        displacement, accept = system.solid.interface_displacement, system.accept
+        accepted = [0]
+
+        def pulled():
+            d = displacement().reshape(-1, 2).copy()
+            if accepted[0] >= 2:
+                d[:, 0] -= 4.5
+            return d.ravel()
+
+        def counted():
+            accept()
+            accepted[0] += 1
+            committed[accepted[0]] = system.fluid.mesh.geometry.x.copy()
+
+        system.solid.interface_displacement = pulled
+        system.accept = counted
+        committed["system"] = system
+
+    inject(crushing)
+    with pytest.raises(SolverError, match="fluid mesh would crush a cell") as info:
+        run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", "time.adaptive=true",
+            "time.dt_min_over_tau=0.01")
+    assert "step 3" in str(info.value) and "checkpoint at step 2" in str(info.value)
+    assert checkpoint_step(mpi_tmp_path) == 2
+    system = committed["system"]
+    # the mesh is still that of step 2, and no cell of it is inverted
+    np.testing.assert_array_equal(system.fluid.mesh.geometry.x, committed[2])
+    from soft_wetting.coupling.mesh_motion import cell_areas
+
+    areas = cell_areas(system.fluid.mesh.geometry.x, system.motion._cells)
+    assert areas.min() > 0.5 * system.motion._area_ref.min()
+    # TODO(merge): summary.json has status "failed", the mesh cause and checkpoint step 2
+
+
+# ----------------------------------------------------------- a kill inside a checkpoint write
+KILLED = """
+import pathlib, sys, time
+from soft_wetting.config import load_scene
+from soft_wetting.io import checkpoint
+from soft_wetting.run import run_scene
+
+marker, out, overrides = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3:]
+write, calls = checkpoint._write_group, []
+
+
+def held(group, state):
+    # the third checkpoint (step 3): its temporary rank file is open and still empty
+    if group.name == "/":
+        calls.append(1)
+        if len(calls) == 3:
+            marker.write_text("writing")
+            waited = time.monotonic()
+            while marker.exists() and time.monotonic() - waited < 120:
+                time.sleep(0.02)
+    write(group, state)
+
+
+checkpoint._write_group = held
+summary = run_scene(load_scene(overrides=overrides), out=out)
+print("STATUS", summary["status"], summary["steps"])
+"""
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_killed_inside_a_checkpoint_write_restarts(tmp_path, sig):
+    """A run (checkpoint every step, 5 steps) is signalled while its step-3 checkpoint is
+    half-written. SIGTERM (Slurm's time limit): the write completes, the run ends "terminated"
+    after step 3 with a complete checkpoint. SIGKILL (a hard kill): the temporary rank file
+    stays behind and latest.json still names step 2. Either way `--restart` continues from the
+    newest complete checkpoint and reproduces the uninterrupted trajectory."""
+    extra = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=0.25",
+             "output.checkpoint_every=1"]
+    full, full_rows = run(tmp_path / "full", None, *extra)
+    assert full["steps"] == 5
+    marker = tmp_path / "writing"
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", KILLED, str(marker), str(out),
+                             *TINY, f'output.run_id="{RUN_ID}"', *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not marker.exists():
+            assert proc.poll() is None, proc.communicate()[1][-2000:]
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        folder = out / RUN_ID / "checkpoint"
+        assert (folder / "step_00000003" / ".rank_0.h5.tmp").exists()
+        proc.send_signal(getattr(signal, sig))
+        time.sleep(0.5)  # SIGTERM: the handler has run before the write resumes
+        marker.unlink()
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    if sig == "SIGTERM":
+        assert proc.returncode == 0, stderr[-2000:]
+        assert "STATUS terminated 3" in stdout
+        assert checkpoint_step(out) == 3
+        assert not list(folder.rglob("*.tmp"))
+    else:
+        assert proc.returncode == -signal.SIGKILL
+        assert checkpoint_step(out) == 2
+        assert (folder / "step_00000003" / ".rank_0.h5.tmp").exists()
+        assert not (folder / "step_00000003" / "rank_0.h5").exists()
+    restarted, restarted_rows = run(out, None, *extra, restart=True)
+    assert restarted["status"] == "end_time" and restarted["steps"] == 5
+    assert checkpoint_step(out) == 5
+    assert [r["step"] for r in restarted_rows] == [r["step"] for r in full_rows]
+    for ra, rb in zip(full_rows, restarted_rows, strict=True):
+        for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell"):
+            # the same arrays restored: equal far below the coupling tolerance 1e-6
+            assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9), key
