@@ -185,7 +185,7 @@ def test_contact_angle_far_from_ninety_stops_cleanly(mpi_tmp_path, comm, theta):
         run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", f"fluid.contact_angle_deg={theta!r}")
     assert "step 1 at t = 0" in str(info.value) and "checkpoint at step 0" in str(info.value)
     assert checkpoint_step(mpi_tmp_path) == 0
-    assert rows(mpi_tmp_path / RUN_ID) == []  # no step was accepted
+    assert not (mpi_tmp_path / RUN_ID / "metrics.csv").exists()  # no step was accepted
     # TODO(merge): summary.json has status "failed", the mesh cause and checkpoint step 0
 
 
@@ -253,12 +253,13 @@ def test_solver_failure_in_the_middle_of_a_step_is_retried(mpi_tmp_path, comm, i
     assert summary["t_over_tau"] == pytest.approx(0.15)
     assert_stable(summary, metrics, len(metrics), 1e-3, 1e-4)
     # the contact line advanced monotonically to where the undisturbed run put it: measured
-    # differences ? in z_cl and ? in ridge height (a different sequence of steps)
+    # 2.9e-4ℓ apart in z_cl and 0.7 % in ridge height (steps 0.025, 0.0375, 0.05, 0.0375τ
+    # against 3 × 0.05τ: the time-step error); allowed about 3× that
     z = [r["z_cl"] for r in metrics]
     assert all(b > a for a, b in zip(z[:-1], z[1:], strict=True))
-    assert summary["final"]["z_cl"] == pytest.approx(reference["final"]["z_cl"], abs=2e-3)
+    assert summary["final"]["z_cl"] == pytest.approx(reference["final"]["z_cl"], abs=1e-3)
     assert summary["final"]["ridge_height_over_ell"] == pytest.approx(
-        reference["final"]["ridge_height_over_ell"], rel=0.05)
+        reference["final"]["ridge_height_over_ell"], rel=0.02)
 
 
 def test_solver_failing_always_stops_at_dt_min(mpi_tmp_path, comm, inject):
@@ -342,18 +343,26 @@ print("STATUS", summary["status"], summary["steps"])
 """
 
 
+KILL_RUN = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=0.2", "output.checkpoint_every=1"]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The metrics rows of the run that `test_killed_inside_a_checkpoint_write_restarts` kills."""
+    summary, metrics = run(tmp_path_factory.mktemp("uninterrupted"), None, *KILL_RUN)
+    assert summary["steps"] == 4
+    return metrics
+
+
 @pytest.mark.serial
 @pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
-def test_killed_inside_a_checkpoint_write_restarts(tmp_path, sig):
-    """A run (checkpoint every step, 5 steps) is signalled while its step-3 checkpoint is
+def test_killed_inside_a_checkpoint_write_restarts(tmp_path, uninterrupted, sig):
+    """A run (checkpoint every step, 4 steps) is signalled while its step-3 checkpoint is
     half-written. SIGTERM (Slurm's time limit): the write completes, the run ends "terminated"
     after step 3 with a complete checkpoint. SIGKILL (a hard kill): the temporary rank file
     stays behind and latest.json still names step 2. Either way `--restart` continues from the
     newest complete checkpoint and reproduces the uninterrupted trajectory."""
-    extra = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=0.25",
-             "output.checkpoint_every=1"]
-    full, full_rows = run(tmp_path / "full", None, *extra)
-    assert full["steps"] == 5
+    extra = KILL_RUN
     marker = tmp_path / "writing"
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", KILLED, str(marker), str(out),
@@ -385,10 +394,10 @@ def test_killed_inside_a_checkpoint_write_restarts(tmp_path, sig):
         assert (folder / "step_00000003" / ".rank_0.h5.tmp").exists()
         assert not (folder / "step_00000003" / "rank_0.h5").exists()
     restarted, restarted_rows = run(out, None, *extra, restart=True)
-    assert restarted["status"] == "end_time" and restarted["steps"] == 5
-    assert checkpoint_step(out) == 5
-    assert [r["step"] for r in restarted_rows] == [r["step"] for r in full_rows]
-    for ra, rb in zip(full_rows, restarted_rows, strict=True):
+    assert restarted["status"] == "end_time" and restarted["steps"] == 4
+    assert checkpoint_step(out) == 4
+    assert [r["step"] for r in restarted_rows] == [r["step"] for r in uninterrupted]
+    for ra, rb in zip(uninterrupted, restarted_rows, strict=True):
         for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell"):
             # the same arrays restored: equal far below the coupling tolerance 1e-6
             assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9), key
