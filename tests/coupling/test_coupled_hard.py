@@ -48,10 +48,6 @@ def assert_stable(summary, metrics, steps, c_excess, drift):
     """The run reached its end time in `steps` steps, each with a converged coupling, |c| ≤
     1 + c_excess, |∫c balance| ≤ drift·VOLUME, and no cell below half its reference area (the
     crush limit is 0.05)."""
-    print("MEASURED", summary["steps"], max(max(-1 - r["c_min"], r["c_max"] - 1) for r in metrics),
-          max(abs(r["mass_drift"]) for r in metrics) / VOLUME,
-          min(r["mesh_quality"] for r in metrics), max(r["coupling_iterations"] for r in metrics),
-          summary["final"]["z_cl"], summary["final"]["ridge_height_over_ell"])  # DEBUG
     assert summary["status"] == "end_time" and summary["steps"] == steps == len(metrics)
     for r in metrics:
         step = int(r["step"])
