@@ -91,18 +91,6 @@ def inject(monkeypatch):
     return install
 
 
-def record_step_sizes(system) -> list[float]:
-    """Wrap the coupler so that the Δt of every trial step is recorded."""
-    tried, step = [], system.coupler.step
-
-    def recorded(dt=None, **kwargs):
-        tried.append(dt)
-        return step(dt, **kwargs)
-
-    system.coupler.step = recorded
-    return tried
-
-
 # ------------------------------------------------------------------------- stable hard cases
 # Each: overrides, steps, then the c excess and the ∫c drift (fraction of VOLUME) allowed: about
 # 2.5× the largest measured on 1 rank over the run's steps (a different partition changes only
@@ -195,14 +183,19 @@ def test_forced_coupling_divergence_retries_to_dt_min(mpi_tmp_path, comm, inject
     tried = []
 
     def diverging(system):
-        write, gain = system.solid.write, [1.0]
+        write, step, gain = system.solid.write, system.coupler.step, [1.0]
 
         def growing():
             gain[0] *= 10.0
             return write() + gain[0]
 
+        def recorded(dt=None, **kwargs):  # each trial step starts its growth afresh
+            tried.append(dt)
+            gain[0] = 1.0
+            return step(dt, **kwargs)
+
         system.solid.write = growing
-        tried.append(record_step_sizes(system))
+        system.coupler.step = recorded
 
     inject(diverging)
     with pytest.raises(SolverError, match="dt_min_over_tau = 0.005") as info:
@@ -210,7 +203,7 @@ def test_forced_coupling_divergence_retries_to_dt_min(mpi_tmp_path, comm, inject
             "time.dt_min_over_tau=0.005")
     assert isinstance(info.value.__cause__, CouplingDivergence)
     assert "coupling step 1" in str(info.value) and "checkpoint at step 0" in str(info.value)
-    assert tried[0] == pytest.approx([0.05, 0.025, 0.0125, 0.00625])
+    assert tried == pytest.approx([0.05, 0.025, 0.0125, 0.00625])
     assert checkpoint_step(mpi_tmp_path) == 0
     # TODO(merge): summary.json has status "failed", the coupling cause and checkpoint step 0
 
