@@ -202,7 +202,9 @@ def test_forced_coupling_divergence_retries_to_dt_min(mpi_tmp_path, comm, inject
         run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", "time.adaptive=true",
             "time.dt_min_over_tau=0.005")
     assert isinstance(info.value.__cause__, CouplingDivergence)
-    assert "coupling step 1" in str(info.value) and "checkpoint at step 0" in str(info.value)
+    message = str(info.value)
+    assert "coupling step 1: residual grew in each of the last 3 iterations" in message
+    assert "checkpoint at step 0" in message
     assert tried == pytest.approx([0.05, 0.025, 0.0125, 0.00625])
     assert checkpoint_step(mpi_tmp_path) == 0
     # TODO(merge): summary.json has status "failed", the coupling cause and checkpoint step 0
