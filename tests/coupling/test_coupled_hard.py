@@ -242,10 +242,11 @@ def test_solver_failure_in_the_middle_of_a_step_is_retried(mpi_tmp_path, comm, i
     assert summary["retries"] == 1
     assert metrics[0]["dt_over_tau"] == pytest.approx(0.025)
     assert summary["t_over_tau"] == pytest.approx(0.15)
-    assert_stable(summary, metrics, len(metrics), 1e-3, 1e-4)
+    # measured (4 steps): |c| − 1 ≤ 2.2e-4, drift ≤ 6.0e-5 VOLUME
+    assert_stable(summary, metrics, len(metrics), 6e-4, 1.5e-4)
     # the contact line advanced monotonically to where the undisturbed run put it: measured
-    # 2.9e-4ℓ apart in z_cl and 0.7 % in ridge height (steps 0.025, 0.0375, 0.05, 0.0375τ
-    # against 3 × 0.05τ: the time-step error); allowed about 3× that
+    # 2.9e-4ℓ apart in z_cl and 0.7 % in ridge height (4 steps from 0.025τ on against 3 ×
+    # 0.05τ: the time-step error); allowed about 3× that
     z = [r["z_cl"] for r in metrics]
     assert all(b > a for a, b in zip(z[:-1], z[1:], strict=True))
     assert summary["final"]["z_cl"] == pytest.approx(reference["final"]["z_cl"], abs=1e-3)
@@ -300,8 +301,8 @@ def test_a_crushing_wall_pull_stops_without_committing_the_mesh(mpi_tmp_path, co
     np.testing.assert_array_equal(system.fluid.mesh.geometry.x, committed[2])
     from soft_wetting.coupling.mesh_motion import cell_areas
 
-    areas = cell_areas(system.fluid.mesh.geometry.x, system.motion._cells)
-    assert areas.min() > 0.5 * system.motion._area_ref.min()
+    ratio = cell_areas(system.fluid.mesh.geometry.x, system.motion._cells) / system.motion._area_ref
+    assert ratio.min() > 0.5  # measured ≈ 0.92 after two steps (the row's mesh_quality)
     # TODO(merge): summary.json has status "failed", the mesh cause and checkpoint step 2
 
 
@@ -346,7 +347,10 @@ def uninterrupted(tmp_path_factory):
 
 
 @pytest.mark.serial
-@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+# SIGTERM is `slow` (≈ 40 s with the shared run on a loaded machine): its graceful stop is also
+# shown by tests/unit/test_timeloop.py::test_sigterm_ends_the_run_cleanly_with_a_checkpoint, while
+# SIGKILL alone exercises the restart from the previous complete checkpoint.
+@pytest.mark.parametrize("sig", [pytest.param("SIGTERM", marks=pytest.mark.slow), "SIGKILL"])
 def test_killed_inside_a_checkpoint_write_restarts(tmp_path, uninterrupted, sig):
     """A run (checkpoint every step, 4 steps) is signalled while its step-3 checkpoint is
     half-written. SIGTERM (Slurm's time limit): the write completes, the run ends "terminated"
