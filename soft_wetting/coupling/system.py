@@ -187,13 +187,15 @@ class CoupledSoftWetting:
         self.timings["step"] += time.perf_counter() - t0
         self.timings["steps"] += 1
         self.timings["coupling iterations"] += report.iterations
-        if quality < self.motion.min_area_ratio:
-            raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
-                              "reference area")
+        # the phase field first: a wild c pulls the wall hard enough to crush cells, and the
+        # message should name the cause, not the symptom
         dc = max_phase_change(self.fluid)
         if dc > FLUID_STEP.dc_reject:  # the fluid driver's rule: the interface moved ≳ 0.7ε
             raise SolverError(f"the phase field changed by {dc:.3f} > {FLUID_STEP.dc_reject} "
                               "in one step")
+        if quality < self.motion.min_area_ratio:
+            raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
+                              "reference area")
         self._candidate = self.motion.moved_coordinates()
         self._dt = dt
         target = max(1, self.scene.coupling.max_iterations // 3)

@@ -68,6 +68,16 @@ def checkpoint_step(out) -> int:
     return latest["step"]
 
 
+def assert_failed_summary(out, cause: str, step: int) -> None:
+    """summary.json says the run failed, why (`cause` in it), and where its checkpoint is, so a
+    sweep can tell this point from an interrupted one."""
+    summary = json.loads((out / RUN_ID / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    assert summary["cause"].startswith("SolverError") and cause in summary["cause"], summary
+    assert summary["checkpoint"]["step"] == step
+    assert summary["driver"] == "coupled"
+
+
 @pytest.fixture
 def inject(monkeypatch):
     """`inject(hook)`: the coupled driver builds its system, then `hook(system)` wraps parts of
@@ -147,8 +157,7 @@ def test_step_ten_times_the_accurate_one(mpi_tmp_path, comm):
         run(mpi_tmp_path / "fixed", comm, *big)
     assert "checkpoint at step 0" in str(info.value)
     assert checkpoint_step(mpi_tmp_path / "fixed") == 0
-    # TODO(merge): summary.json of mpi_tmp_path/"fixed" has status "failed", the phase-field
-    # cause and checkpoint step 0
+    assert_failed_summary(mpi_tmp_path / "fixed", "phase field changed by", 0)
     summary, metrics = run(mpi_tmp_path / "adaptive", comm, *big, "time.adaptive=true",
                            "time.dt_min_over_tau=0.01")
     assert summary["retries"] >= 1 and metrics[0]["dt_over_tau"] == pytest.approx(0.25)
@@ -162,15 +171,16 @@ def test_contact_angle_far_from_ninety_stops_cleanly(mpi_tmp_path, comm, theta):
     """θ = 30° and 150° on the soft wall, started from the flat (90°) meniscus. The fluid's
     wetting condition on this mesh drives c far outside [−1, 1] in the first step (measured
     on a rigid wall too: c ∈ [−5.7, 4.2] at Δt = 0.05τ, [−2.8, 6.7] at 0.001τ, [−5.1, 3.3]
-    with h = ε/2), and the wall force that comes with it would invert the fluid mesh: the run
-    stops at step 1 naming the mesh, nothing committed, with the step-0 checkpoint.
+    with h = ε/2), and the wall force that comes with it would also crush the fluid mesh: the
+    run stops at step 1 naming the phase field (the cause, checked before the mesh), nothing
+    committed, with the step-0 checkpoint.
     """
-    with pytest.raises(SolverError, match="fluid mesh would crush a cell") as info:
+    with pytest.raises(SolverError, match="the phase field changed by") as info:
         run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", f"fluid.contact_angle_deg={theta!r}")
     assert "step 1 at t = 0" in str(info.value) and "checkpoint at step 0" in str(info.value)
     assert checkpoint_step(mpi_tmp_path) == 0
     assert not (mpi_tmp_path / RUN_ID / "metrics.csv").exists()  # no step was accepted
-    # TODO(merge): summary.json has status "failed", the mesh cause and checkpoint step 0
+    assert_failed_summary(mpi_tmp_path, "phase field changed by", 0)
 
 
 # ------------------------------------------------------------------------- injected failures
@@ -207,7 +217,7 @@ def test_forced_coupling_divergence_retries_to_dt_min(mpi_tmp_path, comm, inject
     assert "checkpoint at step 0" in message
     assert tried == pytest.approx([0.05, 0.025, 0.0125, 0.00625])
     assert checkpoint_step(mpi_tmp_path) == 0
-    # TODO(merge): summary.json has status "failed", the coupling cause and checkpoint step 0
+    assert_failed_summary(mpi_tmp_path, "residual grew", 0)
 
 
 def failing_fluid(fail):
@@ -262,7 +272,7 @@ def test_solver_failing_always_stops_at_dt_min(mpi_tmp_path, comm, inject):
     assert "injected fluid failure" in message and "checkpoint at step 0" in message
     assert "dt = 0.0125 τ" in message  # 0.05 → 0.025 → 0.0125; the next half is below 0.01
     assert checkpoint_step(mpi_tmp_path) == 0
-    # TODO(merge): summary.json has status "failed", the fluid cause and checkpoint step 0
+    assert_failed_summary(mpi_tmp_path, "injected fluid failure", 0)
 
 
 def test_a_crushing_wall_pull_stops_without_committing_the_mesh(mpi_tmp_path, comm, inject):
@@ -303,7 +313,7 @@ def test_a_crushing_wall_pull_stops_without_committing_the_mesh(mpi_tmp_path, co
 
     ratio = cell_areas(system.fluid.mesh.geometry.x, system.motion._cells) / system.motion._area_ref
     assert ratio.min() > 0.5  # measured ≈ 0.92 after two steps (the row's mesh_quality)
-    # TODO(merge): summary.json has status "failed", the mesh cause and checkpoint step 2
+    assert_failed_summary(mpi_tmp_path, "crush", 2)
 
 
 # ----------------------------------------------------------- a kill inside a checkpoint write
