@@ -97,9 +97,10 @@ def _found(result: MeshResult) -> tuple[set[int], set[int], tuple[float, ...]]:
     x = part.mesh.geometry.x
     lo = x.min(axis=0) if x.size else np.full(3, np.inf)
     hi = x.max(axis=0) if x.size else np.full(3, -np.inf)
-    lo = comm.allreduce(lo, op=MPI.MIN)
-    hi = comm.allreduce(hi, op=MPI.MAX)
-    return cells, facets, (lo[0], hi[0], lo[1], hi[1])
+    lo_all, hi_all = np.empty(3), np.empty(3)
+    comm.Allreduce(np.ascontiguousarray(lo, dtype=float), lo_all, op=MPI.MIN)
+    comm.Allreduce(np.ascontiguousarray(hi, dtype=float), hi_all, op=MPI.MAX)
+    return cells, facets, (lo_all[0], hi_all[0], lo_all[1], hi_all[1])
 
 
 def check_tags(result: MeshResult, plan_kind: str, path: Path) -> None:
