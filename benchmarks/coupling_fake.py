@@ -1,8 +1,9 @@
 """Coupling iterations per step for each acceleration scheme on fake linear solvers.
 
-The fake fluid returns t = −(1 + drift·t) F (v − g(t)), the fake solid v = C (t − d_n) with
-d_{n+1} = d_n + Δt v; the composed Dirichlet–Neumann map has Jacobian −C F, scaled so that its
-spectral radius (the plain DN contraction) is ρ. The forcing g and the stiffness drift slowly, so
+The fakes of `soft_wetting.testing.fakes` (those of the coupler tests): the fluid returns
+t = −(1 + drift·t) F (v − g(t)), the solid v = C (t − d_n) with d_{n+1} = d_n + Δt v; the
+composed Dirichlet–Neumann map has Jacobian −C F, scaled so that its spectral radius (the plain
+DN contraction) is ρ. The forcing g and the stiffness drift slowly, so
 consecutive steps are similar (what IQN-ILS reuse and the predictor exploit). The paper's regime
 is ρ ≈ η/η_s ≈ 4e-4 (MODEL §12); larger ρ show what the schemes do on harder interfaces.
 
@@ -30,87 +31,9 @@ from soft_wetting.coupling import (
     DirichletNeumannCoupler,
     make_predictor,
 )
+from soft_wetting.testing.fakes import fake_pair
 
 COMM = MPI.COMM_WORLD
-
-
-class Layout:
-    def __init__(self, n: int) -> None:
-        blocks = np.array_split(np.arange(n), COMM.size)
-        self.rows, self.counts, self.n = blocks[COMM.rank], [len(b) for b in blocks], n
-
-    def gather(self, local: np.ndarray) -> np.ndarray:
-        full = np.empty(self.n)
-        COMM.Allgatherv(np.ascontiguousarray(local, dtype=np.float64), [full, self.counts])
-        return full
-
-
-class Fluid:
-    def __init__(self, stiffness, forcing, layout, drift):
-        self.stiffness, self.forcing, self.layout, self.drift = stiffness, forcing, layout, drift
-        self.time = self.dt = 0.0
-
-    def read(self, values):
-        self._velocity = self.layout.gather(values)
-
-    def solve(self):
-        t = self.time + self.dt
-        self._traction = -(1.0 + self.drift * t) * (
-            self.stiffness[self.layout.rows] @ (self._velocity - self.forcing(t)))
-
-    def write(self):
-        return self._traction
-
-    def advance(self):
-        self.time += self.dt
-
-    def save_state(self):
-        return self.time
-
-    def restore_state(self, state):
-        self.time = state
-
-
-class Solid:
-    def __init__(self, compliance, layout):
-        self.compliance, self.layout = compliance, layout
-        self.displacement = np.zeros(layout.rows.size)
-        self.velocity = np.zeros(layout.rows.size)
-        self._solved = None
-        self.dt = 0.0
-
-    def read(self, values):
-        self._traction = self.layout.gather(values)
-
-    def solve(self):
-        load = self._traction - self.layout.gather(self.displacement)
-        self._solved = self.compliance[self.layout.rows] @ load
-
-    def write(self):
-        return self.velocity if self._solved is None else self._solved
-
-    def advance(self):
-        self.velocity = self._solved
-        self.displacement = self.displacement + self.dt * self._solved
-
-    def save_state(self):
-        return self.displacement.copy()
-
-    def restore_state(self, state):
-        self.displacement = state.copy()
-
-
-def fake_pair(n: int, rho: float, drift: float, seed: int = 0):
-    rng = np.random.default_rng(seed)
-    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    p, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    stiffness = q @ np.diag(np.geomspace(1.0, 2.0, n)) @ q.T
-    compliance = p @ np.diag(np.geomspace(1.0, 0.1, n)) @ p.T
-    compliance *= rho / np.max(np.abs(np.linalg.eigvals(compliance @ stiffness)))
-    g0, g1 = rng.normal(size=n), rng.normal(size=n)
-    layout = Layout(n)
-    return (Fluid(stiffness, lambda t: g0 + g1 * np.sin(2.0 * np.pi * t), layout, drift),
-            Solid(compliance, layout))
 
 
 def schemes(iqn_filter: float) -> dict:
@@ -127,7 +50,9 @@ def schemes(iqn_filter: float) -> dict:
 
 
 def run_case(n, rho, accelerator, predictor, steps, dt, rel_tol, max_iterations, drift):
-    fluid, solid = fake_pair(n, rho, drift)
+    # the forcing has period 1 (the unit of --dt)
+    fluid, solid, _ = fake_pair(n, rho, COMM, symmetric=False, drift=drift,
+                                forcing_frequency=2.0 * np.pi)
     coupler = DirichletNeumannCoupler(fluid, solid, accelerator, make_predictor(predictor),
                                       abs_tol=1e-14, rel_tol=rel_tol,
                                       max_iterations=max_iterations, comm=COMM)

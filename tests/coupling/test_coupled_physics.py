@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 import pytest
-from test_coupled_run import TINY  # the same tiny tube (pytest puts this folder on sys.path)
 
 from soft_wetting.config import load_scene
+from soft_wetting.testing.cases import TINY
 
 DT = 0.1  # τ
 RADIUS = 4.0  # ℓ, the tiny tube

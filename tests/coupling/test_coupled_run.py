@@ -13,24 +13,8 @@ import pytest
 
 from soft_wetting.config import load_scene
 from soft_wetting.run import run_scene
-
-ELL = 38e-6
-
-# A 4ℓ × 12ℓ tube with a 4ℓ wall (α_s ≈ 0.25), ε = 0.125ℓ resolved by one cell of 0.125ℓ at
-# the meniscus: coarse, but every module, the coupler and the mesh motion take part.
-TINY = [
-    f"geometry.radius={4 * ELL!r}", f"geometry.wall_thickness={4 * ELL!r}",
-    f"geometry.length={12 * ELL!r}",
-    "mesh.contact_line_size_over_ell=0.125", "mesh.interface_size_over_ell=0.125",
-    "mesh.wall_size_over_ell=0.5", "mesh.bulk_size_over_ell=1.5",
-    "mesh.refine_radius_over_ell=0.75",
-    "time.adaptive=false", "time.dt_over_tau=0.05", "time.dt_max_over_tau=0.05",
-    "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
-]
-
-
-def tiny(*extra):
-    return load_scene(overrides=[*TINY, *extra])
+from soft_wetting.testing.cases import TINY
+from soft_wetting.testing.cases import tiny_scene as tiny
 
 
 def rows(path):

@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_coupled_run import TINY  # the same tiny tube (pytest puts this folder on sys.path)
 
 from soft_wetting.config import load_scene
+from soft_wetting.testing.cases import TINY
 
 pytestmark = pytest.mark.serial  # the monolithic gluing copies both modules' matrices to one LU
 

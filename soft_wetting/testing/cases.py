@@ -1,0 +1,41 @@
+"""Standard small scenes as `--set` overrides, so that tests and benchmarks name one definition.
+
+Lengths are given in ℓ = γ_s/G0 and converted to the scene's SI metres with the paper's ℓ.
+"""
+
+from __future__ import annotations
+
+ELL = 38e-6  # ℓ of the paper's materials (the defaults), the scene's SI unit of length
+
+QUIET = ["output.fields_every=0", "output.figures=false", "output.checkpoint_every=0"]
+"""No fields, figures or checkpoints: a run that only produces metrics."""
+
+
+def tube(radius: float, thickness: float, length: float, h_cl: float, *, wall: float = 0.5,
+         bulk: float = 1.5, refine: float = 0.75) -> list[str]:
+    """A tube R × L with a wall of thickness h_s (all in ℓ); cells of ``h_cl`` at the contact line
+    and along the meniscus within ``refine`` of it, ``wall`` along the wall, ``bulk`` elsewhere."""
+    return [
+        f"geometry.radius={radius * ELL!r}", f"geometry.wall_thickness={thickness * ELL!r}",
+        f"geometry.length={length * ELL!r}",
+        f"mesh.contact_line_size_over_ell={h_cl!r}", f"mesh.interface_size_over_ell={h_cl!r}",
+        f"mesh.wall_size_over_ell={wall!r}", f"mesh.bulk_size_over_ell={bulk!r}",
+        f"mesh.refine_radius_over_ell={refine!r}",
+    ]
+
+
+def fixed_step(dt: float) -> list[str]:
+    """Fixed time steps of ``dt`` τ (no adaptivity: trajectories comparable step by step)."""
+    return ["time.adaptive=false", f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}"]
+
+
+TINY = [*tube(4.0, 4.0, 12.0, 0.125), *fixed_step(0.05), *QUIET]
+"""A 4ℓ × 12ℓ tube with a 4ℓ wall (α_s ≈ 0.25), ε = 0.125ℓ resolved by one cell of 0.125ℓ at
+the meniscus: coarse, but every module, the coupler and the mesh motion take part."""
+
+
+def tiny_scene(*extra: str):
+    """The tiny tube's scene, with further overrides."""
+    from soft_wetting.config import load_scene
+
+    return load_scene(overrides=[*TINY, *extra])
