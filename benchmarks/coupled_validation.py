@@ -18,6 +18,10 @@ mean contact-line speed and at the imposed V̄), prints a table, writes
 The geometry approaches the plane-strain model (R ≫ h_s) as far as two shared cores allow:
 R = 15ℓ, h_s = 5ℓ (α_s = h_s ... see `derived_groups`), L = 30ℓ with the meniscus in the middle,
 so it stays ≥ 2 h_s from both ends; 0.1ℓ cells within 3ℓ of the initial contact line.
+
+The analysis itself (load moments, force-weighted slope, isoline profile, ridge profile, the
+solid alone, late-time means) is `soft_wetting.analysis`; this script parses arguments, calls it
+and prints tables.
 """
 
 from __future__ import annotations
@@ -78,41 +82,13 @@ def widen_meniscus_band(half_width: float) -> None:
     mesh_scene.sizes_from_scene = sizes
 
 
-def material_frame(system) -> dict[str, float]:
-    """Ridge observables at the material point under the contact line.
-
-    `CoupledSoftWetting.observables` evaluates the ridge slope at s = z_cl and the lag as
-    z_top − z_cl. But H(s) is indexed by the wall's *reference* coordinate s, while z_cl is the
-    contact line's *current* position. The wall also moves tangentially (d_z ≈ +0.02–0.04ℓ at the
-    contact line on the tiny tube at V̄ = 0.3, growing with the ridge), so the material point
-    under the contact line is s_cl = z_cl − d_z(s_cl). In the linear model the traction centre
-    is that material point. Here: s_cl by fixed-point iteration, −H'(s_cl), and the ridge lag
-    s_top − s_cl.
-    """
-    from soft_wetting.solid.observables import ridge_maximum, slope_at
-
-    obs = system.observer.row()
-    z_cl = obs.get("z_cl", math.nan)
-    solid = system.solid
-    surface = solid.surface
-    H = surface.values(solid.d_n)
-    tangential = 1 - surface.normal_component
-    local = solid.d_n.x.array[surface.blocks * surface.bs + tangential]
-    d_t = np.concatenate(surface.comm.allgather(local))[surface.order]
-    if not (math.isfinite(z_cl) and surface.s[0] < z_cl < surface.s[-1]):
-        return {"wall_dz_at_cl_over_ell": math.nan, "phi_ridge_tip_material_deg": math.nan,
-                "ridge_lag_material_over_ell": math.nan}
-    s_cl = z_cl
-    for _ in range(20):
-        s_cl = z_cl - float(np.interp(s_cl, surface.s, d_t))
-    s_top, _ = ridge_maximum(surface.s, H)
-    return {"wall_dz_at_cl_over_ell": z_cl - s_cl,
-            "phi_ridge_tip_material_deg": math.degrees(-slope_at(surface.s, H, s_cl)),
-            "ridge_lag_material_over_ell": s_top - s_cl}
-
-
 def add_material_frame_observables() -> None:
-    """Append `material_frame` to every metrics row of the coupled run (script-side patch)."""
+    """Append `material_frame` to every metrics row of the coupled run.
+
+    Script-side patch: `run_scene` has no hook for extra observables, and `observables()`
+    already reports d_z and the lag at the material point but not −H′ from the edge quadratics.
+    """
+    from soft_wetting.analysis.material_frame import material_frame
     from soft_wetting.coupling.system import CoupledSoftWetting
 
     original = CoupledSoftWetting.observables
@@ -154,89 +130,29 @@ def cmd_run(args: argparse.Namespace) -> None:
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
 
 
-def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, float]:
-    """φ_w of the simulation's own wall force and ridge, −Σ F_n H′(s) / Σ F_n (MODEL §5.4's
-    definition with the fluid's capillary nodal forces in place of T; H′ in the reference frame,
-    as in the linear model, and in the current frame H′/(1 + d_z′)), and the force angle
-    atan(Σ F_z / Σ F_n) of the same nodal forces, all over |s − s_cl| ≤ window·ε.
-
-    The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
-    state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
-    those nodes (the mean of both edge quadratics at a vertex).
-    """
-    from soft_wetting.solid.observables import slope_at
-
-    fluid, solid = system.fluid, system.solid
-    nodal = -fluid.wall_reaction(capillary_only=True)  # force of the fluid on the wall
-    to_solid = system.parts.force_transfer.forces_to_solid(np.reshape(nodal, (-1, 2)))
-    coords = solid.interface_coordinates()[::2, 1]  # one row per component: take the nodes
-    comm = system.comm
-    s_all = np.concatenate(comm.allgather(coords))
-    f_all = np.concatenate(comm.allgather(np.reshape(to_solid, (-1, 2))))
-    s, H, d_t = system._wall_profile()
-    frame = material_frame(system)
-    s_cl = system.observer.row()["z_cl"] - frame["wall_dz_at_cl_over_ell"]
-    near = np.abs(s_all - s_cl) <= window_over_eps * system.eps
-    f_n = -f_all[near, 0]  # toward the fluid is −r in the tube
-    f_z = f_all[near, 1]
-    slopes = np.array([slope_at(s, H, x) for x in s_all[near]])
-    # the same slope in the current frame: dH/dz = H'(s)/(1 + d_z'(s)), the wall the fluid sees
-    stretch = 1.0 + np.array([slope_at(s, d_t, x) for x in s_all[near]])
-    return {"phi_w_sim_deg": math.degrees(-float(np.sum(f_n * slopes) / np.sum(f_n))),
-            "phi_w_sim_current_frame_deg": math.degrees(
-                -float(np.sum(f_n * slopes / stretch) / np.sum(f_n))),
-            "phi_force_nodal_deg": math.degrees(math.atan2(float(np.sum(f_z)),
-                                                           float(np.sum(f_n)))),
-            "capillary_force_normal_sum": float(np.sum(f_n)),
-            **load_moments(s_all[near] - s_cl, f_n, system.eps, window_over_eps)}
-
-
-def load_moments(xi: np.ndarray, f_n: np.ndarray, eps: float, window_over_eps: float
-                 ) -> dict[str, float]:
-    """Where the fluid's normal load sits and how wide it is, against the ideal T of §5.1.
-
-    Nodal forces F_i = ∫T φ_i of P2 functions reproduce the first two moments of T exactly
-    (Σφ_i s_i^k = s^k for k ≤ 2 on straight edges), so Σ F_i ξ_i / Σ F_i is the load's centroid
-    relative to the contact point's material point and the second moment its rms width.
-    """
-    from soft_wetting.analytic import ridge
-
-    total = float(np.sum(f_n))
-    centre = float(np.sum(f_n * xi)) / total
-    width = math.sqrt(float(np.sum(f_n * (xi - centre) ** 2)) / total)
-    x = np.linspace(-window_over_eps * eps, window_over_eps * eps, 4001)
-    T = np.asarray(ridge.traction(x, eps), dtype=float)
-    ideal = math.sqrt(float(np.trapezoid(T * x**2, x) / np.trapezoid(T, x)))
-    return {"load_centroid_minus_s_cl_over_ell": centre, "load_rms_width_over_eps": width / eps,
-            "load_rms_width_ideal_over_eps": ideal / eps}
-
-
 def cmd_state(args: argparse.Namespace) -> None:
     """The material-frame ridge observables of a run's latest checkpoint (runs made before the
     observables were patched in): rebuilds the system from the run's scene.toml, restores the
     checkpoint and prints the observables and the ridge profile against the model's."""
-    from soft_wetting.analytic import ridge
+    from soft_wetting.analysis.material_frame import material_frame
+    from soft_wetting.analysis.ridge_profile import profile_error, ridge_against_model
+    from soft_wetting.analysis.wall_load import wall_load
     from soft_wetting.config.scales import derived_groups
 
     system, step, t = _restored(args.run, args.band)
     g = derived_groups(system.scene)
     out = {"run": args.run, "step": step, "t_over_tau": t, **system.observables(),
-           **material_frame(system), **force_weighted_slope(system)}
-    surface = system.solid.surface
-    H = surface.values(system.solid.d_n)
+           **material_frame(system), **wall_load(system)}
     s_cl = out["z_cl"] - out["wall_dz_at_cl_over_ell"]
-    window = np.abs(surface.s - s_cl) < 1.5
-    xi = surface.s[window] - s_cl
-    H_model = np.asarray(ridge.profile(xi, g.speed_ratio, g.alpha_s, g.eps_over_ell, 1.0))
-    out["profile_rms_over_Hmax"] = float(np.sqrt(np.mean((H[window] - H_model) ** 2))
-                                         / H_model.max())
+    xi, H, H_model = ridge_against_model(system, s_cl, g)
+    out["profile_rms_over_Hmax"] = profile_error(H, H_model)
     out["Hmax_model"] = float(H_model.max())
     if system.comm.rank == 0:  # the values are global; one rank reports them
         print(json.dumps(out, indent=1))
         path = ROOT / "benchmarks" / "results" / f"coupled_validation_state_{args.run}.json"
         path.write_text(json.dumps(out, indent=1))
         np.savetxt(ROOT / "benchmarks" / "results" / f"coupled_validation_profile_{args.run}.csv",
-                   np.column_stack([xi, H[window], H_model]), delimiter=",",
+                   np.column_stack([xi, H, H_model]), delimiter=",",
                    header="xi_material_over_ell,H_over_ell,H_model_over_ell", comments="")
     system.close()
 
@@ -248,33 +164,17 @@ def cmd_solid(args: argparse.Namespace) -> None:
     run's (whose traction is the fluid's)."""
     from mpi4py import MPI
 
-    from soft_wetting.analytic import ridge
+    from soft_wetting.analysis.solid_alone import solid_alone
     from soft_wetting.config import load_scene
-    from soft_wetting.config.scales import derived_groups
-    from soft_wetting.coupling.system import solid_parameters
-    from soft_wetting.mesh import tube_from_scene
-    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec
 
     comm = MPI.COMM_WORLD
     for name in args.runs:
-        scene = load_scene(RUNS / name / "scene.toml")
-        g = derived_groups(scene)
-        part = tube_from_scene(scene, comm).parts["solid"]
-        start = scene.geometry.meniscus_position * scene.geometry.length / g.ell
-        layer = KelvinVoigtLayer(part.mesh, part.facet_tags, solid_parameters(scene),
-                                 load=LoadSpec(kind="phase_field", start=start,
-                                               speed=g.speed_ratio, eps_over_ell=g.eps_over_ell))
-        dt = scene.time.dt_over_tau
-        for _ in range(round(scene.time.end_time_over_tau / dt)):
-            layer.step(dt)
-        obs = layer.observables()
-        tip, model = math.degrees(obs.phi_rad), math.degrees(float(
-            ridge.rotation(g.speed_ratio, g.alpha_s, g.eps_over_ell)))
+        res = solid_alone(load_scene(RUNS / name / "scene.toml"), comm)
         if comm.rank == 0:
-            print(f"{name}: solid alone, V̄ = {g.speed_ratio:g}, t = {layer.t:.3g}τ: tip "
-                  f"{tip:.4f}° against −H′(0) = {model:.4f}° ({tip / model - 1:+.2%}); ridge "
-                  f"height {obs.ridge_height:.4f}ℓ, lag {obs.ridge_lag:.4f}ℓ", flush=True)
-        layer.destroy()
+            print(f"{name}: solid alone, V̄ = {res.speed_ratio:g}, t = {res.t:.3g}τ: tip "
+                  f"{res.tip_deg:.4f}° against −H′(0) = {res.model_deg:.4f}° "
+                  f"({res.relative_error:+.2%}); ridge height {res.ridge_height:.4f}ℓ, lag "
+                  f"{res.ridge_lag:.4f}ℓ", flush=True)
 
 
 def _restored(run_name: str, band: float | None):
@@ -294,23 +194,14 @@ def _restored(run_name: str, band: float | None):
     return system, step, t
 
 
-def isoline_profile(system) -> dict[str, float]:
-    """φ_iso through the contact point over several windows (in ε): how the isoline bends."""
-    from soft_wetting.fluid import observables as obs
-
-    fluid, eps = system.fluid, system.eps
-    r_cl, z_cl = obs.contact_points(fluid)[0]
-    iso = obs.isoline_points(fluid)
-    return {f"phi_iso_{lo:g}_{hi:g}eps_deg": math.degrees(
-        obs.isoline_angle(iso, (r_cl, z_cl), (lo * eps, hi * eps)))
-        for lo, hi in ((0.5, 1.5), (1.5, 3), (4, 8), (8, 16), (16, 32))}
-
-
 def _probe_row(system, t: float) -> dict[str, float]:
+    from soft_wetting.analysis.isoline import isoline_profile
+    from soft_wetting.analysis.wall_load import wall_load
+
     o = system.observables()
     return {"t_over_tau": t, **{k: o[k] for k in ("z_cl", "phi_iso_deg", "phi_force_deg",
                                                    "phi_ridge_tip_deg")},
-            **force_weighted_slope(system), **isoline_profile(system)}
+            **wall_load(system), **isoline_profile(system)}
 
 
 def cmd_continue(args: argparse.Namespace) -> None:
@@ -346,95 +237,10 @@ def cmd_freeze(args: argparse.Namespace) -> None:
     system.close()
 
 
-def _rows(path: Path) -> list[dict[str, float]]:
-    with open(path) as fh:
-        out = []
-        for r in csv.DictReader(fh):
-            row = {}
-            for k, v in r.items():
-                try:
-                    row[k] = float(v)
-                except (TypeError, ValueError):
-                    row[k] = math.nan
-            out.append(row)
-        return out
-
-
-def _stats(values: list[float]) -> tuple[float, float, float]:
-    """Mean, min, max of the finite values."""
-    v = [x for x in values if math.isfinite(x)]
-    if not v:
-        return math.nan, math.nan, math.nan
-    return sum(v) / len(v), min(v), max(v)
-
-
-def analyse_run(run: Path, window: float) -> dict[str, float]:
-    """Late-time means of one run against the plane-strain model at the run's own α_s, ε/ℓ."""
-    from soft_wetting.analytic import ridge
-    from soft_wetting.config import load_scene
-    from soft_wetting.config.scales import derived_groups
-
-    g = derived_groups(load_scene(run / "scene.toml"))
-    summary = {"alpha_s": g.alpha_s, "eps_over_ell": g.eps_over_ell, "speed_ratio": g.speed_ratio}
-    if (run / "summary.json").exists():
-        summary.update(json.loads((run / "summary.json").read_text()))
-    rows = _rows(run / "metrics.csv")
-    # keep the rows before the phase field first overshot (|c| > 1.2 or a jump of c by > 2 in
-    # one step): the meniscus left the refined band (MODEL §12 resolution), see widen_meniscus_band
-    bad = [i for i, r in enumerate(rows) if r["c_min"] < -1.2 or r["c_max"] > 1.2
-           or r["max_phase_change"] > 2.0]
-    truncated = bool(bad)
-    t_cut = rows[bad[0]]["t_over_tau"] if truncated else math.nan
-    if truncated:
-        rows = rows[:bad[0]]
-    t_end = rows[-1]["t_over_tau"]
-    late = [r for r in rows if r["t_over_tau"] >= t_end - window]
-    alpha_s, eps, speed = summary["alpha_s"], summary["eps_over_ell"], summary["speed_ratio"]
-    # the mean contact-line speed over the window from z_cl (v_cl is noisy: cell hopping)
-    v_mean = (late[-1]["z_cl"] - late[0]["z_cl"]) / max(late[-1]["t_over_tau"]
-                                                       - late[0]["t_over_tau"], 1e-12)
-    out: dict[str, float] = {
-        "run": run.name, "V_bar": speed, "alpha_s": alpha_s, "eps_over_ell": eps,
-        "fluid_dofs": summary.get("fluid_dofs"), "solid_dofs": summary.get("solid_dofs"),
-        "t_end_over_tau": t_end, "window_over_tau": window, "steps": summary.get("steps"),
-        "wall_time_s": summary.get("loop_wall_time_s"), "V_measured": v_mean,
-        "status": summary.get("status", "failed" if truncated else "running")
-        + (f" (rows before the phase-field overshoot at t = {t_cut:.2f}τ)" if truncated else ""),
-    }
-    for key in ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell",
-                "ridge_lag_over_ell", "coupling_iterations", "wall_dz_at_cl_over_ell",
-                "phi_ridge_tip_material_deg", "ridge_lag_material_over_ell", "v_cl"):
-        mean, lo, hi = _stats([r.get(key, math.nan) for r in late])
-        out[f"{key}_mean"], out[f"{key}_min"], out[f"{key}_max"] = mean, lo, hi
-    # drift of the isoline angle over the window: is the motion steady?
-    first = _stats([r["phi_iso_deg"] for r in late[: max(1, len(late) // 3)]])[0]
-    last = _stats([r["phi_iso_deg"] for r in late[-max(1, len(late) // 3):]])[0]
-    out["phi_iso_drift_deg"] = last - first
-    for label, V in (("Vbar", speed), ("Vmeas", max(v_mean, 0.0))):  # the model needs V ≥ 0
-        out[f"phi_w_deg_at_{label}"] = math.degrees(float(ridge.interface_rotation(
-            V, alpha_s, eps)))
-        out[f"phi_tip_deg_at_{label}"] = math.degrees(float(ridge.rotation(V, alpha_s, eps)))
-    def rel(value: float, ref: float) -> float:
-        return value / ref - 1.0 if ref > 0.0 else math.nan  # V̄ = 0: no relative error
-
-    ref_w, ref_tip = out["phi_w_deg_at_Vbar"], out["phi_tip_deg_at_Vbar"]
-    out["err_iso_vs_phi_w"] = rel(out["phi_iso_deg_mean"], ref_w)
-    out["err_force_vs_phi_w"] = rel(out["phi_force_deg_mean"], ref_w)
-    out["err_tip_vs_H0"] = rel(out["phi_ridge_tip_deg_mean"], ref_tip)
-    out["err_tip_material_vs_H0"] = rel(out["phi_ridge_tip_material_deg_mean"], ref_tip)
-    out["err_iso_vs_phi_w_at_Vmeas"] = rel(out["phi_iso_deg_mean"], out["phi_w_deg_at_Vmeas"])
-    out["err_tip_material_vs_H0_at_Vmeas"] = rel(out["phi_ridge_tip_material_deg_mean"],
-                                                 out["phi_tip_deg_at_Vmeas"])
-    xi = np.linspace(-1.0, 1.0, 2001)
-    H_model = np.asarray(ridge.profile(xi, speed, alpha_s, eps, 1.0))
-    out["ridge_height_model"] = float(H_model.max())
-    out["ridge_lag_model"] = float(xi[np.argmax(H_model)])
-    out["static_height_analytic"] = float(ridge.profile([0.0], 0.0, alpha_s, eps, 1.0)[0])
-    return out
-
-
 def draw(runs: list[Path], results: list[dict]) -> None:
     import matplotlib
+
+    from soft_wetting.analysis.steady_window import read_metrics
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -444,7 +250,7 @@ def draw(runs: list[Path], results: list[dict]) -> None:
     for ax in axes.ravel()[len(runs):]:
         ax.set_visible(False)
     for ax, run, res in zip(axes.ravel(), runs, results, strict=False):
-        rows = _rows(run / "metrics.csv")
+        rows = read_metrics(run / "metrics.csv")
         t = [r["t_over_tau"] for r in rows]
         for key, label, colour in (("phi_iso_deg", "isoline φ_iso", "C0"),
                                    ("phi_force_deg", "force φ_F", "C1"),
@@ -484,6 +290,8 @@ def draw(runs: list[Path], results: list[dict]) -> None:
 
 
 def cmd_analyse(args: argparse.Namespace) -> None:
+    from soft_wetting.analysis.steady_window import analyse_run
+
     runs = sorted(p for p in RUNS.iterdir() if (p / "metrics.csv").exists()) \
         if RUNS.exists() else []
     if not runs:
