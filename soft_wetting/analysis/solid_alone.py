@@ -24,7 +24,8 @@ class SolidAlone:
 
     @property
     def relative_error(self) -> float:
-        return self.tip_deg / self.model_deg - 1.0
+        """tip / model − 1; NaN at rest, where the model's rotation is zero."""
+        return self.tip_deg / self.model_deg - 1.0 if self.model_deg != 0.0 else math.nan
 
 
 def solid_alone(scene, comm) -> SolidAlone:
