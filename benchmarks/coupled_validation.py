@@ -40,21 +40,17 @@ ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "results" / "coupled_validation"
 CSV_OUT = ROOT / "benchmarks" / "results" / "coupled_validation.csv"
 FIGURES = ROOT / "docs" / "figures"
-ELL = 38e-6  # ℓ = γ_s/G0 of the paper's materials (the scene file's SI values)
 
 
 def scene_overrides(speed: float, end: float, wall: float, radius: float, thickness: float,
                     length: float, h_cl: float, dt: float, fields_every: int = 0) -> list[str]:
     """The validation scene: the paper's materials (the defaults) in a wide, long tube."""
+    from soft_wetting.testing.cases import fixed_step, tube
+
     return [
         f'name="validation_v{speed:g}"', f'output.run_id="v{speed:g}_R{radius:g}_h{h_cl:g}"',
-        f"geometry.radius={radius * ELL!r}", f"geometry.wall_thickness={thickness * ELL!r}",
-        f"geometry.length={length * ELL!r}", f"forcing.speed_ratio={speed!r}",
-        f"mesh.contact_line_size_over_ell={h_cl!r}", f"mesh.interface_size_over_ell={h_cl!r}",
-        "mesh.wall_size_over_ell=0.3", "mesh.bulk_size_over_ell=2.0",
-        "mesh.refine_radius_over_ell=3.0",
-        f"time.end_time_over_tau={end!r}", f"time.dt_over_tau={dt!r}",
-        f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
+        *tube(radius, thickness, length, h_cl, wall=0.3, bulk=2.0, refine=3.0),
+        f"forcing.speed_ratio={speed!r}", f"time.end_time_over_tau={end!r}", *fixed_step(dt),
         f"time.wall_time_limit={wall!r}",
         f"output.fields_every={fields_every}", "output.checkpoint_every=20",
         "output.figures=true",

@@ -53,7 +53,6 @@ from mpi4py import MPI
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-ELL = 38e-6  # ℓ = γ_s/G0 of the paper's materials, the scene's SI unit of length
 
 
 EXTRA_OVERRIDES: list[str] = []  # --set KEY=VALUE, appended to every scene
@@ -63,19 +62,17 @@ def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
               max_iterations: int = 30):
     """The benchmark tube; scheme "default" keeps the schema's coupling scheme and predictor."""
     from soft_wetting.config import load_scene
+    from soft_wetting.testing.cases import QUIET, fixed_step, tube
 
     return load_scene(overrides=[
-        f"geometry.radius={5 * ELL!r}", f"geometry.wall_thickness={5 * ELL!r}",
-        f"geometry.length={20 * ELL!r}", f"forcing.speed_ratio={speed!r}",
-        f"mesh.contact_line_size_over_ell={h_cl!r}", f"mesh.interface_size_over_ell={h_cl!r}",
-        "mesh.wall_size_over_ell=0.5", "mesh.bulk_size_over_ell=2.0",
-        "mesh.refine_radius_over_ell=1.0",
+        *tube(5.0, 5.0, 20.0, h_cl, wall=0.5, bulk=2.0, refine=1.0),
+        f"forcing.speed_ratio={speed!r}",
         *([] if scheme == "default" else [f"coupling.scheme={scheme}",
                                             f"coupling.predictor={predictor}"]),
         "coupling.rel_tolerance=1e-6", f"coupling.max_iterations={max_iterations}",
-        f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}", "time.adaptive=false",
+        *fixed_step(dt),
         "time.end_time_over_tau=1.0",  # the refined band covers V̄ × 1τ of travel
-        "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
+        *QUIET,
         *EXTRA_OVERRIDES,
     ])
 
