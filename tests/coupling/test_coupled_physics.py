@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pytest
 
+from soft_wetting.analysis.material_frame import wall_profile
 from soft_wetting.config import load_scene
 from soft_wetting.testing.cases import TINY
 
@@ -49,12 +50,10 @@ def owned_sum(values: np.ndarray, comm) -> np.ndarray:
     return np.array(comm.allreduce(local))
 
 
-def wall_shift_at(system, comm) -> float:
+def wall_shift_at(system) -> float:
     """Tangential wall displacement d_z at the contact line (interpolated on the P2 surface)."""
-    surface = system.solid.surface
-    local = system.solid.d_n.x.array[surface.blocks * surface.bs + 1 - surface.normal_component]
-    d_t = np.concatenate(comm.allgather(local))[surface.order]
-    return float(np.interp(system.observables()["z_cl"], surface.s, d_t))
+    s, _, d_t = wall_profile(system)
+    return float(np.interp(system.observables()["z_cl"], s, d_t))
 
 
 @pytest.fixture(scope="module", params=GEOMETRIES)
@@ -167,7 +166,7 @@ def test_moving_meniscus_brakes(comm, kind):
         system.try_step(t, DT)
         system.accept()
         t += DT
-        rows.append({**system.observables(), "dz": wall_shift_at(system, comm)})
+        rows.append({**system.observables(), "dz": wall_shift_at(system)})
     system.close()
     eps = system.eps
     for row in rows[-3:]:
@@ -212,7 +211,7 @@ def test_normal_load_does_not_drag_the_wall_along_itself(comm, kind):
             system.try_step(t, DT)
             system.accept()
             t += DT
-        shift[mode] = wall_shift_at(system, comm)
+        shift[mode] = wall_shift_at(system)
         height[mode] = system.observables()["ridge_height_over_ell"]
         system.close()
     assert 0.0 < shift["normal"] < 0.5 * shift["vector"]
