@@ -1,0 +1,84 @@
+"""soft_wetting.analysis on a live coupled system: the gatherers hand the pure functions the right
+arrays (the unit tests check the functions themselves on synthetic inputs).
+
+The tiny tube (`soft_wetting.testing.cases.TINY`) after three steps of 0.1τ, at rest and at
+V̄ = 0.3. The references are the system's own observables (the same quantities computed another
+way) and the line force of the ideal traction, ∫ r T dz = γR in the tube (R = 4ℓ).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from soft_wetting.analysis.isoline import isoline_profile
+from soft_wetting.analysis.material_frame import material_frame
+from soft_wetting.analysis.wall_load import wall_load
+from soft_wetting.testing.cases import tiny_scene
+
+RADIUS = 4.0  # ℓ, the tiny tube
+
+
+@pytest.fixture(scope="module", params=[0.0, 0.3], ids=["rest", "moving"])
+def analysed(request):
+    from mpi4py import MPI
+
+    from soft_wetting.coupling.system import CoupledSoftWetting
+
+    scene = tiny_scene(f"forcing.speed_ratio={request.param!r}", "time.dt_over_tau=0.1",
+                       "time.dt_max_over_tau=0.1")
+    system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
+    t = 0.0
+    for _ in range(3):
+        system.try_step(t, 0.1)
+        system.accept()
+        t += 0.1
+    out = (request.param, system.observables(), wall_load(system), material_frame(system),
+           isoline_profile(system))
+    system.close()
+    return out
+
+
+def test_the_nodal_load_reproduces_the_observed_force_angle(analysed):
+    # The same capillary forces summed after the transfer instead of before: round-off
+    # (measured 5e-14 relative), bounded with room for another summation order on 2 ranks.
+    _, obs, load, _, _ = analysed
+    assert load["phi_force_nodal_deg"] == pytest.approx(obs["phi_force_deg"], rel=1e-11)
+
+
+def test_the_nodal_load_is_the_ideal_line_force_centred_at_the_material_point(analysed):
+    # ∫ r T dz = γR: measured 1.1–1.2% low on this coarse mesh (one cell per ε), bounded at
+    # 2.5×; centroid within 1e-3ℓ of s_cl (ε = 0.125ℓ), bounded at 3×; rms width 1.7–2.6%
+    # below the ideal T's, bounded at 2.5×.
+    _, _, load, _, _ = analysed
+    assert load["capillary_force_normal_sum"] == pytest.approx(RADIUS, rel=0.03)
+    assert abs(load["load_centroid_minus_s_cl_over_ell"]) < 3e-3
+    assert load["load_rms_width_over_eps"] == pytest.approx(
+        load["load_rms_width_ideal_over_eps"], rel=0.065)
+
+
+def test_moving_meniscus_sees_a_braking_slope(analysed):
+    # At rest the weighted slope is ~0.007°; at V̄ = 0.3 the ridge tilts the wall under the
+    # load by ~0.8° (braking: positive), the current-frame value within 1% of it.
+    speed, _, load, _, _ = analysed
+    if speed == 0.0:
+        assert abs(load["phi_w_sim_deg"]) < 0.05
+    else:
+        assert load["phi_w_sim_deg"] > 0.5
+        assert load["phi_w_sim_current_frame_deg"] == pytest.approx(load["phi_w_sim_deg"],
+                                                                    rel=0.02)
+
+
+def test_material_frame_agrees_with_the_system_observables(analysed):
+    # Both solve s_cl + d_z(s_cl) = z_cl; d_z is interpolated linearly here and on the P2 edge
+    # in `observables()`: they differ by 3e-6ℓ (moving) to 1.3e-5ℓ (rest), bounded at 3×.
+    _, obs, _, frame, _ = analysed
+    assert frame["wall_dz_at_cl_over_ell"] == pytest.approx(obs["wall_dz_at_cl_over_ell"],
+                                                            abs=4e-5)
+    assert frame["ridge_lag_material_over_ell"] == pytest.approx(obs["ridge_lag_over_ell"],
+                                                                 abs=4e-5)
+
+
+def test_isoline_profile_contains_the_observed_phi_iso(analysed):
+    # MODEL §8's φ_iso is the 4–8ε window: the same fit on the same points.
+    _, obs, _, _, iso = analysed
+    assert iso["phi_iso_4_8eps_deg"] == pytest.approx(obs["phi_iso_deg"], rel=1e-12)
