@@ -6,7 +6,7 @@ leaves a checkpoint. Failures are injected by wrapping the modules of the `Coupl
 that the coupled driver builds (`inject` below): the production code runs unchanged, the test
 only swaps a module's method for one that misbehaves.
 
-Scene: `test_coupled_run.TINY` (4ℓ × 12ℓ tube, 4ℓ wall, ε = h = 0.125ℓ at the meniscus,
+Scene: `soft_wetting.testing.cases.TINY` (4ℓ × 12ℓ tube, 4ℓ wall, ε = h = 0.125ℓ at the meniscus,
 Δt = 0.05τ fixed), run by `run_scene` into `<tmp>/hard`. docs/reliability.md lists every case.
 """
 
@@ -21,11 +21,12 @@ import time
 
 import numpy as np
 import pytest
-from test_coupled_run import ELL, TINY, numeric, rows  # the same tiny tube
+from test_coupled_run import numeric, rows
 
 from soft_wetting.config import load_scene
 from soft_wetting.errors import SolverError
 from soft_wetting.run import run_scene
+from soft_wetting.testing.cases import ELL, TINY  # the standard tiny tube
 
 RUN_ID = "hard"
 # ∫ r dr dz over the fluid (R = 4ℓ, L = 12ℓ): the scale of the r-weighted ∫c balance

@@ -21,17 +21,10 @@ from soft_wetting.mesh.from_file import convert
 from soft_wetting.mesh.scene import scaled_geometry
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.run import run_scene
+from soft_wetting.testing.cases import ELL
+from soft_wetting.testing.cases import TINY as CASES_TINY
 
-ELL = 38e-6
-TINY = [
-    f"geometry.radius={4 * ELL!r}", f"geometry.wall_thickness={4 * ELL!r}",
-    f"geometry.length={12 * ELL!r}",
-    "mesh.contact_line_size_over_ell=0.125", "mesh.interface_size_over_ell=0.125",
-    "mesh.wall_size_over_ell=0.5", "mesh.bulk_size_over_ell=1.5",
-    "mesh.refine_radius_over_ell=0.75", "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.1",
-    "time.adaptive=false", "time.dt_over_tau=0.05", "time.dt_max_over_tau=0.05",
-    "output.fields_every=0", "output.figures=false", "output.checkpoint_every=0",
-]
+TINY = [*CASES_TINY, "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.1"]
 
 
 def _gmsh_file(folder: Path, comm) -> Path:
