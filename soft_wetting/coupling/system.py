@@ -35,13 +35,12 @@ from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
 from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
 from soft_wetting.errors import SolverError
 from soft_wetting.fluid.driver import max_phase_change
-from soft_wetting.fluid.timestep import StepController
+from soft_wetting.fluid.timestep import PHASE_CHANGE
 from soft_wetting.io.timeloop import StepResult
 from soft_wetting.mesh.tags import FacetTag
 
 LOG = logging.getLogger(__name__)
 WALL_AXIS = 1  # the reference wall coordinate is z = x[1] in the tube
-FLUID_STEP = StepController(dt=1.0, dt_min=1.0, dt_max=1.0)  # only its |Δc| thresholds are used
 
 
 def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
@@ -190,8 +189,8 @@ class CoupledSoftWetting:
         # the phase field first: a wild c pulls the wall hard enough to crush cells, and the
         # message should name the cause, not the symptom
         dc = max_phase_change(self.fluid)
-        if dc > FLUID_STEP.dc_reject:  # the fluid driver's rule: the interface moved ≳ 0.7ε
-            raise SolverError(f"the phase field changed by {dc:.3f} > {FLUID_STEP.dc_reject} "
+        if dc > PHASE_CHANGE.reject:  # the fluid driver's rule: the interface moved ≳ 0.7ε
+            raise SolverError(f"the phase field changed by {dc:.3f} > {PHASE_CHANGE.reject} "
                               "in one step")
         if quality < self.motion.min_area_ratio:
             raise SolverError(f"the fluid mesh would crush a cell to {quality:.3g} of its "
@@ -199,7 +198,7 @@ class CoupledSoftWetting:
         self._candidate = self.motion.moved_coordinates()
         self._dt = dt
         target = max(1, self.scene.coupling.max_iterations // 3)
-        difficulty = max(report.iterations / target, dc / FLUID_STEP.dc_target)
+        difficulty = max(report.iterations / target, dc / PHASE_CHANGE.target)
         return StepResult({"coupling_iterations": report.iterations,
                            "coupling_residual": report.final_residual,
                            "mesh_quality": quality, "max_phase_change": dc},

@@ -13,14 +13,29 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+@dataclass(frozen=True)
+class PhaseChangeRule:
+    """How far the phase field may change in one step: aim at ``target``, refuse above ``reject``.
+
+    The one definition of the |Δc| rule, shared by the fluid's own step controller, the rigid-wall
+    driver and the coupled step.
+    """
+
+    target: float = 0.1
+    reject: float = 0.5
+
+
+PHASE_CHANGE = PhaseChangeRule()
+
+
 @dataclass
 class StepController:
     dt: float
     dt_min: float
     dt_max: float
     adaptive: bool = True
-    dc_target: float = 0.1
-    dc_reject: float = 0.5
+    dc_target: float = PHASE_CHANGE.target
+    dc_reject: float = PHASE_CHANGE.reject
     max_iterations_target: int = 6
 
     def accept(self, dc: float) -> bool:
