@@ -435,8 +435,8 @@ def with_overrides(scene: Scene, **sections: dict) -> Scene:
     return new
 
 
-# contact-line travel per step (ℓ) above which the coupled rotations are off by ≳ 10 % (measured
-# on the validation tube at V̄ = 0.1 and 0.3, docs/coupled.md "the time step")
+# contact-line travel per step (ℓ) above which the coupled rotations carry a time-step error of
+# the order of their accuracy (docs/coupled.md, "the time step")
 STEP_TRAVEL_WARNING = 0.005
 
 

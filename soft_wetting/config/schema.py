@@ -153,9 +153,8 @@ class Time:
 @dataclass(frozen=True, slots=True)
 class Coupling:
     # Default: IQN-ILS that uses its reused columns already in a step's first iteration, with the
-    # last 2 steps reused. On the demo tube (0.12ℓ) after start-up it needs 3.0 iterations per step
-    # to rel 1e-6 at V̄ = 0.3, Δt = 0.05τ and at V̄ = 1, Δt = 0.02τ, against 4.0 and 3.1 for Aitken
-    # and 3.1–3.5 for IQN-ILS reusing 8 steps without the first-iteration update (docs/coupled.md).
+    # last 2 steps reused: the fewest iterations per step of the schemes compared in
+    # docs/coupled.md ("Cost of a step with the default scheme").
     scheme: str = choice("iqn_ils", ("constant", "aitken", "iqn_ils"),
                          doc="Dirichlet-Neumann acceleration")
     relaxation: float = num(1.0, 0.0, 1.0, lo_open=True, doc="ω (initial ω for aitken/iqn_ils)")
