@@ -32,14 +32,14 @@ def solid_alone(scene, comm) -> SolidAlone:
     """Build the scene's solid part alone, step it to the scene's end time under T, report."""
     from soft_wetting.analytic import ridge
     from soft_wetting.config.scales import derived_groups
-    from soft_wetting.coupling.system import solid_parameters
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec
+    from soft_wetting.solid.scene import solid_parameters
 
     g = derived_groups(scene)
     part = tube_from_scene(scene, comm).parts["solid"]
     start = scene.geometry.meniscus_position * scene.geometry.length / g.ell
-    layer = KelvinVoigtLayer(part.mesh, part.facet_tags, solid_parameters(scene),
+    layer = KelvinVoigtLayer(part.mesh, part.facet_tags, solid_parameters(scene, wall=True),
                              load=LoadSpec(kind="phase_field", start=start,
                                            speed=g.speed_ratio, eps_over_ell=g.eps_over_ell))
     try:

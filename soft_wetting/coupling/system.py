@@ -28,7 +28,6 @@ import soft_wetting._petsc  # noqa: F401
 
 import numpy as np
 
-from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
@@ -61,18 +60,6 @@ class CoupledParts:
     mesh_transfer: LineInterfaceTransfer  # solid P2 trace -> fluid P1 wall nodes (mesh motion)
 
 
-def solid_parameters(scene: Scene):
-    """The wall's `SolidParameters` in scaled units (the tube's or the channel's wall)."""
-    from soft_wetting.solid.kelvin_voigt import SolidParameters
-
-    g = derived_groups(scene)
-    return SolidParameters(
-        kind=scene.geometry.kind, orientation="wall",
-        viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
-        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell),
-        load_direction=scene.solid.interface_load)
-
-
 def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     """Mesh the tube and build both modules, the transfers and the mesh motion.
 
@@ -83,13 +70,15 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     from soft_wetting.fluid.driver import build_problem
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
+    from soft_wetting.solid.scene import solid_parameters
 
     if meshes is None:
         tube = tube_from_scene(scene, comm)
         meshes = (tube.parts["fluid"], tube.parts["solid"])
     fluid_part, solid_part = meshes
     problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
-    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags, solid_parameters(scene),
+    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags,
+                             solid_parameters(scene, wall=True),
                              scheme=scene.time.scheme, interface_load="force",
                              petsc_options=dict(scene.petsc.get("solid", {})))
     s_solid = _node_coordinate(solid.interface_coordinates(), 2)
@@ -267,7 +256,7 @@ class CoupledSoftWetting:
     def open_writers(self, rundir) -> None:
         """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""
         from soft_wetting.fluid.driver import field_writers as fluid_writers
-        from soft_wetting.solid.driver import field_writers as solid_writers
+        from soft_wetting.solid.output import field_writers as solid_writers
 
         self.writers = (fluid_writers(self.fluid, rundir, True),
                         solid_writers(self.solid, rundir, self.comm))
@@ -277,7 +266,7 @@ class CoupledSoftWetting:
         if self.writers is None:
             return
         from soft_wetting.fluid.driver import write_fields as write_fluid
-        from soft_wetting.solid.driver import write_fields as write_solid
+        from soft_wetting.solid.output import write_fields as write_solid
 
         write_fluid(self.writers[0], self.fluid, t)
         write_solid(self.writers[1], self.solid)

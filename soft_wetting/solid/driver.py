@@ -17,7 +17,6 @@ The solid has no error estimator, so ``time.adaptive`` is not used here (logged)
 
 from __future__ import annotations
 
-import logging
 import time
 from typing import Any
 
@@ -26,56 +25,16 @@ import soft_wetting._petsc  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
+from soft_wetting.analytic.reference import moving_ridge, not_applicable
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
-from soft_wetting.errors import SceneError
+from soft_wetting.io.summary import run_summary
 from soft_wetting.io.timeloop import StepResult, run_time_loop
-from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
-from soft_wetting.solid.layer_mesh import LayerMeshSpec, build_layer_mesh
-
-log = logging.getLogger(__name__)
-
-PRESCRIBED = ("phase_field", "gaussian", "uniform", "none")
-
-
-def solid_setup(scene: Scene) -> tuple[SolidParameters, LoadSpec, LayerMeshSpec]:
-    """Scaled parameters, load and mesh of a solid-only scene (pure: no dolfinx objects)."""
-    g = derived_groups(scene)
-    if scene.forcing.load not in PRESCRIBED:
-        raise SceneError(f"forcing.load = {scene.forcing.load!r}: a solid-only run needs a "
-                         f"prescribed load, one of {PRESCRIBED}")
-    kind = scene.geometry.kind
-    params = SolidParameters(
-        kind=kind,
-        viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
-        surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell))
-    length, thickness = g.length_over_ell, g.thickness_over_ell
-    start = scene.geometry.meniscus_position * length
-    speed = g.speed_ratio
-    t_end = scene.time.end_time_over_tau
-    end_centre = start + speed * t_end
-    margin = min(2.0 * thickness, 0.25 * length)
-    if not margin <= end_centre <= length - margin:
-        raise SceneError(
-            f"the load centre reaches s = {end_centre:.4g} ℓ at t = {t_end:g} τ "
-            f"(start {start:.4g} ℓ + speed_ratio {speed:g} × end_time_over_tau); it must stay "
-            f"{margin:.3g} ℓ away from the layer ends 0 and geometry.length = {length:.4g} ℓ: "
-            "lengthen the layer, move geometry.meniscus_position or shorten "
-            "time.end_time_over_tau")
-    load = LoadSpec(kind=scene.forcing.load, start=start, speed=speed,
-                    eps_over_ell=g.eps_over_ell, gamma_ratio=g.gamma_ratio,
-                    width=scene.forcing.load_width / g.ell,
-                    pressure=scene.forcing.load_pressure / scene.solid.shear_modulus,
-                    start_time=scene.forcing.load_start_time_over_tau)
-    width = max(load.eps_over_ell if load.kind == "phase_field" else load.width, 0.0)
-    fine_lo, fine_hi = sorted((start, end_centre))
-    m = scene.mesh
-    spec = LayerMeshSpec(kind=kind, thickness=thickness, length=length, radius=g.radius_over_ell,
-                         fine_from=fine_lo - max(m.refine_radius_over_ell, 8 * width),
-                         fine_to=fine_hi + max(m.refine_radius_over_ell, 8 * width),
-                         h_fine=m.contact_line_size_over_ell, h_coarse=m.bulk_size_over_ell,
-                         depth_fine=min(m.refine_radius_over_ell, thickness), growth=1.2)
-    return params, load, spec
+from soft_wetting.reporting import LOG
+from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec
+from soft_wetting.solid.layer_mesh import build_layer_mesh
+from soft_wetting.solid.output import field_writers, profile_figure, write_fields
+from soft_wetting.solid.scene import solid_setup
 
 
 def _comoving(msh, tags, params, load, comm) -> tuple[dict[str, Any], Any]:
@@ -90,31 +49,6 @@ def _comoving(msh, tags, params, load, comm) -> tuple[dict[str, Any], Any]:
     out["steady_dofs"] = model.dofs_global()
     model.destroy()
     return out, (xi, H)
-
-
-def analytic_not_applicable(alpha_s: float) -> str | None:
-    """Why the plane-strain reference (MODEL §5.3) does not apply, or None if it does.
-
-    Its layer kernel is written in q/α_s: a wall without surface tension (valid physics) has
-    no reference, and the run reports that instead of failing after its time loop.
-    """
-    if not alpha_s > 0.0:
-        return f"not applicable: α_s = {alpha_s:g} (solid.surface_tension = 0)"
-    return None
-
-
-def _analytic(load: LoadSpec, alpha_s: float, xi: np.ndarray) -> dict[str, Any] | None:
-    """The plane-strain analytical ridge for a phase-field load, or None if not applicable."""
-    if load.kind != "phase_field" or analytic_not_applicable(alpha_s):
-        return None
-    from soft_wetting.analytic import ridge
-
-    V = abs(load.speed)
-    return {"phi_rad": float(ridge.rotation(V, alpha_s, load.eps_over_ell, load.gamma_ratio)),
-            "height_at_centre_over_ell": float(ridge.profile([0.0], V, alpha_s,
-                                                             load.eps_over_ell,
-                                                             load.gamma_ratio)[0]),
-            "profile": ridge.profile(xi, V, alpha_s, load.eps_over_ell, load.gamma_ratio)}
 
 
 class LabFrameSolid:
@@ -162,20 +96,18 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
     params, load, spec = solid_setup(scene)
     groups = derived_groups(scene)
     msh, tags = build_layer_mesh(spec, comm)
-    log.info("solid-only run: %s layer %.4g ℓ × %.4g ℓ, fine %.3g ℓ on s ∈ [%.4g, %.4g], "
+    LOG.info("solid-only run: %s layer %.4g ℓ × %.4g ℓ, fine %.3g ℓ on s ∈ [%.4g, %.4g], "
              "load %s, V = %g", spec.kind, spec.length, spec.thickness, spec.h_fine,
              spec.fine_from, spec.fine_to, load.kind, load.speed)
     if scene.time.adaptive:
-        log.info("the solid-only driver keeps Δt = %g τ (no error estimator for adaptivity)",
+        LOG.info("the solid-only driver keeps Δt = %g τ (no error estimator for adaptivity)",
                  scene.time.dt_over_tau)
-    summary: dict[str, Any] = {"driver": "solid_only", "ranks": comm.size,
-                               "speed_ratio": load.speed, "alpha_s": groups.alpha_s,
-                               "eps_over_ell": groups.eps_over_ell, "scheme": scene.time.scheme}
+    summary = {**run_summary(scene, "solid_only", comm), "scheme": scene.time.scheme}
     profile_steady = None
     if load.kind in ("phase_field", "gaussian"):
         steady, profile_steady = _comoving(msh, tags, params, load, comm)
         summary.update(steady)
-        log.info("co-moving steady ridge: φ = %.4f° H(0) = %.5f ℓ, lag %.4f ℓ",
+        LOG.info("co-moving steady ridge: φ = %.4f° H(0) = %.5f ℓ, lag %.4f ℓ",
                  steady["steady_phi_deg"], steady["steady_height_at_centre_over_ell"],
                  steady["steady_ridge_lag_over_ell"])
 
@@ -200,54 +132,21 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
     xi_lab = model.surface.s - load.centre(model.t)
     H_lab = model.surface.values(model.d_n)
     if spec.kind == "planar" or groups.radius_over_ell > 5 * groups.thickness_over_ell:
-        ana = _analytic(load, groups.alpha_s, xi_lab)
+        ana = (moving_ridge(load.speed, groups.alpha_s, load.eps_over_ell, load.gamma_ratio,
+                            xi_lab) if load.kind == "phase_field" else None)
     else:
         ana = None
     if ana is not None:
         summary["analytic_phi_rad"] = ana["phi_rad"]
         summary["analytic_height_at_centre_over_ell"] = ana["height_at_centre_over_ell"]
-    elif load.kind == "phase_field" and analytic_not_applicable(groups.alpha_s):
-        summary["analytic_reference"] = analytic_not_applicable(groups.alpha_s)
+    elif load.kind == "phase_field" and not_applicable(groups.alpha_s):
+        summary["analytic_reference"] = not_applicable(groups.alpha_s)
     summary["wall_time_s"] = time.perf_counter() - wall0
     if scene.output.figures:
-        figures = rundir.draw(_profile_figure, rundir, xi_lab, H_lab, profile_steady, ana, load)
+        figures = rundir.draw(profile_figure, rundir, xi_lab, H_lab, profile_steady, ana, load)
         if figures:
             summary["figures"] = figures
     model.destroy()
     rundir.write_summary(summary)
     return summary
 
-
-def field_writers(model: KelvinVoigtLayer, rundir, comm):
-    from dolfinx.io import VTXWriter
-
-    return [VTXWriter(comm, rundir.fields_dir / "solid_displacement.bp",
-                      [model.d_n, model.v_n], engine="BP4")]
-
-
-def write_fields(writers, model: KelvinVoigtLayer) -> None:
-    for w in writers:
-        w.write(model.t)
-
-
-def _profile_figure(rundir, xi, H, steady, ana, load: LoadSpec) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    window = np.abs(xi) <= 10
-    ax.plot(xi[window], H[window], "o", ms=2.5, label="lab frame, final step")
-    if steady is not None:
-        sw = np.abs(steady[0]) <= 10
-        ax.plot(steady[0][sw], steady[1][sw], "s", ms=2.0, mfc="none", label="co-moving steady")
-    if ana is not None:
-        ax.plot(xi[window], ana["profile"][window], "k-", lw=1, label="analytical (MODEL §5.3)")
-    ax.set_xlabel("ξ / ℓ (load centre at 0)")
-    ax.set_ylabel("H / ℓ")
-    ax.set_title(f"solid ridge, V = {load.speed:g}")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(rundir.figures_dir / "solid_profile.png", dpi=120)
-    plt.close(fig)

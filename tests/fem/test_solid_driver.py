@@ -11,7 +11,8 @@ import pytest
 from soft_wetting.config import load_scene
 from soft_wetting.errors import SceneError
 from soft_wetting.io.rundir import RunDirectory
-from soft_wetting.solid.driver import run, solid_setup
+from soft_wetting.solid.driver import run
+from soft_wetting.solid.scene import solid_setup
 
 SCENE = Path(__file__).resolve().parents[2] / "demos" / "scenes" / "solid_moving_traction.toml"
 COARSE = ("mesh.contact_line_size_over_ell=0.2", "mesh.bulk_size_over_ell=8.0",

@@ -67,7 +67,8 @@ def test_solid_without_surface_tension_finishes(comm, mpi_tmp_path):
 
 def test_coupled_reference_not_applicable_at_zero_surface_tension(comm, mpi_tmp_path):
     """The coupled driver's summary and figures at α_s = 0 (no coupled solve: the pieces)."""
-    from soft_wetting.coupling.driver import analytic_reference, draw_figures
+    from soft_wetting.coupling.driver import analytic_reference
+    from soft_wetting.coupling.output import draw_figures
     from soft_wetting.io.rundir import RunDirectory
 
     coupled = SCENE.parent / "soft_wetting.toml"
