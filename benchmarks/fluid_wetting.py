@@ -59,15 +59,11 @@ def relax(theta: float, h: float, t_end: float) -> dict:
         s.advance()
         steps += 1
         ctrl.next_dt(dc, s.report.iterations)
-    iso = obs.isoline_points(s)
-    _, yc, radius = obs.fit_circle(np.vstack([iso, iso * [-1.0, 1.0]]))
-    fitted = math.degrees(math.acos(max(-1.0, min(1.0, -yc / radius))))
-    area = 2.0 * obs.phase_body(s, 1, normalise=True).size
-    expected = obs.cap_radius_planar(area, math.radians(theta))
+    cap = obs.planar_cap(s)  # the definition the fluid run's summary reports
     row = {"theta_deg": theta, "h": h, "t_end": t_end, "h_over_eps": h / EPS, "steps": steps,
-           "cap_radius": radius, "expected_radius": expected,
-           "radius_error": radius / expected - 1.0, "fitted_angle_deg": fitted,
-           "angle_error_deg": fitted - theta, "max_speed": obs.max_speed(s),
+           "cap_radius": cap.radius, "expected_radius": cap.expected_radius,
+           "radius_error": cap.radius_error, "fitted_angle_deg": cap.angle_deg,
+           "angle_error_deg": cap.angle_deg - theta, "max_speed": obs.max_speed(s),
            "mass_drift": s.mass() - mass0, "wall_s": time.perf_counter() - start}
     s.destroy()
     return row

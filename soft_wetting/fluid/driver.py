@@ -265,12 +265,11 @@ class Observer:
             else:
                 pts = obs.contact_points(s)
                 row["contact_x"] = pts[-1][0] if pts else float("nan")
-                iso = obs.isoline_points(s)
-                xc, yc, rad = obs.fit_circle(np.vstack([iso, iso * [-1.0, 1.0]]))
-                row["cap_radius"] = rad
-                row["cap_angle_deg"] = math.degrees(math.acos(max(-1.0, min(1.0, -yc / rad))))
-                row["cap_radius_expected"] = obs.cap_radius_planar(
-                    2.0 * body.size, math.radians(s.coeffs.contact_angle_deg))
+                cap = obs.planar_cap(s)  # the benchmark's and the tests' definition
+                row["cap_radius"] = cap.radius
+                row["cap_angle_deg"] = cap.angle_deg
+                row["cap_radius_expected"] = cap.expected_radius
+                row["cap_radius_error"] = cap.radius_error
         return {k: (float(v) if not isinstance(v, int) else v) for k, v in row.items()}
 
 

@@ -270,3 +270,34 @@ def fit_circle(points: np.ndarray) -> tuple[float, float, float]:
 def cap_radius_planar(area: float, theta_rad: float) -> float:
     """R of a planar circular cap of area A on a flat wall with angle θ: A = R²(θ - sinθ cosθ)."""
     return math.sqrt(area / (theta_rad - math.sin(theta_rad) * math.cos(theta_rad)))
+
+
+@dataclass(frozen=True)
+class Cap:
+    """A drop on a flat wall fitted as a circular cap (planar, lengths in ℓ, angle in degrees)."""
+
+    radius: float  # of the circle fitted to the c = 0 isoline
+    angle_deg: float  # the fitted circle's angle with the wall, measured inside the drop
+    area: float  # of the whole drop, χ = (c - c_min)/(c_max - c_min)
+    expected_radius: float  # of the cap of that area at the prescribed angle θ
+
+    @property
+    def radius_error(self) -> float:
+        return self.radius / self.expected_radius - 1.0
+
+
+def planar_cap(solver) -> Cap:
+    """The one definition of a drop's cap (the run's summary, the benchmark and the tests).
+
+    The solver holds the right half of a planar drop (symmetry x[0] = 0) on the wall x[1] = 0.
+    The Kåsa circle is fitted to the mirrored c = 0 isoline; the angle follows from the centre's
+    height, cos θ = -y_c/R. The area normalises χ by the extreme values of c: ∫(1 + c)/2 would
+    also count the curvature shift of the ambient's bulk value over the whole box, which
+    over-states the area of a small drop by a few per cent.
+    """
+    iso = isoline_points(solver)
+    _, yc, radius = fit_circle(np.vstack([iso, iso * [-1.0, 1.0]]))
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, -yc / radius))))
+    area = 2.0 * phase_body(solver, 1, normalise=True).size
+    expected = cap_radius_planar(area, math.radians(solver.coeffs.contact_angle_deg))
+    return Cap(radius=radius, angle_deg=angle, area=area, expected_radius=expected)

@@ -47,16 +47,6 @@ def relax_drop(theta_deg: float, h: float, eps: float, t_end: float, viscosity: 
     return solver, solver.mass() - mass0
 
 
-def cap_fit(solver):
-    """(fitted radius, fitted angle in degrees, expected radius from the drop's area)."""
-    iso = obs.isoline_points(solver)
-    _, yc, radius = obs.fit_circle(np.vstack([iso, iso * [-1.0, 1.0]]))  # mirror the half drop
-    theta = math.degrees(math.acos(max(-1.0, min(1.0, -yc / radius))))
-    area = 2.0 * obs.phase_body(solver, 1, normalise=True).size
-    expected = obs.cap_radius_planar(area, math.radians(solver.coeffs.contact_angle_deg))
-    return radius, theta, expected
-
-
 @pytest.mark.parametrize("theta", [60.0, 120.0])
 def test_drop_relaxes_to_cap(theta):
     """Measured at h = ε = 0.04 (t = 40): θ = 60°: R within 0.03 %, fitted angle 59.8°; θ = 120°:
@@ -64,9 +54,9 @@ def test_drop_relaxes_to_cap(theta):
     within 2° and radius within 3 % (the ε/R ≈ 0.1 diffuse-interface offset plus the P1 isoline),
     the drop at rest (max|u| < 1e-3 γ/η, the initial speed is ~1e-2), mass to round-off."""
     solver, drift = relax_drop(theta, 0.04, 0.04, 30.0)
-    radius, fitted, expected = cap_fit(solver)
-    assert abs(fitted - theta) < 2.0
-    assert abs(radius / expected - 1.0) < 0.03
+    cap = obs.planar_cap(solver)  # the definition the fluid run's summary reports
+    assert abs(cap.angle_deg - theta) < 2.0
+    assert abs(cap.radius_error) < 0.03
     assert obs.max_speed(solver) < 1e-3
     assert abs(drift) < 1e-12
     solver.destroy()
