@@ -41,39 +41,41 @@ def profile_at(model, d, xi):
 
 @pytest.mark.parametrize("kind, radius", [("planar", H_S), ("axisymmetric", 10 * H_S)])
 def test_static_ridge_matches_model_table(comm, kind, radius):
-    """Elastic layer (the V = 0 steady state) under T(x): H within 2 % of MODEL §5.5 (V = 0).
+    """Elastic layer (the V = 0 steady state) under T(x): H within 1.5 % of MODEL §5.5 (V = 0).
 
-    Measured at this mesh: 0.09 % at ξ = 0 and 0.4 % at ξ = ±5 (planar; the clamped ends 4 h_s
-    away pull the tails down), 0.13 %/0.55 % in the tube with R = 10 h_s, where the curvature of
-    the wall is an O(h_s/R) correction the planar model does not have. 2 % is the issue's tolerance
-    and stays 4× above both.
+    Measured at this mesh (docs/solid.md, "Tolerances"): 0.09 % at ξ = 0 and 0.4 % at ξ = ±5
+    (planar; the clamped ends 4 h_s away pull the tails down), 0.13 %/0.57 % in the tube with
+    R = 10 h_s, where the curvature of the wall is an O(h_s/R) correction the planar model does not
+    have. Tolerances ≈ 3× the larger of the two: profile 1.5 %, H(0) 0.4 %; the symmetric load's
+    tip slope is a mesh asymmetry of 9e-4°, asserted < 3e-3°.
     """
     msh, tags = layer(comm, kind, radius=radius)
     model = KelvinVoigtLayer(msh, tags, SolidParameters(kind=kind, viscosity=0.0),
                              LoadSpec(kind="phase_field", start=CENTRE))
     model.step(1.0)
     H = profile_at(model, model.d_n, XI)
-    np.testing.assert_allclose(H, TABLE[0.0], rtol=0.02)
+    np.testing.assert_allclose(H, TABLE[0.0], rtol=0.015)
     obs = model.observables()
-    assert abs(obs.height_at_centre - 0.54213) < 0.02 * 0.54213
+    assert abs(obs.height_at_centre - 0.54213) < 0.004 * 0.54213
     assert abs(obs.ridge_lag) < 0.05  # symmetric load: the top sits on the load (one cell)
-    assert abs(np.degrees(obs.phi_rad)) < 0.05
+    assert abs(np.degrees(obs.phi_rad)) < 3e-3
     model.destroy()
 
 
 @pytest.mark.parametrize("V", [0.1, 0.3, 0.86, 2.0, 5.0])
 def test_comoving_rotation_and_profile(comm, V):
-    """Co-moving steady solve: φ within 3 % of MODEL §5.4, H(ξ) within 3 % of §5.5 / analytic.
+    """Co-moving steady solve: φ within 1 % of MODEL §5.4, H(ξ) within 0.5 % of §5.5 / analytic.
 
-    Measured at h = 0.05ℓ: φ errors −0.2 … −0.35 %, profile errors < 0.1 % (−5 ≤ ξ ≤ 5); 3 % is
-    the issue's tolerance. The ridge lags behind the load (liquid side, ξ < 0) for V > 0.
+    Measured at h = 0.05ℓ (docs/solid.md, "Tolerances"): φ errors −0.20 … −0.35 %, profile
+    errors ≤ 0.2 % (−5 ≤ ξ ≤ 5, largest at V = 5); the tolerances are ≈ 3× and 2.5× those. The
+    ridge lags behind the load (liquid side, ξ < 0) for V > 0.
     """
     msh, tags = layer(comm)
     model = ComovingRidge(msh, tags, SolidParameters(), LoadSpec(start=CENTRE, speed=V))
     obs = model.solve()
-    assert np.degrees(obs.phi_rad) == pytest.approx(PHI_DEG[V], rel=0.03)
+    assert np.degrees(obs.phi_rad) == pytest.approx(PHI_DEG[V], rel=0.01)
     reference = TABLE[V] if V in TABLE else ridge.profile(XI, V, ALPHA_S, 0.125, 1.0)
-    np.testing.assert_allclose(profile_at(model, model.displacement, XI), reference, rtol=0.03)
+    np.testing.assert_allclose(profile_at(model, model.displacement, XI), reference, rtol=0.005)
     assert obs.ridge_lag < 0
     model.destroy()
 
@@ -100,12 +102,12 @@ SERIAL_PHI_V086_H02 = 0.25792164109109217
 def test_comoving_axisymmetric_thick_tube(comm):
     """The tube with R = 10 h_s at V = 0.86 follows the planar model: measured at h = 0.1ℓ φ
     −1.1 % and H(0) −0.07 % (the planar layer has the same φ error at this h: the mesh, not the
-    curvature); tolerances 3 % and 1 %."""
+    curvature); tolerances 3 % and 0.2 % (≈ 2.5× and 3×)."""
     msh, tags = layer(comm, "axisymmetric", h=0.1, radius=10 * H_S)
     model = ComovingRidge(msh, tags, SolidParameters(kind="axisymmetric"),
                           LoadSpec(start=CENTRE, speed=0.86))
     obs = model.solve()
     assert np.degrees(obs.phi_rad) == pytest.approx(PHI_DEG[0.86], rel=0.03)
     assert obs.height_at_centre == pytest.approx(ridge.profile([0.0], 0.86, ALPHA_S, 0.125,
-                                                               1.0)[0], rel=0.01)
+                                                               1.0)[0], rel=0.002)
     model.destroy()
