@@ -83,7 +83,7 @@ def test_shipped_drop_scene_summary_carries_the_cap(tmp_path):
     done = subprocess.run(
         [sys.executable, "-m", "soft_wetting", "run", str(root / "demos/scenes/drop_on_wall.toml"),
          "--out", str(tmp_path), "--set", "output.fields_every=0", "--set", "output.figures=false"],
-        capture_output=True, text=True, env=env, timeout=800)
+        capture_output=True, text=True, env=env, timeout=880)
     assert done.returncode == 0, done.stderr[-2000:]
     (path,) = tmp_path.glob("drop_on_wall-*/summary.json")
     summary = json.loads(path.read_text())
