@@ -33,19 +33,20 @@ def run_bubble(repo_root, tmp, extra):
 
 def test_rising_bubble_coarse(repo_root, mpi_tmp_path):
     """h = ε = 0.04 (6 cells per bubble radius), t ≤ 1: the rise velocity (over the bubble c < 0,
-    as the benchmark defines it) peaks near the reference 0.2417 at t ≈ 0.92. Measured: 0.2515 at
-    t = 1.0 (+4 %); the χ = (1 - c)/2 weighted velocity, which also counts the diffuse wake, gave
-    0.200. Asserted: within 15 % (the coarse diffuse interface, ε/r0 = 0.16, docs/fluid.md has the
-    convergence), the bubble rises (centre above 0.6), stays nearly round (circularity in
-    (0.95, 1.0]; measured min 0.989), mass kept to round-off (5e-15), c bounded (measured
-    [-1.04, 1.00])."""
+    as the benchmark defines it) peaks near the reference 0.2417 at t ≈ 0.92. Measured (1 and 2
+    ranks, docs/fluid.md "Tolerances"): 0.2515 at t = 1.0 (+4.0 %, the coarse diffuse interface,
+    ε/r0 = 0.16; docs/fluid.md has the convergence); the χ = (1 - c)/2 weighted velocity, which
+    also counts the diffuse wake, gave 0.200. Asserted at ≈ 2.5× the measured errors: within
+    10 % of the reference; circularity in (0.97, 1.0] (measured min 0.989); c within ±1.1
+    (measured [-1.042, 1.000]). The bubble rises (centre above 0.6) and keeps its mass to
+    round-off."""
     summary, rows = run_bubble(repo_root, mpi_tmp_path, ["time.end_time_over_tau=1.0",
                                                          "time.dt_max_over_tau=0.025"])
     assert summary["status"] == "end_time"
     v_max = max(r["rise_velocity"] for r in rows)
-    assert 0.85 * 0.2417 < v_max < 1.15 * 0.2417
+    assert 0.90 * 0.2417 < v_max < 1.10 * 0.2417
     assert rows[-1]["centre_y"] > 0.6
-    assert all(0.95 < r["circularity"] <= 1.0 + 1e-3 for r in rows)
+    assert all(0.97 < r["circularity"] <= 1.0 + 1e-3 for r in rows)
     assert summary["mass_drift_max"] < 1e-11
     assert -1.1 < summary["c_min"] and summary["c_max"] < 1.1
 

@@ -91,14 +91,15 @@ def traction_load_vector(solver, msh, ft, axisymmetric):
 @pytest.mark.parametrize("axisymmetric", [True, False])
 def test_equilibrium_profile_carries_gamma(axisymmetric):
     """The relaxed flat meniscus' free energy per unit wall area is γ. P1 with h = 0.38ε at the
-    interface has an energy error O((h/ε)²) ≈ 1e-2 on the tanh profile (measured +0.086 %, axi
-    and planar); 1.5 % bounds the a-priori estimate."""
+    interface has an energy error O((h/ε)²) ≈ 1e-2 on the tanh profile a priori; measured
+    +0.086 %, axi and planar, 1 and 2 ranks (docs/fluid.md, "Tolerances"): asserted within
+    0.25 %, ≈ 3× that."""
     solver, msh, _ = resting_meniscus(axisymmetric, 36)
     energy = msh.comm.allreduce(
         fem.assemble_scalar(fem.form(forms.free_energy(ufl.split(solver.x)[0], solver.coeffs,
                                                        solver.dx))), op=MPI.SUM)
     area = R**2 / 2.0 if axisymmetric else R  # ∫_0^R r dr (2π dropped) or the width
-    assert abs(energy / area - 1.0) < 0.015
+    assert abs(energy / area - 1.0) < 2.5e-3
     solver.destroy()
 
 
