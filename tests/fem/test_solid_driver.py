@@ -27,9 +27,10 @@ def test_solid_driver_writes_run_directory(comm, mpi_tmp_path):
     comm.barrier()
     assert summary["ranks"] == comm.size
     assert summary["steps"] == 4 and summary["factorisations"] == 2  # BE start, then BDF2
-    # The co-moving steady ridge at V = 2 on this coarse mesh: φ within 10 % of the analytical
-    # 12.07° (0.2ℓ cells across a 0.18ℓ-wide traction: measured −1.7 %, vs −0.2 % at 0.05ℓ).
-    assert summary["steady_phi_deg"] == pytest.approx(12.07, rel=0.1)
+    # The co-moving steady ridge at V = 2 on this coarse mesh: φ within 4 % of the analytical
+    # 12.07° (0.2ℓ cells across a 0.18ℓ-wide traction; the measured error, docs/solid.md
+    # "Tolerances", is −1.65 %: 4 % is ≈ 2.4× that).
+    assert summary["steady_phi_deg"] == pytest.approx(12.07, rel=0.04)
     assert summary["analytic_phi_rad"] == pytest.approx(0.21067, rel=1e-3)
     if comm.rank == 0:
         path = rundir.path

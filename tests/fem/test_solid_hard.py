@@ -37,14 +37,15 @@ def _finite_max(comm, array):
 @pytest.mark.parametrize("thickness", [1.0, 2.0])
 def test_very_soft_and_thin_layers(comm, thickness):
     """α_s = 1 (h_s = ℓ) and h_s = 2ℓ at V = 1: co-moving φ and H(0) against the analytical model
-    at that α_s (thin-layer kernel). Measured: φ −1.4 %/−1.2 %, H(0) −0.1 % at 0.1ℓ; tolerance 3 %
-    for φ (the coarse-mesh φ error seen for the thick layer too) and 1 % for H(0)."""
+    at that α_s (thin-layer kernel). Measured (docs/solid.md, "Tolerances"): φ −1.4 %/−1.2 %,
+    H(0) −0.12 %/−0.06 % at 0.1ℓ; tolerance 3 % for φ (the coarse-mesh φ error seen for the thick
+    layer too) and 0.3 % for H(0), ≈ 2–2.5× those."""
     msh, tags, centre = layer(comm, thickness, 40.0)
     alpha_s = 1.0 / thickness
     obs = ComovingRidge(msh, tags, SolidParameters(), LoadSpec(start=centre, speed=1.0)).solve()
     assert obs.phi_rad == pytest.approx(ridge.rotation(1.0, alpha_s, EPS, 1.0), rel=0.03)
     assert obs.height_at_centre == pytest.approx(
-        ridge.profile([0.0], 1.0, alpha_s, EPS, 1.0)[0], rel=0.01)
+        ridge.profile([0.0], 1.0, alpha_s, EPS, 1.0)[0], rel=0.003)
     lab = KelvinVoigtLayer(msh, tags, SolidParameters(), LoadSpec(start=centre, speed=1.0),
                            scheme="bdf2")
     for _ in range(5):
@@ -76,13 +77,14 @@ def test_elastic_limit(comm):
 
 def test_fast_load(comm):
     """V = 30: φ = 1.53° (MODEL §5.4); the wake relaxes over Vτ = 30ℓ behind the load, so the
-    layer is 8 h_s long. Measured −0.5 % for φ and H(0) at 0.1ℓ; tolerances 3 % and 2 %."""
+    layer is 8 h_s long. Measured −0.44 % for φ and −0.47 % for H(0) at 0.1ℓ (docs/solid.md,
+    "Tolerances"); tolerances 1.2 % for both, ≈ 2.5×."""
     hs = 1.0 / 0.038
     msh, tags, centre = layer(comm, hs, 8 * hs)
     obs = ComovingRidge(msh, tags, SolidParameters(), LoadSpec(start=centre, speed=30.0)).solve()
-    assert math.degrees(obs.phi_rad) == pytest.approx(1.53, rel=0.03)
+    assert math.degrees(obs.phi_rad) == pytest.approx(1.53, rel=0.012)
     assert obs.height_at_centre == pytest.approx(
-        ridge.profile([0.0], 30.0, 0.038, EPS, 1.0)[0], rel=0.02)
+        ridge.profile([0.0], 30.0, 0.038, EPS, 1.0)[0], rel=0.012)
     assert obs.ridge_lag < -1.0  # the ridge trails far behind a fast load
 
 

@@ -225,12 +225,13 @@ def _lab_vs_comoving(comm, V, dt, t_end):
 def test_lab_frame_reaches_comoving_steady_state(comm, V, dt):
     """BDF2 from rest to t = 7τ (transients decay at least like e^{−t/τ}: 1e-3) vs co-moving.
 
-    Measured at h = 0.1ℓ: H(0) agrees to 0.2 %, φ to 1.1 % (V = 0.3) and 1.7 % (V = 2, where the
-    load moves VΔt = 0.05ℓ per step and the BDF2 error O((VΔt)²) dominates: 5 % at Δt = 0.05).
-    Tolerances: 1 % for H(0), 3 % for φ; the lag to one fine cell.
+    Measured at h = 0.1ℓ (docs/solid.md, "Tolerances"): H(0) agrees to 0.16 % (V = 0.3) and
+    0.20 % (V = 2), φ to 0.01 % and 1.6 % (V = 2, where the load moves VΔt = 0.05ℓ per step and
+    the BDF2 error O((VΔt)²) dominates: 5 % at Δt = 0.05). Tolerances: 0.5 % for H(0), 3 % for φ
+    (≈ 2.5× and 1.8×); the lag to one fine cell (the maximum sits on a node).
     """
     steady, moving = _lab_vs_comoving(comm, V, dt, 7.0)
-    assert moving.height_at_centre == pytest.approx(steady.height_at_centre, rel=0.01)
+    assert moving.height_at_centre == pytest.approx(steady.height_at_centre, rel=0.005)
     assert moving.phi_rad == pytest.approx(steady.phi_rad, rel=0.03)
     assert moving.ridge_lag == pytest.approx(steady.ridge_lag, abs=0.1)
 
