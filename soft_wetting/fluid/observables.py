@@ -240,12 +240,21 @@ def phase_body(solver, phase: int = -1, normalise: bool = False,
         size = integral(chi)
         return PhaseBody(size, (integral(chi * x[0]) / size, integral(chi * x[1]) / size),
                          (integral(chi * u[0]) / size, integral(chi * u[1]) / size))
-    if normalise:
-        lo, hi = solver.c_bounds()
-        chi = (c - lo) / (hi - lo) if phase > 0 else (hi - c) / (hi - lo)
-    else:
-        chi = 0.5 * (1.0 + phase * c)
     x = ufl.SpatialCoordinate(solver.mesh)
+    if normalise:
+        # χ is linear in c: ∫χg from ∫cg and ∫g, so that the forms do not carry the bounds
+        # (a bound written into a form is a new form to compile whenever c's extremes change)
+        lo, hi = solver.c_bounds()
+
+        def normalised(g):
+            ic, i1 = _integral(solver, c * g), _integral(solver, g)
+            return (ic - lo * i1 if phase > 0 else hi * i1 - ic) / (hi - lo)
+
+        size = normalised(ufl.as_ufl(1.0))
+        centre = (normalised(x[0]) / size, normalised(x[1]) / size)
+        vel = (normalised(u[0]) / size, normalised(u[1]) / size)
+        return PhaseBody(size, centre, vel)
+    chi = 0.5 * (1.0 + phase * c)
     size = _integral(solver, chi)
     centre = (_integral(solver, chi * x[0]) / size, _integral(solver, chi * x[1]) / size)
     vel = (_integral(solver, chi * u[0]) / size, _integral(solver, chi * u[1]) / size)
