@@ -12,6 +12,7 @@ import gc
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -27,9 +28,29 @@ def _world():
     return MPI.COMM_WORLD
 
 
+STALE_JIT_SOURCE_S = 600  # a compile in progress is seconds old; one this old was killed
+
+
+def _remove_stale_jit_sources() -> None:
+    """A process killed while FFCx compiled a form leaves `<module>.c` without `<module>.c.cached`;
+    every later run then waits for it and fails with "JIT compilation timed out". Remove such
+    sources (older than any compile in progress) from dolfinx's cache before the tests start."""
+    cache = Path(os.getenv("XDG_CACHE_HOME", Path.home() / ".cache")) / "fenics"
+    now = time.time()
+    for source in cache.glob("*.c"):
+        try:
+            if (not source.with_suffix(".c.cached").exists()
+                    and now - source.stat().st_mtime > STALE_JIT_SOURCE_S):
+                source.unlink()
+        except OSError:
+            pass
+
+
 def pytest_configure(config):
     """Under MPI each rank gets its own pytest temporary root (they would race cleaning one)."""
     world = _world()
+    if world.rank == 0:
+        _remove_stale_jit_sources()
     if world.size > 1 and not config.option.basetemp:
         config.option.basetemp = tempfile.mkdtemp(prefix=f"pytest-rank{world.rank}-")
         config._sw_rank_basetemp = config.option.basetemp
