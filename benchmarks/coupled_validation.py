@@ -173,7 +173,7 @@ def force_weighted_slope(system, window_over_eps: float = 6.0) -> dict[str, floa
     comm = system.comm
     s_all = np.concatenate(comm.allgather(coords))
     f_all = np.concatenate(comm.allgather(np.reshape(to_solid, (-1, 2))))
-    s, H, d_t = system._wall_profile()
+    s, H, d_t = system.wall_profile()
     frame = material_frame(system)
     s_cl = system.observer.row()["z_cl"] - frame["wall_dz_at_cl_over_ell"]
     near = np.abs(s_all - s_cl) <= window_over_eps * system.eps

@@ -80,41 +80,12 @@ def scene_for(h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
     ])
 
 
-class ReportRecorder:
-    """Keeps the `CouplingReport` of every coupler step (try_step returns only a summary)."""
-
-    def __init__(self, coupler):
-        self.reports = []
-        self._step = coupler.step
-
-        def step(*args, **kwargs):
-            report = self._step(*args, **kwargs)
-            self.reports.append(report)
-            return report
-
-        coupler.step = step
-
-
-class FirstSolveTimer:
-    """Times the first fluid solve of every step (the one that assembles and factorises)."""
-
-    def __init__(self, fluid):
-        self.times: list[float] = []
-        self._first = False
-        inner = fluid.solve
-
-        def solve(*args, **kwargs):
-            t0 = time.perf_counter()
-            out = inner(*args, **kwargs)
-            if self._first:
-                self.times.append(time.perf_counter() - t0)
-                self._first = False
-            return out
-
-        fluid.solve = solve
-
-    def new_step(self) -> None:
-        self._first = True
+def record_converged(reports: list, coupler) -> None:
+    """Append the coupler's `last_report` if its step converged and is not recorded yet (a
+    trial step may still fail after the coupling converged, in the mesh or phase checks)."""
+    report = coupler.last_report
+    if report is not None and report.converged and not (reports and reports[-1] is report):
+        reports.append(report)
 
 
 def contraction(report) -> float:
@@ -140,8 +111,7 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     t_build = time.perf_counter()
     system = CoupledSoftWetting(scene_for(h_cl, scheme, predictor, dt, speed), comm)
     t_build = time.perf_counter() - t_build
-    recorder = ReportRecorder(system.coupler)
-    first_solves = FirstSolveTimer(system.fluid)
+    reports: list = []
     row = {"ranks": comm.size, "h_cl_over_ell": h_cl, "scheme": scheme, "predictor": predictor,
            "dt_over_tau": dt, "speed_ratio": speed, "overrides": " ".join(EXTRA_OVERRIDES),
            **system.dofs(), "build_s": t_build,
@@ -151,16 +121,19 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
         for n in range(startup + steps):
             if n == startup:
                 system.timings.clear()
-                recorder.reports.clear()
-                first_solves.times.clear()
-            first_solves.new_step()
-            system.try_step(t, dt)
+                reports.clear()
+            try:
+                system.try_step(t, dt)
+            finally:
+                record_converged(reports, system.coupler)
             system.accept()
             t += dt
     except SolverError as exc:
         row["status"] = f"failed at step {n + 1}: {type(exc).__name__}"
         logging.getLogger(__name__).warning("%s", exc)
-    its = [r.iterations for r in recorder.reports]
+    its = [r.iterations for r in reports]
+    # the first fluid solve of each measured step (the one that assembles and factorises)
+    first_solves = [r.fluid_solve_seconds[0] for r in reports]
     tm = dict(system.timings)
     n_steps = max(int(tm.get("steps", 0)), 1)
     calls = max(sum(its), 1)
@@ -173,13 +146,13 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     coupler = step - fluid_solve - wall_force - solid_solve - solid_io - transfer - mesh_motion
     # the partitioned ideal: one full fluid solve (assembly + factorisation, the first of each
     # step; later iterations reuse the factorisation) plus one solid solve
-    full_fluid = float(np.mean(first_solves.times)) if first_solves.times else fluid_solve / calls
+    full_fluid = float(np.mean(first_solves)) if first_solves else fluid_solve / calls
     ideal = full_fluid + solid_solve / calls
-    n_first = len(first_solves.times)
-    reused_fluid = ((fluid_solve - sum(first_solves.times)) / (calls - n_first)
+    n_first = len(first_solves)
+    reused_fluid = ((fluid_solve - sum(first_solves)) / (calls - n_first)
                     if calls > n_first else math.nan)
-    rates = [contraction(r) for r in recorder.reports]
-    first = [r.relative_residuals[0] for r in recorder.reports if r.relative_residuals]
+    rates = [contraction(r) for r in reports]
+    first = [r.relative_residuals[0] for r in reports if r.relative_residuals]
     row.update({
         "steps_measured": len(its),
         "iterations_mean": float(np.mean(its)) if its else math.nan,
@@ -199,7 +172,7 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
         "peak_rss_mb": peak_rss_mb(comm),
     })
     row["residual_histories"] = " | ".join(
-        ",".join(f"{x:.2e}" for x in r.relative_residuals) for r in recorder.reports)
+        ",".join(f"{x:.2e}" for x in r.relative_residuals) for r in reports)
     system.close()
     del system
     return row
@@ -214,17 +187,18 @@ def reuse_estimate(comm, h_cl: float, dt: float, speed: float, startup: int, ste
     from soft_wetting.coupling.system import CoupledSoftWetting
 
     system = CoupledSoftWetting(scene_for(h_cl, "aitken", "linear", dt, speed), comm)
-    recorder = ReportRecorder(system.coupler)
+    reports: list = []
     t = 0.0
     for n in range(startup + steps):
         if n == startup:
             system.timings.clear()
-            recorder.reports.clear()
+            reports.clear()
         system.try_step(t, dt)
+        record_converged(reports, system.coupler)
         system.accept()
         t += dt
     tm = dict(system.timings)
-    its = [r.iterations for r in recorder.reports]
+    its = [r.iterations for r in reports]
     k, n_steps = float(np.mean(its)), len(its)
     fluid = system.fluid
 
@@ -237,29 +211,33 @@ def reuse_estimate(comm, h_cl: float, dt: float, speed: float, startup: int, ste
             best = min(best, comm.allreduce(time.perf_counter() - t0, op=MPI.MAX))
         return best
 
+    # the fluid solver's own PETSc objects, through its read-only surfaces (the objects are
+    # reassembled in place: a measurement after the run, not a change of it)
+    A, b, ksp, dx_vec = fluid.A, fluid.b, fluid.ksp, fluid.correction
+    J, F, bcs = fluid.J, fluid.F, fluid.bcs
+
     def assemble_matrix():
-        fluid._A.zeroEntries()
-        fem_petsc.assemble_matrix(fluid._A, fluid._J, bcs=fluid._bcs)
-        fluid._A.assemble()
+        A.zeroEntries()
+        fem_petsc.assemble_matrix(A, J, bcs=bcs)
+        A.assemble()
 
     def assemble_vector():
-        with fluid._b.localForm() as loc:
+        with b.localForm() as loc:
             loc.set(0.0)
-        fem_petsc.assemble_vector(fluid._b, fluid._F)
-        fem_petsc.apply_lifting(fluid._b, [fluid._J], bcs=[fluid._bcs],
-                                x0=[fluid.x.x.petsc_vec], alpha=-1.0)
-        fluid._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(fluid._b, fluid._bcs, fluid.x.x.petsc_vec, -1.0)
+        fem_petsc.assemble_vector(b, F)
+        fem_petsc.apply_lifting(b, [J], bcs=[bcs], x0=[fluid.x.x.petsc_vec], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(b, bcs, fluid.x.x.petsc_vec, -1.0)
 
     def factor_and_solve():
         assemble_matrix()  # a changed matrix state forces MUMPS to refactorise
-        fluid._ksp.setOperators(fluid._A)
-        fluid._ksp.solve(fluid._b, fluid._dx_vec)
+        ksp.setOperators(A)
+        ksp.solve(b, dx_vec)
 
     t_matrix = timed(assemble_matrix)
     t_vector = timed(assemble_vector)
     t_factor = timed(factor_and_solve) - t_matrix
-    t_backsub = timed(lambda: fluid._ksp.solve(fluid._b, fluid._dx_vec))
+    t_backsub = timed(lambda: ksp.solve(b, dx_vec))
     fluid_full = tm["fluid solve"] / max(sum(its), 1)
     step = tm["step"] / n_steps
     non_fluid = step - tm["fluid solve"] / n_steps

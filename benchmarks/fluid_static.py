@@ -62,7 +62,7 @@ def meniscus(n_y: int, form: str) -> dict:
     vec = dolfinx.fem.petsc.assemble_vector(
         fem.form(traction * v[0] * x[0] * ds(int(FacetTag.INTERFACE))))
     vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-    exact = vec.array_r[s._wall_dofs_collapsed[0::2]].copy()
+    exact = vec.array_r[s.wall_dofs[0::2]].copy()
     reaction = s.wall_reaction()[0::2]
     row = {"case": "meniscus", "form": form, "h_over_eps": 0.3 * L / (0.7 * n_y) / eps,
            "integral_over_gamma": total(reaction) / R,

@@ -51,7 +51,7 @@ def traction_profile(n_y: int):
     A.assemble()
     indptr, indices, data = A.getValuesCSR()
     mass = csr_matrix((data, indices, indptr))
-    wall = s._wall_dofs_collapsed[0::2]  # the r components of the wall nodes (unrolled)
+    wall = s.wall_dofs[0::2]  # the r components of the wall nodes (unrolled)
     sub = mass[wall][:, wall]
     t = spsolve(sub.tocsc(), reaction)
     z = s.interface_coordinates()[:, 1]

@@ -3,8 +3,9 @@
 The PyPI wheel `dolfinx-solver-real` must be imported before petsc4py and dolfinx (it loads MPI and
 sets library paths); Debian's or conda-forge's dolfinx has no such module and needs nothing.
 PETSc is initialised without the command line (pytest's or python's arguments are not PETSc's);
-the CLI hands the flags it does not know to `add_petsc_options`. Every module that touches PETSc
-imports this one first.
+the CLI hands the flags it does not know to `add_petsc_options`, and every solver builds its KSP
+with `make_ksp` (the one rule of option precedence). Every module that touches PETSc imports this
+one first.
 """
 
 import sys
@@ -21,6 +22,8 @@ if "petsc4py.PETSc" not in sys.modules:
 
 from petsc4py import PETSc  # noqa: E402
 
+_WRITTEN_BY_MAKE_KSP: set[str] = set()  # database entries `make_ksp` wrote (not the user's)
+
 
 def add_petsc_options(flags: list[str]) -> None:
     """Put command-line PETSc flags (`-sw_solid_ksp_type cg -ksp_view` ...) into the database."""
@@ -33,7 +36,35 @@ def add_petsc_options(flags: list[str]) -> None:
             value = flags[i + 1]
             i += 1
         opts[key] = value if value is not None else ""
+        _WRITTEN_BY_MAKE_KSP.discard(key)  # the user's from now on
         i += 1
+
+
+def make_ksp(comm, prefix: str, defaults: dict, scene_options: dict | None = None,
+             operator: PETSc.Mat | None = None) -> PETSc.KSP:
+    """A KSP under `prefix`, configured by the project's one precedence rule.
+
+    The rule: the module's `defaults` < the scene's options (``[petsc.<module>]``) < PETSc flags
+    on the command line. The first two are written into the options database under the prefix
+    unless the user put the entry there (command-line flags reach the database through
+    `add_petsc_options` before any solver is built); an entry an earlier solver wrote is not the
+    user's and is overwritten, so two solvers with one prefix in one process each get their own
+    scene's options. `setFromOptions` then reads the database, so a flag the scene does not
+    mention (`-sw_fluid_ksp_monitor`) acts too.
+    """
+    opts = PETSc.Options()
+    for key, value in {**defaults, **(scene_options or {})}.items():
+        full = prefix + key
+        if opts.hasName(full) and full not in _WRITTEN_BY_MAKE_KSP:
+            continue  # the user's
+        opts[full] = value
+        _WRITTEN_BY_MAKE_KSP.add(full)
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    if operator is not None:
+        ksp.setOperators(operator)
+    ksp.setFromOptions()
+    return ksp
 
 
 def _is_flag(token: str) -> bool:
@@ -46,4 +77,4 @@ def _is_flag(token: str) -> bool:
         return True
 
 
-__all__ = ["PETSc", "add_petsc_options"]
+__all__ = ["PETSc", "add_petsc_options", "make_ksp"]

@@ -12,6 +12,7 @@ from soft_wetting.coupling.acceleration import (
 )
 from soft_wetting.coupling.dirichlet_neumann import (
     CouplingReport,
+    CouplingStepSummary,
     DirichletNeumannCoupler,
     coupler_from_config,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "CouplingError",
     "CouplingNotConverged",
     "CouplingReport",
+    "CouplingStepSummary",
     "DirichletNeumannCoupler",
     "InterfaceNorm",
     "InterfaceSolver",

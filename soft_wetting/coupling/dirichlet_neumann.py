@@ -21,6 +21,7 @@ with a smaller Δt directly (the modules' ``solve`` always starts from their acc
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -35,7 +36,8 @@ from soft_wetting.coupling.predictor import Predictor, make_predictor
 if TYPE_CHECKING:
     from soft_wetting.config.schema import Coupling
 
-__all__ = ["CouplingReport", "DirichletNeumannCoupler", "coupler_from_config"]
+__all__ = ["CouplingReport", "CouplingStepSummary", "DirichletNeumannCoupler",
+           "coupler_from_config"]
 
 logger = logging.getLogger(__name__)
 
@@ -62,6 +64,26 @@ class CouplingReport:
         if len(text) > head + tail + 1:
             text = text[:head] + [f"... ({len(text) - head - tail} more)"] + text[-tail:]
         return ", ".join(text)
+
+
+@dataclass(frozen=True)
+class CouplingStepSummary:
+    """A read-only record of the last :meth:`DirichletNeumannCoupler.step`, converged or not.
+
+    Benchmarks read iteration counts, residual histories and the cost of each module's solve
+    here instead of wrapping the coupler or the modules at run time. Seconds are wall time on
+    this rank (`time.perf_counter`), one entry per iteration.
+    """
+
+    step: int
+    dt: float | None
+    converged: bool
+    iterations: int
+    residual_norms: tuple[float, ...]
+    relative_residuals: tuple[float, ...]
+    fluid_solve_seconds: tuple[float, ...]
+    solid_solve_seconds: tuple[float, ...]
+    seconds: float  # the whole step, both modules' read/solve/write and the accelerator
 
 
 class DirichletNeumannCoupler:
@@ -109,6 +131,12 @@ class DirichletNeumannCoupler:
         if initial_velocity is not None:
             self._seed(initial_velocity)
         self._pending: tuple[np.ndarray, float | None] | None = None
+        self._last_report: CouplingStepSummary | None = None
+
+    @property
+    def last_report(self) -> CouplingStepSummary | None:
+        """What the last `step` did (also when it raised); None before the first."""
+        return self._last_report
 
     def _seed(self, velocity: np.ndarray) -> None:
         self._accepted = np.array(velocity, dtype=np.float64, copy=True)
@@ -131,13 +159,39 @@ class DirichletNeumannCoupler:
         self._pending = None
         self.accelerator.start_step()
         report = CouplingReport(step=self.steps_accepted + 1, dt=dt)
+        seconds: tuple[list[float], list[float]] = ([], [])
+        t_start = time.perf_counter()
+        try:
+            x_tilde = self._iterate(report, dt, seconds)
+        finally:
+            self._last_report = CouplingStepSummary(
+                step=report.step, dt=dt, converged=report.converged,
+                iterations=report.iterations, residual_norms=tuple(report.residual_norms),
+                relative_residuals=tuple(report.relative_residuals),
+                fluid_solve_seconds=tuple(seconds[0]), solid_solve_seconds=tuple(seconds[1]),
+                seconds=time.perf_counter() - t_start)
+        logger.debug("coupling step %d: %d iterations, |r| = %.3e", report.step, report.iterations,
+                    report.final_residual)
+        self._pending = (x_tilde, dt)
+        if accept:
+            self.accept()
+        return report
+
+    def _iterate(self, report: CouplingReport, dt: float | None,
+                 seconds: tuple[list[float], list[float]]) -> np.ndarray:
+        """The iterations of one step into `report` (and the solve times into `seconds`);
+        returns the converged interface velocity."""
         x = self.predictor.predict(dt)
         for iteration in range(1, self.max_iterations + 1):
             self.fluid.read(x)
+            t0 = time.perf_counter()
             self.fluid.solve()
+            seconds[0].append(time.perf_counter() - t0)
             traction = np.array(self.fluid.write(), dtype=np.float64, copy=True)
             self.solid.read(traction)
+            t0 = time.perf_counter()
             self.solid.solve()
+            seconds[1].append(time.perf_counter() - t0)
             x_tilde = np.array(self.solid.write(), dtype=np.float64, copy=True)
             residual = x_tilde - x
             residual_norm = self.norm.norm(residual)
@@ -164,12 +218,7 @@ class DirichletNeumannCoupler:
                     f"against abs_tol = {self.abs_tol:.1e}, rel_tol = {self.rel_tol:.1e} "
                     f"(residual norms: {report.history()})", report)
             x = self.accelerator.propose(x, x_tilde, residual)
-        logger.debug("coupling step %d: %d iterations, |r| = %.3e", report.step, report.iterations,
-                    report.final_residual)
-        self._pending = (x_tilde, dt)
-        if accept:
-            self.accept()
-        return report
+        return x_tilde
 
     def _check_growth(self, report: CouplingReport) -> None:
         norms = report.residual_norms

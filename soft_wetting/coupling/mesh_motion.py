@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 
 import soft_wetting._petsc  # noqa: F401
+from soft_wetting._petsc import make_ksp
 
 import dolfinx
 import numpy as np
@@ -27,6 +28,9 @@ from petsc4py import PETSc
 from soft_wetting.errors import SolverError
 
 LOG = logging.getLogger(__name__)
+
+DEFAULT_PETSC_OPTIONS = {"ksp_type": "preonly", "pc_type": "lu",
+                         "pc_factor_mat_solver_type": "mumps"}
 
 
 def cell_areas(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -46,7 +50,8 @@ class HarmonicMeshMotion:
         axis_tags: facets with m_r = 0 (the axis or a symmetry line at x[0] = 0).
         end_tags: facets with m_z = 0 (tube ends).
         min_area_ratio: a cell may shrink to this fraction of its reference area, no further.
-        petsc_options: options under `prefix` (default: MUMPS LU), below the command line's.
+        petsc_options: the scene's options under `prefix` (over the MUMPS LU defaults, under
+            the command line's: `soft_wetting._petsc.make_ksp`).
     """
 
     def __init__(self, mesh: dolfinx.mesh.Mesh, facet_tags, wall_tags, axis_tags=(),
@@ -95,17 +100,8 @@ class HarmonicMeshMotion:
         self._A.assemble()
         self._b = self._A.createVecLeft()
         self._g = self._A.createVecRight()
-        opts = PETSc.Options()
-        for key, value in (petsc_options or {}).items():  # the scene's; command line wins
-            if not opts.hasName(prefix + key):
-                opts[prefix + key] = value
-        self.ksp = PETSc.KSP().create(mesh.comm)
-        self.ksp.setOptionsPrefix(prefix)
-        self.ksp.setOperators(self._A)
-        self.ksp.setType("preonly")
-        self.ksp.getPC().setType("lu")
-        self.ksp.getPC().setFactorSolverType("mumps")
-        self.ksp.setFromOptions()
+        self.ksp = make_ksp(mesh.comm, prefix, DEFAULT_PETSC_OPTIONS, petsc_options,
+                            operator=self._A)
 
     @property
     def wall_dofs(self) -> np.ndarray:

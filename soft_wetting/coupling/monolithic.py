@@ -20,9 +20,9 @@ both on their fixed meshes of this step. Built here from the two modules' own op
 Everything is linear but R, which is the fluid's residual evaluated at the new state; Newton on
 z with R's exact Jacobian (∂R/∂x assembled from the reaction form) converges in a few
 iterations. The modules' PETSc matrices are copied to scipy, glued there and factorised by
-MUMPS on one rank, so this is serial. It reads the modules' underscore attributes (the fluid's
-compiled `_J`, `_F`, `_bcs`, `_b_old`, wall dofs; the solid's `_A`, `_b`, `_coefficients`)
-and changes neither module.
+MUMPS on one rank, so this is serial. It reads the modules' read-only surfaces (the fluid's
+compiled `J`, `F`, `bcs`, `wall_bc`, `old_mass_vector`, wall dofs, `step_data`; the solid's `A`,
+`b`, `rate_coefficients`) and changes neither module.
 """
 
 from __future__ import annotations
@@ -139,22 +139,21 @@ class MonolithicCoupledStep:
         # --- fluid: residual and Jacobian of the linearised step at the accepted state
         self.x_old = fluid.x_old.x.array.copy()
         self._set_fluid_state(self.x_old)
-        J = fem_petsc.assemble_matrix(fluid._J)
+        J = fem_petsc.assemble_matrix(fluid.J)
         J.assemble()
         self.J = _csr(J)
         J.destroy()
-        self.F0 = _vector(fluid._F) - fluid._b_old.array_r / self.dt
+        self.F0 = _vector(fluid.F) - fluid.old_mass_vector.array_r / self.dt
         self.n_f = self.x_old.size
-        self.wall = np.asarray(fluid._wall_dofs_mixed)
-        # the wall BC is the one on exactly the wall dofs (its data is the coupler's input)
-        wall_bcs = [bc for bc in fluid._bcs
-                    if np.array_equal(np.sort(bc.dof_indices()[0]), np.sort(self.wall))]
-        if len(wall_bcs) != 1:
-            raise SolverError("monolithic step: cannot identify the fluid's wall Dirichlet BC")
+        self.wall = np.asarray(fluid.wall_dofs_mixed)
+        # the wall BC's data is the coupler's input; it sits on exactly the wall dofs
+        if not np.array_equal(np.sort(fluid.wall_bc.dof_indices()[0]), np.sort(self.wall)):
+            raise SolverError("monolithic step: the fluid's wall Dirichlet BC is not on its "
+                              "wall dofs")
         self.g = np.zeros(self.n_f)
         other = []
-        for bc in fluid._bcs:
-            if bc is not wall_bcs[0]:
+        for bc in fluid.bcs:
+            if bc is not fluid.wall_bc:
                 bc.set(self.g)
                 other.append(bc.dof_indices()[0])
         # the fluid applies its wall BC last: at dofs it shares with another BC its data win
@@ -163,17 +162,17 @@ class MonolithicCoupledStep:
         # ∂R/∂x: the reaction form's Jacobian (R itself is the fluid's own `wall_reaction`)
         state = ufl.split(fluid.x)
         react = fluid_forms.wall_reaction_form(state, ufl.TestFunctions(fluid.W),
-                                               fluid._step_data, fluid.coeffs, fluid.dx,
+                                               fluid.step_data, fluid.coeffs, fluid.dx,
                                                fluid.ds_wall)
         self._dreact = fem.form(ufl.derivative(react, fluid.x, ufl.TrialFunction(fluid.W)))
 
         # --- solid: its matrix and load-free right-hand side of this step (its own solve)
         solid.read(np.zeros_like(solid.interface_dofs(), dtype=float))
         solid.solve()
-        self.A_s = _csr(solid._A)
-        self.b_s = solid._b.array_r.copy()
+        self.A_s = _csr(solid.A)
+        self.b_s = solid.b.array_r.copy()
         self.n_s = self.b_s.size
-        self.c0, c1, c2 = solid._coefficients(self.dt)
+        self.c0, c1, c2 = solid.rate_coefficients(self.dt)
         self.history = c1 * solid.d_n.x.array + c2 * solid.d_nm1.x.array  # on V0
         iface = solid.interface_dofs()
         self.solid_rows = np.asarray(solid.v0_to_w)[iface]  # interface dofs in w

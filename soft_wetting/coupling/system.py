@@ -225,7 +225,7 @@ class CoupledSoftWetting:
         row = self.observer.row()
         out = {k: row[k] for k in ("z_cl", "v_cl", "phi_iso_deg", "phi_force_deg", "apex",
                                    "mass_drift", "c_min", "c_max", "max_speed") if k in row}
-        s, H, d_t = self._wall_profile()
+        s, H, d_t = self.wall_profile()
         z_cl = row.get("z_cl", math.nan)
         step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
         z_top, h_top = ridge_maximum(s, H)
@@ -240,7 +240,7 @@ class CoupledSoftWetting:
             out["wall_dz_at_cl_over_ell"] = z_cl - s_cl
         return {k: float(v) for k, v in out.items()}
 
-    def _wall_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def wall_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sorted reference wall coordinate s, ridge height H(s), tangential displacement d_z(s)."""
         surface = self.solid.surface
         d = self.solid.d_n
@@ -280,7 +280,7 @@ class CoupledSoftWetting:
 
         write_fluid(self.writers[0], self.fluid, t)
         write_solid(self.writers[1], self.solid)
-        s, H, d_t = self._wall_profile()
+        s, H, d_t = self.wall_profile()
         z_cl = self.observables().get("z_cl", math.nan)
         for z, h in zip(s + d_t, H, strict=True):  # current positions along the wall
             self._profiles.append({"t_over_tau": t, "z_over_ell": float(z),

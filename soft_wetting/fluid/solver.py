@@ -7,11 +7,11 @@ Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable onl
 * ``"linearised"``: exactly one Newton step from the accepted state (one factorisation per step;
   further solves of the same step with new wall or inflow data reuse it: one back-substitution;
   with new wall data only, the step's right-hand side is kept too and only the lifting of the
-  changed wall values is assembled, over the cells holding a wall dof).
+  changed wall values is assembled, over the cells holding a wall dof: `step_cache`).
 
-PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU); options the
-user has already put into the database win. Every KSP reason is checked and a failure raises
-:class:`soft_wetting.errors.SolverError` on all ranks.
+PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU), below the
+scene's and the command line's (:func:`soft_wetting._petsc.make_ksp`). Every KSP reason is
+checked and a failure raises :class:`soft_wetting.errors.SolverError` on all ranks.
 
 The object also is the fluid's face for the coupler (``read``/``solve``/``write``/``advance``/
 ``save_state``/``restore_state``): it reads the wall velocity on the owned wall velocity dofs and
@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass, field
 
 import soft_wetting._petsc  # noqa: F401  (must precede dolfinx)
+from soft_wetting._petsc import make_ksp
 
 import basix.ufl
 import dolfinx
@@ -38,7 +39,9 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from soft_wetting.errors import SolverError
+from soft_wetting.fem_spaces import collapse
 from soft_wetting.fluid import forms
+from soft_wetting.fluid.step_cache import LinearisedStepCache
 
 LOG = logging.getLogger(__name__)
 
@@ -49,7 +52,6 @@ DEFAULT_PETSC_OPTIONS = {
     "pc_factor_mat_solver_type": "mumps",
 }
 FIELDS = ("c", "mu", "u", "p")
-_OPTIONS_WE_SET: set[str] = set()  # database entries written by this module (not the user's)
 
 
 @dataclass(frozen=True)
@@ -130,10 +132,7 @@ class FluidSolver:
         self.t = 0.0
         self.step_count = 0
         self.report = StepReport()
-        # the linearised step's Jacobian depends only on the accepted state, Δt and the geometry:
-        # repeated solves of one step (coupling iterations, new wall data) reuse its factorisation
-        self._factorised_for = None
-        self._state_version = 0
+        self._cache = LinearisedStepCache(self.comm)
 
         cell = mesh.basix_cell()
         gdim = mesh.geometry.dim
@@ -143,11 +142,9 @@ class FluidSolver:
         self.spaces = []
         self.maps = []
         for i in range(4):
-            space, dofmap = self.W.sub(i).collapse()
+            space, dofmap = collapse(self.W.sub(i))
             self.spaces.append(space)
-            # dolfinx 0.11 returns the collapsed-to-parent map as a one-element list
-            self.maps.append(np.asarray(dofmap[0] if isinstance(dofmap, list) else dofmap,
-                                        dtype=np.int32))
+            self.maps.append(dofmap)
         self.V_c, self.V_mu, self.V_u, self.V_p = self.spaces
 
         self.x = fem.Function(self.W, name="state")  # the step's solution
@@ -190,11 +187,9 @@ class FluidSolver:
         self._ksp = self._make_ksp(petsc_options or {})
 
         self._wall_dofs_collapsed, self._wall_dofs_mixed = self._interface_dofs()
-        # the whole-mesh reaction forms (kept for readers of the full residual) and the same
-        # forms over the cells that hold a wall velocity dof, the only ones adding to the wall
-        # rows: the coupler's wall force reads just those rows, once per iteration
-        self._reaction_form = None
-        self._capillary_form = None
+        # the reaction forms over the cells that hold a wall velocity dof, the only ones adding
+        # to the wall rows: the coupler's wall force reads just those rows, once per iteration
+        self._wall_cells = None
         self._wall_reaction_form = None
         self._wall_capillary_form = None
         self._wall_lifting_form = None
@@ -204,10 +199,6 @@ class FluidSolver:
             self.dx_wall_cells = ufl.Measure("dx", domain=mesh,
                                              subdomain_data=self._wall_cells)(1)
             state = (c, mu, u, p)
-            self._reaction_form = fem.form(forms.wall_reaction_form(
-                state, tests, self._step_data, coeffs, self.dx, self.ds_wall))
-            self._capillary_form = fem.form(forms.capillary_reaction_form(
-                state, tests, coeffs, self.dx, self.ds_wall))
             self._wall_reaction_form = fem.form(forms.wall_reaction_form(
                 state, tests, self._step_data, coeffs, self.dx_wall_cells, self.ds_wall))
             self._wall_capillary_form = fem.form(forms.capillary_reaction_form(
@@ -218,15 +209,81 @@ class FluidSolver:
             self._wall_lifting_form = fem.form(
                 ufl.derivative(F_wall, self.x, ufl.TrialFunction(self.W)))
             self._reaction_vec = dolfinx.fem.petsc.create_vector(self.W)
-        # the step's right-hand side before set_bc, kept while only the wall velocity changes
-        self._rhs_for = None
-        self._rhs_step = None
-        self._rhs_lift = None
-        self._rhs_x0 = None
-        self._rhs_inflow = None
         self._mass_form = fem.form(c * forms.weight(mesh, coeffs.axisymmetric) * self.dx)
         self._flux_form = self._make_flux_form(c, u, c0, u0)
         self.set_inflow_speed(self.inflow_speed)
+
+    # ------------------------------------------------------- read-only surfaces (for checks)
+
+    @property
+    def A(self) -> PETSc.Mat:
+        """The Jacobian matrix of the last assembly (Dirichlet rows set to identity)."""
+        return self._A
+
+    @property
+    def b(self) -> PETSc.Vec:
+        """The right-hand side (residual) of the last assembly, Dirichlet rows applied."""
+        return self._b
+
+    @property
+    def F(self) -> fem.Form:
+        """The compiled residual form of the step."""
+        return self._F
+
+    @property
+    def J(self) -> fem.Form:
+        """The compiled Jacobian form of the step."""
+        return self._J
+
+    @property
+    def bcs(self) -> list:
+        """The Dirichlet conditions of the step, the wall condition last."""
+        return list(self._bcs)
+
+    @property
+    def wall_bc(self) -> fem.DirichletBC:
+        """The Dirichlet condition on the wall velocity dofs (the coupler's input)."""
+        return self._wall_bc
+
+    @property
+    def ksp(self) -> PETSc.KSP:
+        """The linear solver of the Newton / linearised step."""
+        return self._ksp
+
+    @property
+    def correction(self) -> PETSc.Vec:
+        """The Newton correction of the last linear solve (x ← x − correction)."""
+        return self._dx_vec
+
+    @property
+    def old_mass_vector(self) -> PETSc.Vec:
+        """∫ c^n ϑ on the mesh of the accepted state (the old-mesh part of the ALE residual)."""
+        return self._b_old
+
+    @property
+    def step_data(self) -> forms.StepData:
+        """The UFL data of the step (old state, mesh velocity, Δt, boundary measures)."""
+        return self._step_data
+
+    @property
+    def step_cache(self) -> LinearisedStepCache:
+        """What the linearised mode reuses between solves of one step."""
+        return self._cache
+
+    @property
+    def wall_dofs(self) -> np.ndarray:
+        """The owned wall dofs in the collapsed velocity space (layout of `read`/`write`)."""
+        return self._wall_dofs_collapsed
+
+    @property
+    def wall_dofs_mixed(self) -> np.ndarray:
+        """The same dofs in the mixed space W (index into `x` and the residual)."""
+        return self._wall_dofs_mixed
+
+    @property
+    def wall_cells(self):
+        """Cell tags (value 1) of the owned cells holding a wall velocity dof (None: no wall)."""
+        return self._wall_cells
 
     # ------------------------------------------------------------------ set-up helpers
 
@@ -277,7 +334,7 @@ class FluidSolver:
         for tags, comp in components:
             facets = self.facets(tags)
             sub = u_space.sub(comp)
-            sub_collapsed, _ = sub.collapse()
+            sub_collapsed, _ = collapse(sub)
             dofs = fem.locate_dofs_topological((sub, sub_collapsed), fdim, facets)
             bcs.append(fem.dirichletbc(fem.Function(sub_collapsed), dofs, sub))
         facets = self.facets(b.wall)
@@ -305,19 +362,8 @@ class FluidSolver:
         return fem.dirichletbc(fem.Function(self.V_p), dofs, p_space)
 
     def _make_ksp(self, scene_options: dict) -> PETSc.KSP:
-        """KSP under the prefix: defaults < the scene's petsc.fluid < the command line."""
-        opts = PETSc.Options()
-        for key, value in {**DEFAULT_PETSC_OPTIONS, **scene_options}.items():
-            full = f"{self.prefix}{key}"
-            from_command_line = opts.hasName(full) and full not in _OPTIONS_WE_SET
-            if not from_command_line:
-                opts[full] = value
-                _OPTIONS_WE_SET.add(full)
-        ksp = PETSc.KSP().create(self.comm)
-        ksp.setOptionsPrefix(self.prefix)
-        ksp.setOperators(self._A)
-        ksp.setFromOptions()
-        return ksp
+        return make_ksp(self.comm, self.prefix, DEFAULT_PETSC_OPTIONS, scene_options,
+                        operator=self._A)
 
     def _interface_dofs(self):
         fdim = self.mesh.topology.dim - 1
@@ -355,7 +401,7 @@ class FluidSolver:
 
     def set_initial(self, c_expr, u_expr=None) -> None:
         """Set c (a callable of x) and optionally u, then μ by L2 projection of its definition."""
-        self._state_version += 1
+        self._cache.invalidate()
         c_fun = fem.Function(self.V_c)
         c_fun.interpolate(c_expr)
         self._assign(self.x, 0, c_fun)
@@ -422,7 +468,7 @@ class FluidSolver:
     def set_geometry(self, new_coordinates: np.ndarray, dt: float) -> None:
         """Move the mesh nodes to `new_coordinates` (shape of mesh.geometry.x[:, :2]) over one
         step Δt; the mesh velocity w = Δx/Δt then enters the transport terms (ALE)."""
-        self._state_version += 1
+        self._cache.invalidate()
         geom = self.mesh.geometry.x
         disp = np.asarray(new_coordinates)[:, :2] - geom[:, :2]
         self._set_mesh_velocity_from_displacement(disp, dt)
@@ -452,15 +498,15 @@ class FluidSolver:
         t0 = MPI.Wtime()
         for it in range(1, max_it + 1):
             ta = MPI.Wtime()
-            key = (self._state_version, self.step_count, float(self.dt.value))
-            reuse = settings.mode == "linearised" and key == self._factorised_for
+            key = self._cache.key(self.step_count, float(self.dt.value))
+            reuse = settings.mode == "linearised" and key == self._cache.factorised_for
             with Timer("sw: fluid assemble"):
-                if reuse and self._rhs_kept_for(key):
+                if reuse and self._cache.rhs_kept_for(key, self.inflow.x.array):
                     self._assemble_wall_change()
                 else:
                     self._assemble(matrix=not reuse, keep_rhs_for=key
                                    if settings.mode == "linearised" else None)
-            self._factorised_for = key if settings.mode == "linearised" else None
+            self._cache.set_factorised(key if settings.mode == "linearised" else None)
             report.assemble_time += MPI.Wtime() - ta
             norm = self._b.norm()
             if it == 1:
@@ -516,44 +562,17 @@ class FluidSolver:
         self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         # the old-mesh part of the conservative ALE time derivative (owned entries are exact)
         self._b.axpy(-1.0 / float(self.dt.value), self._b_old)
-        self._rhs_for = None
+        self._cache.forget_rhs()
         if keep_rhs_for is not None and self._wall_lifting_form is not None:
-            self._keep_rhs(keep_rhs_for)
+            self._cache.keep_rhs(self._b, self.wall_velocity.x.array, self.maps[2],
+                                 self.inflow.x.array, keep_rhs_for)
         dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
-
-    def _keep_rhs(self, key) -> None:
-        if self._rhs_step is None:
-            self._rhs_step = self._b.duplicate()
-            self._rhs_lift = self._b.duplicate()
-            self._rhs_x0 = self._b.duplicate()
-        self._b.copy(self._rhs_step)
-        # x0 of the wall lifting: the wall velocity this right-hand side was lifted with
-        with self._rhs_x0.localForm() as loc:
-            loc.set(0.0)
-            loc.array[self.maps[2]] = self.wall_velocity.x.array
-        self._rhs_inflow = self.inflow.x.array.copy()
-        self._rhs_for = key
-
-    def _rhs_kept_for(self, key) -> bool:
-        """Whether the kept right-hand side belongs to this step and only the wall velocity has
-        changed since (the step key covers the state, geometry and Δt; the inflow is checked)."""
-        same = (self._rhs_for == key and self._rhs_inflow is not None
-                and np.array_equal(self._rhs_inflow, self.inflow.x.array))
-        return self.comm.allreduce(bool(same), op=MPI.LAND)  # one path on every rank
 
     def _assemble_wall_change(self) -> None:
         """The right-hand side for new wall velocity values in a step whose right-hand side is
-        kept: x stays x_old and only the wall Dirichlet values changed, so the residual is the
-        same and the lifting changes by J[:, wall](g_new − g_kept), assembled over the cells
-        holding a wall dof. Equal to `_assemble(matrix=False)` to round-off."""
-        lift = self._rhs_lift
-        with lift.localForm() as loc:
-            loc.set(0.0)
-        dolfinx.fem.petsc.apply_lifting(lift, [self._wall_lifting_form], bcs=[[self._wall_bc]],
-                                        x0=[self._rhs_x0], alpha=-1.0)
-        lift.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        self._rhs_step.copy(self._b)
-        self._b.axpy(1.0, lift)
+        kept (see :class:`LinearisedStepCache`); equal to `_assemble(matrix=False)` to
+        round-off."""
+        self._cache.rhs_with_new_wall(self._b, self._wall_lifting_form, self._wall_bc)
         dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
 
     def _linear_solve(self) -> None:
@@ -615,7 +634,7 @@ class FluidSolver:
                 "old_mass": self._b_old.array_r.copy()}
 
     def restore_state(self, state: dict) -> None:
-        self._state_version += 1
+        self._cache.invalidate()
         self.x_old.x.array[:] = state["x_old"]
         self.x.x.array[:] = state["x_old"]
         self.t = state["t"]
@@ -650,9 +669,9 @@ class FluidSolver:
         return lo, hi
 
     def destroy(self) -> None:
-        for vec in (self._reaction_vec, self._rhs_step, self._rhs_lift, self._rhs_x0):
-            if vec is not None:
-                vec.destroy()
+        if self._reaction_vec is not None:
+            self._reaction_vec.destroy()
+        self._cache.destroy()
         self._ksp.destroy()
         self._A.destroy()
         self._b.destroy()

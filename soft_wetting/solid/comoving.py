@@ -22,6 +22,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
+from soft_wetting.fem_spaces import collapse
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.solid import forms
 from soft_wetting.solid.kelvin_voigt import LoadSpec, SolidParameters, mixed_space, zero_dirichlet
@@ -42,10 +43,8 @@ class ComovingRidge:
         self.mesh, self.facet_tags, self.params, self.load = msh, facet_tags, params, load
         self.comm = msh.comm
         self.W = mixed_space(msh, 2)
-        self.V0, d_map = self.W.sub(0).collapse()
-        self.d_map = np.asarray(d_map[0] if isinstance(d_map, list) else d_map)
-        _, w_map = self.W.sub(1).collapse()
-        self.w_map = np.asarray(w_map[0] if isinstance(w_map, list) else w_map)
+        self.V0, self.d_map = collapse(self.W.sub(0))
+        _, self.w_map = collapse(self.W.sub(1))
         self.kin = forms.Kinematics(params.kind, ufl.SpatialCoordinate(msh), params.orientation)
         speed = float(load.speed) * (1.0 if params.viscosity > 0 else 0.0)
         self.speed = speed

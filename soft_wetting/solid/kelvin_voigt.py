@@ -25,6 +25,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
+from soft_wetting.fem_spaces import collapse
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.solid import forms
 from soft_wetting.solid.linear_solver import DirectSolver
@@ -99,7 +100,7 @@ def zero_dirichlet(W: fem.FunctionSpace, sub: int, facet_tags, tags) -> fem.Diri
     msh = W.mesh
     fdim = msh.topology.dim - 1
     facets = np.concatenate([facet_tags.find(int(t)) for t in tags])
-    Vs, _ = W.sub(sub).collapse()
+    Vs, _ = collapse(W.sub(sub))
     zero = fem.Function(Vs)
     dofs = fem.locate_dofs_topological((W.sub(sub), Vs), fdim, facets)
     return fem.dirichletbc(zero, dofs, W.sub(sub))
@@ -132,8 +133,7 @@ class KelvinVoigtLayer:
         self.interface_load = interface_load
         self.comm = msh.comm
         self.W = mixed_space(msh, 1)
-        self.V0, v0_map = self.W.sub(0).collapse()
-        self.v0_to_w = np.asarray(v0_map[0] if isinstance(v0_map, list) else v0_map)
+        self.V0, self.v0_to_w = collapse(self.W.sub(0))
         self.kin = forms.Kinematics(params.kind, ufl.SpatialCoordinate(msh), params.orientation)
         self.bcs = [zero_dirichlet(self.W, 0, facet_tags, (FacetTag.BONDED,
                                                             FacetTag.SOLID_INLET_END,
@@ -167,6 +167,16 @@ class KelvinVoigtLayer:
         self._c0_factorised: float | None = None
         self._dt = None
 
+    @property
+    def A(self) -> PETSc.Mat | None:
+        """The assembled step matrix of the current step size (None before the first solve)."""
+        return self._A
+
+    @property
+    def b(self) -> PETSc.Vec:
+        """The right-hand side of the last solve (interface load and Dirichlet rows applied)."""
+        return self._b
+
     # ----------------------------------------------------------------------------------------
     def _build_forms(self) -> None:
         msh, kin, lp = self.mesh, self.kin, self.load
@@ -193,7 +203,8 @@ class KelvinVoigtLayer:
         self.L_form = fem.form(L)
         self._b = fem_petsc.create_vector(self.W)
 
-    def _coefficients(self, dt: float) -> tuple[float, float, float]:
+    def rate_coefficients(self, dt: float) -> tuple[float, float, float]:
+        """(c₀, c₁, c₂) of ḋ^{n+1} = c₀ d^{n+1} + c₁ d^n + c₂ d^{n−1} for a step Δt from here."""
         if self.scheme == "bdf2" and self.dt_prev is not None:
             w = dt / self.dt_prev
             return (1 + 2 * w) / ((1 + w) * dt), -(1 + w) / dt, w * w / ((1 + w) * dt)
@@ -254,7 +265,7 @@ class KelvinVoigtLayer:
         if self._dt is None:
             raise SolverError("solid: set_time_step(dt) before solve()")
         dt = self._dt
-        c0, c1, c2 = self._coefficients(dt)
+        c0, c1, c2 = self.rate_coefficients(dt)
         self.c0.value, self.c1.value, self.c2.value = c0, c1, c2
         t_new = self.t + dt
         self.time.value = t_new
@@ -315,9 +326,9 @@ class KelvinVoigtLayer:
         self.advance()
 
     def pressure(self) -> fem.Function:
-        Q, q_map = self.W.sub(1).collapse()
+        Q, q_map = collapse(self.W.sub(1))
         p = fem.Function(Q, name="pressure")
-        p.x.array[:] = self.w.x.array[np.asarray(q_map[0] if isinstance(q_map, list) else q_map)]
+        p.x.array[:] = self.w.x.array[q_map]
         return p
 
     def observables(self) -> RidgeObservables:

@@ -2,15 +2,17 @@
 
 The solid's matrix is constant while Δt is: the time stepper calls :meth:`DirectSolver.set_matrix`
 only when the step changes, and :meth:`solve` for every right-hand side (every step, every coupling
-iteration). Options live under a prefix (default ``sw_solid_``); command-line flags such as
-``-sw_solid_pc_factor_mat_solver_type superlu_dist`` win over the defaults set here.
+iteration). Options live under a prefix (default ``sw_solid_``), set by
+:func:`soft_wetting._petsc.make_ksp`: command-line flags such as
+``-sw_solid_pc_factor_mat_solver_type superlu_dist`` win over the scene's, which win over the
+defaults set here.
 """
 
 from __future__ import annotations
 
 import logging
 
-from soft_wetting._petsc import PETSc
+from soft_wetting._petsc import PETSc, make_ksp
 
 from soft_wetting.errors import SolverError
 
@@ -30,12 +32,7 @@ class DirectSolver:
 
     def __init__(self, comm, prefix: str = "sw_solid_", options: dict | None = None) -> None:
         self.prefix = prefix
-        opts = PETSc.Options()
-        for key, value in {**DEFAULT_OPTIONS, **(options or {})}.items():
-            if not opts.hasName(prefix + key):  # command line and scene first
-                opts[prefix + key] = value
-        self.ksp = PETSc.KSP().create(comm)
-        self.ksp.setOptionsPrefix(prefix)
+        self.ksp = make_ksp(comm, prefix, DEFAULT_OPTIONS, options)
         self.factorisations = 0
 
     def set_matrix(self, A: PETSc.Mat) -> None:

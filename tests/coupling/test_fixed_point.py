@@ -233,16 +233,14 @@ def test_stall_raises_not_converged_with_iterations_and_residual():
 
 def test_nan_from_a_module_raises_divergence_at_once():
     fluid, solid, _ = fake_pair(6, rho=0.5)
-    solve = fluid.solve
+    write = fluid.write
     calls = []
 
-    def poisoned_solve():
-        solve()
+    def poisoned_write():
         calls.append(1)
-        if len(calls) == 2:
-            fluid._traction = fluid._traction * np.nan
+        return write() * np.nan if len(calls) == 2 else write()
 
-    fluid.solve = poisoned_solve
+    fluid.write = poisoned_write
     coupler = make_coupler(fluid, solid, IQNILS(), NoPredictor())
     with pytest.raises(CouplingDivergence, match="non-finite interface residual at iteration 2"):
         run(coupler, fluid, solid, [0.1])

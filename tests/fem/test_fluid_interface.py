@@ -51,7 +51,7 @@ def test_wall_velocity_is_imposed_and_load_balances_gamma():
     values[1::2] = speed
     solver.read(values)
     solver.solve()
-    u = solver.x.x.array[solver._wall_dofs_mixed]
+    u = solver.x.x.array[solver.wall_dofs_mixed]
     assert np.allclose(u, values, atol=1e-12)
     load = solver.write()
     norm = InterfaceNorm(comm)

@@ -83,7 +83,7 @@ def traction_load_vector(solver, msh, ft, axisymmetric):
     vec = dolfinx.fem.petsc.assemble_vector(form)
     vec.ghostUpdate(addv=dolfinx.fem.petsc.PETSc.InsertMode.ADD,
                     mode=dolfinx.fem.petsc.PETSc.ScatterMode.REVERSE)
-    out = vec.array_r[solver._wall_dofs_collapsed[0::2]].copy()
+    out = vec.array_r[solver.wall_dofs[0::2]].copy()
     vec.destroy()
     return out
 

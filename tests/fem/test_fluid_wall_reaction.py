@@ -17,6 +17,8 @@ import soft_wetting._petsc  # noqa: F401
 import dolfinx.fem.petsc
 import numpy as np
 import pytest
+import ufl
+from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -56,10 +58,22 @@ def wall_velocity(solver, amplitude):
     return values.ravel()
 
 
+def whole_mesh_reaction_forms(solver):
+    """The solver's wall reaction forms over the whole mesh (it assembles them over the cells
+    holding a wall dof): the full one and the capillary part."""
+    state = ufl.split(solver.x)
+    tests = ufl.TestFunctions(solver.W)
+    full = forms.wall_reaction_form(state, tests, solver.step_data, solver.coeffs, solver.dx,
+                                    solver.ds_wall)
+    capillary = forms.capillary_reaction_form(state, tests, solver.coeffs, solver.dx,
+                                              solver.ds_wall)
+    return fem.form(full), fem.form(capillary)
+
+
 def whole_mesh_wall_rows(solver, form):
     vec = dolfinx.fem.petsc.assemble_vector(form)
     vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-    out = vec.array_r[solver._wall_dofs_mixed].copy()
+    out = vec.array_r[solver.wall_dofs_mixed].copy()
     vec.destroy()
     return out
 
@@ -73,10 +87,10 @@ def test_wall_force_from_wall_cells_equals_whole_mesh():
     solver.read(wall_velocity(solver, 0.3))
     solver.solve()
     n_cells = solver.mesh.topology.index_map(2).size_global
-    n_wall = MPI.COMM_WORLD.allreduce(solver._wall_cells.indices.size, op=MPI.SUM)
+    n_wall = MPI.COMM_WORLD.allreduce(solver.wall_cells.indices.size, op=MPI.SUM)
     assert 0 < n_wall < n_cells / 4  # a thin layer of cells, not the mesh
-    for capillary_only, full in ((False, solver._reaction_form),
-                                 (True, solver._capillary_form)):
+    reaction_form, capillary_form = whole_mesh_reaction_forms(solver)
+    for capillary_only, full in ((False, reaction_form), (True, capillary_form)):
         new = solver.wall_reaction(capillary_only=capillary_only)
         old = whole_mesh_wall_rows(solver, full)
         assert global_norm(old) > 1e-3  # a real force, not zero against zero
@@ -93,14 +107,14 @@ def test_repeated_solve_with_kept_rhs_equals_whole_mesh(change_inflow):
     if change_inflow:  # not a wall change: the kept right-hand side must not be used
         solver.set_inflow_speed(0.08)
     solver.solve()
-    assert solver._factorised_for is not None
-    kept_rhs = solver._b.copy()
+    assert solver.step_cache.factorised_for is not None
+    kept_rhs = solver.b.copy()
     x_kept = solver.x.x.array.copy()
-    solver._rhs_for = None  # the whole-mesh right-hand side, same factorisation
+    solver.step_cache.forget_rhs()  # the whole-mesh right-hand side, same factorisation
     solver.solve()
-    b_norm = solver._b.norm()
+    b_norm = solver.b.norm()
     diff = kept_rhs.copy()
-    diff.axpy(-1.0, solver._b)
+    diff.axpy(-1.0, solver.b)
     assert b_norm > 1e-3
     assert diff.norm() < ROUND_OFF * b_norm
     # the same factors applied to right-hand sides equal to round-off: the solutions agree to
