@@ -12,6 +12,8 @@ gathers the global vector for its matrix product, as a real module would assembl
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -229,6 +231,29 @@ def test_stall_raises_not_converged_with_iterations_and_residual():
     assert info.value.report.iterations == 5
     assert f"{info.value.report.residual_norms[-1]:.3e}" in str(info.value)
     assert fluid.advances == 0
+
+
+def test_last_report_is_a_frozen_record_of_the_last_step_converged_or_not():
+    fluid, solid, _ = fake_pair(9, rho=0.5)
+    coupler = make_coupler(fluid, solid, Aitken(), NoPredictor())
+    assert coupler.last_report is None
+    (report,) = run(coupler, fluid, solid, [0.1])
+    last = coupler.last_report
+    assert last.converged and last.step == 1 and last.dt == 0.1
+    assert last.iterations == report.iterations > 1
+    assert last.residual_norms == tuple(report.residual_norms)
+    assert last.relative_residuals == tuple(report.relative_residuals)
+    assert len(last.fluid_solve_seconds) == len(last.solid_solve_seconds) == last.iterations
+    assert all(s >= 0.0 for s in last.fluid_solve_seconds + last.solid_solve_seconds)
+    assert last.seconds >= sum(last.fluid_solve_seconds) + sum(last.solid_solve_seconds)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        last.iterations = 0
+    coupler.max_iterations = 2  # the next step cannot converge: its record still appears
+    with pytest.raises(CouplingNotConverged):
+        run(coupler, fluid, solid, [0.1])
+    failed = coupler.last_report
+    assert not failed.converged and failed.step == 2 and failed.iterations == 2
+    assert len(failed.residual_norms) == len(failed.fluid_solve_seconds) == 2
 
 
 def test_nan_from_a_module_raises_divergence_at_once():
