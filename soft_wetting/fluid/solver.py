@@ -184,7 +184,8 @@ class FluidSolver:
         self._b = dolfinx.fem.petsc.create_vector(self.W)
         self._dx_vec = dolfinx.fem.petsc.create_vector(self.W)
         self._b_old = dolfinx.fem.petsc.create_vector(self.W)  # ∫_{Ω^n} c^n ϑ on the old mesh
-        self._ksp = self._make_ksp(petsc_options or {})
+        self._ksp = make_ksp(self.comm, self.prefix, DEFAULT_PETSC_OPTIONS, petsc_options,
+                             operator=self._A)
 
         self._wall_dofs_collapsed, self._wall_dofs_mixed = self._interface_dofs()
         # the reaction forms over the cells that hold a wall velocity dof, the only ones adding
@@ -237,7 +238,7 @@ class FluidSolver:
 
     @property
     def bcs(self) -> list:
-        """The Dirichlet conditions of the step, the wall condition last."""
+        """The Dirichlet conditions of the step (the wall's last of the velocity ones)."""
         return list(self._bcs)
 
     @property
@@ -360,10 +361,6 @@ class FluidSolver:
         mixed = self.maps[3][local]
         dofs = [np.asarray(mixed, dtype=np.int32), local]
         return fem.dirichletbc(fem.Function(self.V_p), dofs, p_space)
-
-    def _make_ksp(self, scene_options: dict) -> PETSc.KSP:
-        return make_ksp(self.comm, self.prefix, DEFAULT_PETSC_OPTIONS, scene_options,
-                        operator=self._A)
 
     def _interface_dofs(self):
         fdim = self.mesh.topology.dim - 1
