@@ -27,7 +27,7 @@ def material_point(z_cl: float, s: np.ndarray, d_t: np.ndarray, iterations: int 
 
 def wall_profile(system) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sorted reference wall coordinate s, ridge height H(s), tangential displacement d_z(s)."""
-    return system._wall_profile()
+    return system.wall_profile()
 
 
 def material_frame(system) -> dict[str, float]:
