@@ -28,6 +28,7 @@ def _world():
     return MPI.COMM_WORLD
 
 
+RANK_BASETEMP: dict = {}  # config -> the per-rank temporary root made under MPI
 STALE_JIT_SOURCE_S = 600  # a compile in progress is seconds old; one this old was killed
 
 
@@ -53,11 +54,11 @@ def pytest_configure(config):
         _remove_stale_jit_sources()
     if world.size > 1 and not config.option.basetemp:
         config.option.basetemp = tempfile.mkdtemp(prefix=f"pytest-rank{world.rank}-")
-        config._sw_rank_basetemp = config.option.basetemp
+        RANK_BASETEMP[config] = config.option.basetemp
 
 
 def pytest_unconfigure(config):
-    path = getattr(config, "_sw_rank_basetemp", None)
+    path = RANK_BASETEMP.pop(config, None)
     if path:
         shutil.rmtree(path, ignore_errors=True)
 

@@ -138,12 +138,19 @@ class HarmonicMeshMotion:
         self.m.x.scatter_forward()
         return self.m
 
-    def candidate_quality(self) -> float:
-        """Smallest ratio of moved to reference cell area (global); ≤ 0 means an inverted cell."""
-        x = self.moved_coordinates()
-        ratio = cell_areas(x, self._cells) / self._area_ref
+    def area_ratios(self, x: np.ndarray) -> np.ndarray:
+        """This rank's cell areas at node coordinates `x` against the reference mesh's."""
+        return cell_areas(x, self._cells) / self._area_ref
+
+    def quality_of(self, x: np.ndarray) -> float:
+        """Smallest area ratio at coordinates `x` (global); ≤ 0 means an inverted cell."""
+        ratio = self.area_ratios(x)
         local = float(ratio.min()) if ratio.size else np.inf
         return self.mesh.comm.allreduce(local, op=_min_op())
+
+    def candidate_quality(self) -> float:
+        """The quality (`quality_of`) of the mesh that the last `extend` asks for."""
+        return self.quality_of(self.moved_coordinates())
 
     def move(self, dt: float) -> fem.Function:
         """Apply m to the mesh (after the quality check); return the mesh velocity (m−m_old)/dt."""

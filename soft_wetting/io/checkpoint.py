@@ -22,10 +22,11 @@ from soft_wetting.errors import SolverError
 from soft_wetting.parallel import collective, on_root
 
 
-def _write_group(group: h5py.Group, state: dict[str, Any]) -> None:
+def write_state(group: h5py.Group, state: dict[str, Any]) -> None:
+    """Write a nested dict of arrays and scalars into an HDF5 group (sub-dicts become groups)."""
     for key, value in state.items():
         if isinstance(value, dict):
-            _write_group(group.create_group(key), value)
+            write_state(group.create_group(key), value)
         elif value is None:
             group.attrs[key] = "__none__"
         elif isinstance(value, (int, float, str, bool, np.integer, np.floating)):
@@ -34,7 +35,8 @@ def _write_group(group: h5py.Group, state: dict[str, Any]) -> None:
             group.create_dataset(key, data=np.asarray(value))
 
 
-def _read_group(group: h5py.Group) -> dict[str, Any]:
+def read_state(group: h5py.Group) -> dict[str, Any]:
+    """The nested dict that `write_state` wrote."""
     out: dict[str, Any] = {}
     for key, value in group.attrs.items():
         if isinstance(value, str) and value == "__none__":
@@ -44,7 +46,7 @@ def _read_group(group: h5py.Group) -> dict[str, Any]:
         else:
             out[key] = value
     for key, item in group.items():
-        out[key] = _read_group(item) if isinstance(item, h5py.Group) else item[()]
+        out[key] = read_state(item) if isinstance(item, h5py.Group) else item[()]
     return out
 
 
@@ -74,7 +76,7 @@ class Checkpointer:
                 fh.attrs["step"] = step
                 fh.attrs["time"] = time
                 fh.attrs["ranks"] = self.comm.size
-                _write_group(fh, state)
+                write_state(fh, state)
             os.replace(tmp, path)
         with collective(self.comm, f"writing {self.directory / 'latest.json'}"):
             if self.comm.rank == 0:
@@ -143,7 +145,7 @@ class Checkpointer:
                               f"{self._advice()}")
         try:
             with h5py.File(path, "r") as fh:
-                state = _read_group(fh)
+                state = read_state(fh)
             if int(state["step"]) != info["step"]:
                 raise ValueError(f"it holds step {state['step']}, latest.json says "
                                  f"{info['step']}")

@@ -310,9 +310,7 @@ def test_a_crushing_wall_pull_stops_without_committing_the_mesh(mpi_tmp_path, co
     system = committed["system"]
     # the mesh is still that of step 2, and no cell of it is inverted
     np.testing.assert_array_equal(system.fluid.mesh.geometry.x, committed[2])
-    from soft_wetting.coupling.mesh_motion import cell_areas
-
-    ratio = cell_areas(system.fluid.mesh.geometry.x, system.motion._cells) / system.motion._area_ref
+    ratio = system.motion.area_ratios(system.fluid.mesh.geometry.x)
     assert ratio.min() > 0.5  # measured ≈ 0.92 after two steps (the row's mesh_quality)
     assert_failed_summary(mpi_tmp_path, "crush", 2)
 
@@ -325,7 +323,7 @@ from soft_wetting.io import checkpoint
 from soft_wetting.run import run_scene
 
 marker, out, overrides = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3:]
-write, calls = checkpoint._write_group, []
+write, calls = checkpoint.write_state, []
 
 
 def held(group, state):
@@ -340,7 +338,7 @@ def held(group, state):
     write(group, state)
 
 
-checkpoint._write_group = held
+checkpoint.write_state = held
 summary = run_scene(load_scene(overrides=overrides), out=out)
 print("STATUS", summary["status"], summary["steps"])
 """
