@@ -10,12 +10,7 @@ from soft_wetting.coupling.acceleration import (
     ConstantRelaxation,
     filtered_qr,
 )
-from soft_wetting.coupling.dirichlet_neumann import (
-    CouplingReport,
-    CouplingStepSummary,
-    DirichletNeumannCoupler,
-    coupler_from_config,
-)
+from soft_wetting.coupling.dirichlet_neumann import DirichletNeumannCoupler, coupler_from_config
 from soft_wetting.coupling.errors import CouplingDivergence, CouplingError, CouplingNotConverged
 from soft_wetting.coupling.interface import InterfaceNorm, InterfaceSolver
 from soft_wetting.coupling.predictor import (
@@ -25,6 +20,7 @@ from soft_wetting.coupling.predictor import (
     Predictor,
     make_predictor,
 )
+from soft_wetting.coupling.report import CouplingReport, CouplingStepSummary
 
 __all__ = [
     "IQNILS",

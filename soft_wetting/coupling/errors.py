@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
+from soft_wetting.coupling.report import CouplingReport
 from soft_wetting.errors import SolverError
-
-if TYPE_CHECKING:
-    from soft_wetting.coupling.dirichlet_neumann import CouplingReport
 
 __all__ = ["CouplingDivergence", "CouplingError", "CouplingNotConverged"]
 
