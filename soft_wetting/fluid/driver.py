@@ -115,6 +115,48 @@ class Problem:
     length: float
 
 
+def meniscus_distance(x0, x1, radius: float, z_m: float, theta_deg: float):
+    """Signed distance (positive in the liquid) to the equilibrium meniscus meeting the wall
+    x[0] = `radius` at Young's angle θ at the height x[1] = `z_m`.
+
+    The liquid (c = +1) fills x[1] < z_m and θ is measured through it. The equilibrium shape is a
+    surface of constant curvature meeting the wall at θ: a sphere (tube) or a circle (channel)
+    of radius ρ = R/|cos θ| centred on the axis, here taken with the contact line on the wall at
+    z_m, where the mesh refines it. For θ < 90° the liquid climbs the wall: the centre lies above,
+    x[1] = z_m + ρ sin θ, and the liquid is outside the circle, below its lower half. For
+    θ > 90° the picture of 180° − θ is mirrored about z_m and the phases swapped: the centre
+    lies below and the liquid inside. Above the centre's height (θ < 90°) the nearest
+    point of the lower half is its rim, so the distance never changes sign far from the
+    meniscus. At θ = 90° (|cos θ| below 1e-12) this is the flat meniscus, z_m − x[1], exactly.
+    """
+    cos_t = math.cos(math.radians(theta_deg))
+    if abs(cos_t) < 1e-12:
+        return z_m - x1
+    rho = radius / abs(cos_t)
+    rise = rho * math.sin(math.radians(theta_deg))  # centre height above (θ < 90°) z_m
+    side = 1.0 if cos_t > 0.0 else -1.0
+    w = side * (x1 - z_m)  # height above the contact line, mirrored for θ > 90°
+    u = w - rise  # height above the centre
+    # |x − centre| − ρ of the lower half (liquid outside, θ < 90° picture), written without
+    # the cancellation of two large numbers near 90° (ρ² − rise² = R²)
+    lower = (x0**2 - radius**2 + w * (w - 2.0 * rise)) / (np.hypot(x0, u) + rho)
+    upper = -np.hypot(u, np.maximum(rho - np.abs(x0), 0.0))  # the rim, for points above
+    return side * np.where(u <= 0.0, lower, upper)
+
+
+def meniscus_profile(radius: float, z_m: float, theta_deg: float, eps: float):
+    """c = tanh(d/(√2ε)) of the equilibrium meniscus (`meniscus_distance`), as a callable of x.
+
+    A run at θ ≠ 90° started from the flat meniscus would first have to turn the interface at
+    the wall by 90° − θ within one cell: that first step is far from the accepted state and the
+    linearised step throws c far outside [−1, 1]. Started from the equilibrium shape, the
+    wetting condition σ̃ε ∂_n c = −γ_fs′(c) holds at the wall from the start (∂_n d = cos θ
+    there) and the first steps only relax the profile.
+    """
+    scale = math.sqrt(2.0) * eps
+    return lambda x: np.tanh(meniscus_distance(x[0], x[1], radius, z_m, theta_deg) / scale)
+
+
 def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
                   mesh_and_tags=None) -> Problem:
     """Mesh (or use `mesh_and_tags` = (mesh, facet_tags)), boundaries, solver, initial state."""
@@ -138,7 +180,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
                              petsc_options=petsc_opts, inflow_speed=groups.speed_ratio)
         z_m = scene.geometry.meniscus_position * L
-        solver.set_initial(lambda x: np.tanh((z_m - x[1]) / (math.sqrt(2.0) * eps)))
+        solver.set_initial(meniscus_profile(R, z_m, coeffs.contact_angle_deg, eps))
     else:
         radius = case.drop_radius
         if case.setup == "drop":
