@@ -157,6 +157,23 @@ def meniscus_profile(radius: float, z_m: float, theta_deg: float, eps: float):
     return lambda x: np.tanh(meniscus_distance(x[0], x[1], radius, z_m, theta_deg) / scale)
 
 
+def meniscus_depth(radius: float, theta_deg: float) -> float:
+    """Contact line to apex height of the equilibrium meniscus: R(1 − sin θ)/|cos θ|."""
+    t = math.radians(theta_deg)
+    return radius * (1.0 - math.sin(t)) / max(abs(math.cos(t)), 1e-300)
+
+
+def _warn_if_cap_leaves_band(scene: Scene, radius: float, theta_deg: float) -> None:
+    """The tube mesh refines a band of half-width mesh.interface_band_over_ell about z_m; a cap
+    deeper than that crosses cells coarser than the interface, where the step cannot hold c."""
+    m = scene.mesh
+    depth = meniscus_depth(radius, theta_deg)
+    if not m.file and depth > m.interface_band_over_ell:
+        LOG.warning("the equilibrium meniscus at θ = %g° reaches %.3g ℓ from z_m, beyond the "
+                    "refined band (mesh.interface_band_over_ell = %g): set it ≥ %.3g",
+                    theta_deg, depth, m.interface_band_over_ell, depth)
+
+
 def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
                   mesh_and_tags=None) -> Problem:
     """Mesh (or use `mesh_and_tags` = (mesh, facet_tags)), boundaries, solver, initial state."""
@@ -180,6 +197,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
                              petsc_options=petsc_opts, inflow_speed=groups.speed_ratio)
         z_m = scene.geometry.meniscus_position * L
+        _warn_if_cap_leaves_band(scene, R, coeffs.contact_angle_deg)
         solver.set_initial(meniscus_profile(R, z_m, coeffs.contact_angle_deg, eps))
     else:
         radius = case.drop_radius
@@ -324,6 +342,13 @@ LOG_KEYS = ("iterations", "rejected", "max_phase_change", "z_cl", "phi_iso_deg",
 STEP_METRICS_BEFORE_ANY_STEP = {"rejected": 0, "max_phase_change": 0.0, "wall_time": 0.0}
 
 
+# |c| − 1 beyond which a step is refused (adaptive or not): healthy steps overshoot by a few
+# per cent at most (docs/reliability.md, F-rows); a c beyond ±1.5 is no phase field, and
+# committing it only carries the wild state on (the flat meniscus at θ = 30° on a mesh that
+# cannot resolve the cap)
+C_WILD = 0.5
+
+
 class RigidWallFluid:
     """The rigid-wall fluid as a `Stepper` of the shared time loop (`soft_wetting.io.timeloop`).
 
@@ -357,6 +382,11 @@ class RigidWallFluid:
         except SolverError:
             self._failed += 1
             raise
+        lo, hi = self.solver.c_bounds()
+        if lo < -1.0 - C_WILD or hi > 1.0 + C_WILD:
+            self._failed += 1
+            raise SolverError(f"fluid: the phase field left [{-1.0 - C_WILD:g}, {1.0 + C_WILD:g}] "
+                              f"(c in [{lo:.3g}, {hi:.3g}]): the step is far from a solution")
         dc = max_phase_change(self.solver)
         if self.adaptive and dc > self.rule.dc_reject:
             self._failed += 1

@@ -166,21 +166,32 @@ def test_step_ten_times_the_accurate_one(mpi_tmp_path, comm):
     assert_stable(summary, metrics, len(metrics), 1e-2, 4e-3)
 
 
+def chord_angle(theta: float, radius: float = 4.0, window=(0.5, 1.0)) -> float:
+    """φ_iso (degrees) of the sharp equilibrium cap at θ: the driver's least-squares slope
+    through the contact point over δ ∈ `window` from the wall (4ε–8ε), not the tangent θ − 90°."""
+    cos_t, sin_t = math.cos(math.radians(theta)), math.sin(math.radians(theta))
+    rho = radius / abs(cos_t)
+    dn = np.linspace(*window, 201)
+    dz = -math.copysign(1.0, cos_t) * (np.sqrt(rho**2 - (radius - dn) ** 2) - rho * sin_t)
+    return math.degrees(math.atan(np.dot(dn, dz) / np.dot(dn, dn)))
+
+
 @pytest.mark.parametrize("theta", [30.0, 150.0])
-def test_contact_angle_far_from_ninety_stops_cleanly(mpi_tmp_path, comm, theta):
-    """θ = 30° and 150° on the soft wall, started from the flat (90°) meniscus. The fluid's
-    wetting condition on this mesh drives c far outside [−1, 1] in the first step (measured
-    on a rigid wall too: c ∈ [−5.7, 4.2] at Δt = 0.05τ, [−2.8, 6.7] at 0.001τ, [−5.1, 3.3]
-    with h = ε/2), and the wall force that comes with it would also crush the fluid mesh: the
-    run stops at step 1 naming the phase field (the cause, checked before the mesh), nothing
-    committed, with the step-0 checkpoint.
+def test_contact_angle_far_from_ninety_stays_stable(mpi_tmp_path, comm, theta):
+    """θ = 30° and 150° on the soft wall, V̄ = 0.3, three steps from the equilibrium cap (the
+    refined band widened to hold its 2.31ℓ depth). Started flat, the first step threw c into
+    [−5.7, 4.2] and stopped the run. Measured on 1 rank: |c| − 1 ≤ 0.066 (a wall node on the
+    far side of the contact line, from the first step on), drift ≤ 1.05e-4 VOLUME, ≤ 5
+    coupling iterations, mesh ≥ 0.95; φ_iso within 0.2° of the sharp cap's after step 1 and
+    1.3° after step 3 (the advancing line and the profile's relaxation). Bounds: 2.5× those.
     """
-    with pytest.raises(SolverError, match="the phase field changed by") as info:
-        run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3", f"fluid.contact_angle_deg={theta!r}")
-    assert "step 1 at t = 0" in str(info.value) and "checkpoint at step 0" in str(info.value)
-    assert checkpoint_step(mpi_tmp_path) == 0
-    assert not (mpi_tmp_path / RUN_ID / "metrics.csv").exists()  # no step was accepted
-    assert_failed_summary(mpi_tmp_path, "phase field changed by", 0)
+    summary, metrics = run(mpi_tmp_path, comm, "forcing.speed_ratio=0.3",
+                           f"fluid.contact_angle_deg={theta!r}",
+                           "mesh.interface_band_over_ell=2.4", "time.end_time_over_tau=0.15")
+    assert_stable(summary, metrics, 3, 0.16, 2.6e-4)
+    for r in metrics:
+        assert r["phi_iso_deg"] == pytest.approx(chord_angle(theta), abs=3.2), r["step"]
+    assert metrics[0]["phi_iso_deg"] == pytest.approx(chord_angle(theta), abs=0.5)
 
 
 # ------------------------------------------------------------------------- injected failures
