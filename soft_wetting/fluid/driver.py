@@ -343,7 +343,7 @@ STEP_METRICS_BEFORE_ANY_STEP = {"rejected": 0, "max_phase_change": 0.0, "wall_ti
 
 
 # |c| − 1 beyond which a step is refused (adaptive or not): healthy steps overshoot by a few
-# per cent at most (docs/reliability.md, F-rows); a c beyond ±1.5 is no phase field, and
+# per cent at most (docs/reliability.md, C7, C8, F10); a c beyond ±1.5 is no phase field, and
 # committing it only carries the wild state on (the flat meniscus at θ = 30° on a mesh that
 # cannot resolve the cap)
 C_WILD = 0.5
