@@ -77,14 +77,16 @@ def tiny_tube(theta, *extra):
     return build_problem(scene, MPI.COMM_WORLD).solver
 
 
-@pytest.mark.parametrize("theta", [30.0, 150.0])
-def test_initial_isoline_meets_the_wall_at_theta(theta):
+@pytest.mark.parametrize("theta, kind", [(30.0, "axisymmetric"), (150.0, "axisymmetric"),
+                                         (60.0, "planar")])
+def test_initial_isoline_meets_the_wall_at_theta(theta, kind):
     """The P1 interpolant's c = 0 isoline is the cap to O(h²/ρ) in position (c is odd about
     the interface, so the linear crossing errs only through the cap's curvature 1/ρ); the
     circle fitted over the whole cap meets the wall at θ within 0.08°, 3× the largest error
-    measured (0.026° at 30°, 0.001° at 150°, 0.008° at 60°). Started flat, the fit would give
-    90°."""
-    solver = tiny_tube(theta)
+    measured (0.026° at 30°, 0.001° at 150°, 0.008° at 60°). The planar channel (V̄ > 0, or
+    it would be a drop) starts from the circular arc of the same formula. Started flat, the fit
+    would give 90°."""
+    solver = tiny_tube(theta, f"geometry.kind={kind}", "forcing.speed_ratio=0.3")
     assert wall_angle(obs.isoline_points(solver)) == pytest.approx(theta, abs=0.08)
     lo, hi = solver.c_bounds()
     assert -1.0 <= lo and hi <= 1.0
@@ -116,15 +118,21 @@ def test_meniscus_far_from_ninety_stays_bounded_and_keeps_theta(theta):
     assert wall_angle(obs.isoline_points(solver)) == pytest.approx(theta, abs=2.5 * angle_dev)
 
 
-def test_cap_through_coarse_cells_stops_cleanly_naming_the_phase_field(mpi_tmp_path, comm):
+def test_cap_through_coarse_cells_stops_cleanly_naming_the_phase_field(mpi_tmp_path, comm,
+                                                                       monkeypatch):
     """The finding's scene: the 30° cap (2.31ℓ deep) on the tiny tube's default band (0.5ℓ)
     crosses cells up to 4ε wide, and the first linearised step throws c into [−3.6, 2.0]. The
     fluid driver refuses a c beyond ±(1 + C_WILD) with fixed Δt too: a clean stop at step 1,
-    nothing accepted, the step-0 checkpoint and a failed summary (before, the run went on)."""
+    nothing accepted, the step-0 checkpoint and a failed summary (before, the run went on).
+    The run warned first that the cap leaves the band, naming the key and the depth."""
     import json
 
     from soft_wetting.errors import SolverError
+    from soft_wetting.fluid import driver
     from soft_wetting.run import run_scene
+
+    warned = []
+    monkeypatch.setattr(driver.LOG, "warning", lambda msg, *args: warned.append(msg % args))
 
     scene = load_scene(overrides=[*TINY, "solid.model=rigid", "forcing.speed_ratio=0.3",
                                   "fluid.contact_angle_deg=30.0", 'output.run_id="wild"',
@@ -135,3 +143,4 @@ def test_cap_through_coarse_cells_stops_cleanly_naming_the_phase_field(mpi_tmp_p
     summary = json.loads((mpi_tmp_path / "wild" / "summary.json").read_text())
     assert summary["status"] == "failed" and "phase field left" in summary["cause"]
     assert summary["checkpoint"]["step"] == 0
+    assert any("mesh.interface_band_over_ell = 0.5" in w and "≥ 2.31" in w for w in warned), warned
