@@ -115,6 +115,65 @@ class Problem:
     length: float
 
 
+def meniscus_distance(x0, x1, radius: float, z_m: float, theta_deg: float):
+    """Signed distance (positive in the liquid) to the equilibrium meniscus meeting the wall
+    x[0] = `radius` at Young's angle θ at the height x[1] = `z_m`.
+
+    The liquid (c = +1) fills x[1] < z_m and θ is measured through it. The equilibrium shape is a
+    surface of constant curvature meeting the wall at θ: a sphere (tube) or a circle (channel)
+    of radius ρ = R/|cos θ| centred on the axis, here taken with the contact line on the wall at
+    z_m, where the mesh refines it. For θ < 90° the liquid climbs the wall: the centre lies above,
+    x[1] = z_m + ρ sin θ, and the liquid is outside the circle, below its lower half. For
+    θ > 90° the picture of 180° − θ is mirrored about z_m and the phases swapped: the centre
+    lies below and the liquid inside. Above the centre's height (θ < 90°) the nearest
+    point of the lower half is its rim, so the distance never changes sign far from the
+    meniscus. At θ = 90° (|cos θ| below 1e-12) this is the flat meniscus, z_m − x[1], exactly.
+    """
+    cos_t = math.cos(math.radians(theta_deg))
+    if abs(cos_t) < 1e-12:
+        return z_m - x1
+    rho = radius / abs(cos_t)
+    rise = rho * math.sin(math.radians(theta_deg))  # centre height above (θ < 90°) z_m
+    side = 1.0 if cos_t > 0.0 else -1.0
+    w = side * (x1 - z_m)  # height above the contact line, mirrored for θ > 90°
+    u = w - rise  # height above the centre
+    # |x − centre| − ρ of the lower half (liquid outside, θ < 90° picture), written without
+    # the cancellation of two large numbers near 90° (ρ² − rise² = R²)
+    lower = (x0**2 - radius**2 + w * (w - 2.0 * rise)) / (np.hypot(x0, u) + rho)
+    upper = -np.hypot(u, np.maximum(rho - np.abs(x0), 0.0))  # the rim, for points above
+    return side * np.where(u <= 0.0, lower, upper)
+
+
+def meniscus_profile(radius: float, z_m: float, theta_deg: float, eps: float):
+    """c = tanh(d/(√2ε)) of the equilibrium meniscus (`meniscus_distance`), as a callable of x.
+
+    A run at θ ≠ 90° started from the flat meniscus would first have to turn the interface at
+    the wall by 90° − θ within one cell: that first step is far from the accepted state and the
+    linearised step throws c far outside [−1, 1]. Started from the equilibrium shape, the
+    wetting condition σ̃ε ∂_n c = −γ_fs′(c) holds at the wall from the start (∂_n d = cos θ
+    there) and the first steps only relax the profile.
+    """
+    scale = math.sqrt(2.0) * eps
+    return lambda x: np.tanh(meniscus_distance(x[0], x[1], radius, z_m, theta_deg) / scale)
+
+
+def meniscus_depth(radius: float, theta_deg: float) -> float:
+    """Contact line to apex height of the equilibrium meniscus: R(1 − sin θ)/|cos θ|."""
+    t = math.radians(theta_deg)
+    return radius * (1.0 - math.sin(t)) / max(abs(math.cos(t)), 1e-300)
+
+
+def _warn_if_cap_leaves_band(scene: Scene, radius: float, theta_deg: float) -> None:
+    """The tube mesh refines a band of half-width mesh.interface_band_over_ell about z_m; a cap
+    deeper than that crosses cells coarser than the interface, where the step cannot hold c."""
+    m = scene.mesh
+    depth = meniscus_depth(radius, theta_deg)
+    if not m.file and depth > m.interface_band_over_ell:
+        LOG.warning("the equilibrium meniscus at θ = %g° reaches %.3g ℓ from z_m, beyond the "
+                    "refined band (mesh.interface_band_over_ell = %g): set it ≥ %.3g",
+                    theta_deg, depth, m.interface_band_over_ell, depth)
+
+
 def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
                   mesh_and_tags=None) -> Problem:
     """Mesh (or use `mesh_and_tags` = (mesh, facet_tags)), boundaries, solver, initial state."""
@@ -138,7 +197,8 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
                              petsc_options=petsc_opts, inflow_speed=groups.speed_ratio)
         z_m = scene.geometry.meniscus_position * L
-        solver.set_initial(lambda x: np.tanh((z_m - x[1]) / (math.sqrt(2.0) * eps)))
+        _warn_if_cap_leaves_band(scene, R, coeffs.contact_angle_deg)
+        solver.set_initial(meniscus_profile(R, z_m, coeffs.contact_angle_deg, eps))
     else:
         radius = case.drop_radius
         if case.setup == "drop":
@@ -281,6 +341,13 @@ LOG_KEYS = ("iterations", "rejected", "max_phase_change", "z_cl", "phi_iso_deg",
 STEP_METRICS_BEFORE_ANY_STEP = {"rejected": 0, "max_phase_change": 0.0, "wall_time": 0.0}
 
 
+# |c| − 1 beyond which a step is refused (adaptive or not): healthy steps overshoot by a few
+# per cent at most (docs/reliability.md, C7, C8, F10); a c beyond ±1.5 is no phase field, and
+# committing it only carries the wild state on (the flat meniscus at θ = 30° on a mesh that
+# cannot resolve the cap)
+C_WILD = 0.5
+
+
 class RigidWallFluid:
     """The rigid-wall fluid as a `Stepper` of the shared time loop (`soft_wetting.io.timeloop`).
 
@@ -314,6 +381,11 @@ class RigidWallFluid:
         except SolverError:
             self._failed += 1
             raise
+        lo, hi = self.solver.c_bounds()
+        if lo < -1.0 - C_WILD or hi > 1.0 + C_WILD:
+            self._failed += 1
+            raise SolverError(f"fluid: the phase field left [{-1.0 - C_WILD:g}, {1.0 + C_WILD:g}] "
+                              f"(c in [{lo:.3g}, {hi:.3g}]): the step is far from a solution")
         dc = max_phase_change(self.solver)
         if self.adaptive and dc > self.rule.dc_reject:
             self._failed += 1
