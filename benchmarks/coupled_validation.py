@@ -57,44 +57,6 @@ def scene_overrides(speed: float, end: float, wall: float, radius: float, thickn
     ]
 
 
-def widen_meniscus_band(half_width: float) -> None:
-    """Keep the meniscus-size band ±half_width (ℓ) around the initial meniscus, not ±0.5ℓ.
-
-    Work-around, not a fix: `soft_wetting.mesh.scene.sizes_from_scene` leaves
-    `MeshSizes.interface_band` at its default 0.5ℓ (the scene has no key for it), so a meniscus
-    that travels more than ~1ℓ leaves the refined band; at cells of 2.5–3ε the phase field
-    overshot (c_min = −4.7) and the run stopped with a crushed fluid cell (V̄ = 0.3, R = 15ℓ,
-    t = 5.65τ, travel 1.8ℓ). Patched here for the validation runs only.
-    """
-    import dataclasses
-
-    import soft_wetting.mesh.scene as mesh_scene
-
-    original = mesh_scene.sizes_from_scene
-
-    def sizes(scene):
-        return dataclasses.replace(original(scene), interface_band=half_width)
-
-    mesh_scene.sizes_from_scene = sizes
-
-
-def add_material_frame_observables() -> None:
-    """Append `material_frame` to every metrics row of the coupled run.
-
-    Script-side patch: `run_scene` has no hook for extra observables, and `observables()`
-    already reports d_z and the lag at the material point but not −H′ from the edge quadratics.
-    """
-    from soft_wetting.analysis.material_frame import material_frame
-    from soft_wetting.coupling.system import CoupledSoftWetting
-
-    original = CoupledSoftWetting.observables
-
-    def observables(self):
-        return {**original(self), **material_frame(self)}
-
-    CoupledSoftWetting.observables = observables
-
-
 def cmd_run(args: argparse.Namespace) -> None:
     import logging
 
@@ -109,19 +71,22 @@ def cmd_run(args: argparse.Namespace) -> None:
     overrides = scene_overrides(args.speed, args.end, args.wall, args.radius, args.thickness,
                                 args.length, args.h_cl, args.dt, args.fields_every)
     if args.band is not None:
-        widen_meniscus_band(args.band)
-        overrides += [f"mesh.interface_size_over_ell={args.interface_size!r}",
+        overrides += [f"mesh.interface_band_over_ell={args.band!r}",
+                      f"mesh.interface_size_over_ell={args.interface_size!r}",
                       f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
                       f'_band{args.band:g}{args.suffix}"']
     elif args.suffix:
         overrides.append(f'output.run_id="v{args.speed:g}_R{args.radius:g}_h{args.h_cl:g}'
                          f'{args.suffix}"')
     scene = load_scene(overrides=overrides + args.extra)
+    from soft_wetting.analysis.material_frame import material_frame
+
     metrics = RUNS / scene.output.run_id / "metrics.csv"
-    if not (args.restart and metrics.exists()
-            and "wall_dz_at_cl_over_ell" not in metrics.read_text().split("\n", 1)[0]):
-        add_material_frame_observables()  # a restart keeps the columns of the file it continues
-    summary = run_scene(scene, out=RUNS, restart=args.restart)
+    # a restart keeps the columns of the file it continues
+    extra = () if (args.restart and metrics.exists() and "wall_dz_at_cl_over_ell" not in
+                   metrics.read_text().split("\n", 1)[0]) else (material_frame,)
+    summary = run_scene(scene, out=RUNS, restart=args.restart,
+                        driver_options={"extra_observables": extra})
     print(json.dumps({k: summary[k] for k in ("status", "steps", "t_over_tau", "fluid_dofs",
                                               "solid_dofs", "loop_wall_time_s")}, default=str))
 
@@ -182,9 +147,9 @@ def _restored(run_name: str, band: float | None):
     from soft_wetting.io.checkpoint import Checkpointer
 
     run = RUNS / run_name
-    if band is not None:
-        widen_meniscus_band(band)
-    system = CoupledSoftWetting(load_scene(run / "scene.toml"), MPI.COMM_WORLD)
+    # runs made before the band was a scene key carry it only in their name: restate it
+    band_key = [] if band is None else [f"mesh.interface_band_over_ell={band!r}"]
+    system = CoupledSoftWetting(load_scene(run / "scene.toml", band_key), MPI.COMM_WORLD)
     step, t, state = Checkpointer(run / "checkpoint", MPI.COMM_WORLD).load()
     system.restore_state(state["system"])
     return system, step, t

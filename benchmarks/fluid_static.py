@@ -29,7 +29,7 @@ from petsc4py import PETSc
 from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.structured import band_grading, tube_rectangle
+from soft_wetting.mesh.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -26,8 +26,11 @@ DRIVERS = {
 
 
 def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False,
-              comm=None) -> dict:
+              comm=None, driver_options: dict | None = None) -> dict:
     """Run `scene`; return the summary (also written to summary.json).
+
+    `driver_options` are handed to the plan's driver (e.g. the coupled driver's
+    ``extra_observables``), so a study adds its measures without patching the package.
 
     Any exception in the driver leaves summary.json with status "failed", the cause (the
     exception's class and message) and the last checkpoint, then propagates.
@@ -51,7 +54,7 @@ def run_scene(scene: Scene, out: str | Path | None = None, restart: bool = False
     for warning in scene_warnings(scene) if comm.rank == 0 else ():  # once, not once per rank
         LOG.warning("warning: %s", warning)
     try:
-        summary = driver.run(scene, rundir, comm, restart=restart)
+        summary = driver.run(scene, rundir, comm, restart=restart, **(driver_options or {}))
     except Exception as exc:
         # the one failure path of every driver: a sweep tells a failed point from a stopped one
         if not rundir.failure_written:

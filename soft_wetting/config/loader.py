@@ -279,18 +279,25 @@ MAX_STEPS = 1e8
 RUN_ID = re.compile(r"[A-Za-z0-9_.\-]+")
 
 
-def meniscus_in_tube(scene: Scene) -> bool:
-    """True when the run puts a phase-field meniscus across a tube (not a drop or a bubble box).
+FLUID_SETUPS = ("meniscus", "drop", "bubble")
 
-    The same rule as `soft_wetting.fluid.driver.case_from_scene` (which needs dolfinx to import).
-    """
+
+def fluid_setup(scene: Scene) -> str:
+    """Which two-phase set-up a scene runs, from its physics: inertia with gravity and no imposed
+    speed → "bubble" (a box); a planar scene with no imposed speed and θ ≠ 90° → "drop" (a box);
+    anything else → "meniscus" (across the tube). The one rule, for validation and the fluid."""
     f, fo = scene.fluid, scene.forcing
-    if f.model != "two_phase":
-        return False
     no_speed = all(getattr(fo, k) in (None, 0.0) for k in ("speed_ratio", "speed", "flux"))
-    bubble = f.inertia and f.gravity > 0.0 and no_speed
-    drop = no_speed and scene.geometry.kind == "planar" and abs(f.contact_angle_deg - 90.0) > 1e-9
-    return not (bubble or drop)
+    if f.inertia and f.gravity > 0.0 and no_speed:
+        return "bubble"
+    if no_speed and scene.geometry.kind == "planar" and abs(f.contact_angle_deg - 90.0) > 1e-9:
+        return "drop"
+    return "meniscus"
+
+
+def meniscus_in_tube(scene: Scene) -> bool:
+    """True when the run puts a phase-field meniscus across a tube (not a drop or a bubble box)."""
+    return scene.fluid.model == "two_phase" and fluid_setup(scene) == "meniscus"
 
 
 def _check_scales(scene: Scene) -> None:

@@ -34,9 +34,12 @@ def analytic_reference(scene: Scene) -> dict[str, Any]:
     return coupled_rotations(g.speed_ratio, g.alpha_s, g.eps_over_ell, g.gamma_ratio)
 
 
-def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
+def run(scene: Scene, rundir, comm, restart: bool = False,
+        extra_observables: tuple = ()) -> dict[str, Any]:
+    """Run a coupled scene into ``rundir``; `extra_observables` add metrics columns
+    (`CoupledSoftWetting`)."""
     g = derived_groups(scene)
-    system = CoupledSoftWetting(scene, comm)
+    system = CoupledSoftWetting(scene, comm, extra_observables=extra_observables)
     LOG.info("coupled run: V̄ = %.4g, α_s = %.4g, ε/ℓ = %.4g, η/η_s = %.3g, %s", g.speed_ratio,
              g.alpha_s, g.eps_over_ell, g.eta_ratio,
              ", ".join(f"{k} = {v}" for k, v in system.dofs().items()))

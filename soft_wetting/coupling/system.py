@@ -33,7 +33,7 @@ from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
 from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
 from soft_wetting.errors import SolverError
-from soft_wetting.fluid.driver import max_phase_change
+from soft_wetting.fluid.observables import max_phase_change
 from soft_wetting.fluid.timestep import PHASE_CHANGE
 from soft_wetting.io.timeloop import StepResult
 from soft_wetting.mesh.tags import FacetTag
@@ -53,7 +53,7 @@ def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
 
 @dataclass
 class CoupledParts:
-    fluid_problem: object  # soft_wetting.fluid.driver.Problem
+    fluid_problem: object  # soft_wetting.fluid.scene.Problem
     solid: object  # soft_wetting.solid.kelvin_voigt.KelvinVoigtLayer
     mesh_motion: HarmonicMeshMotion
     force_transfer: LineInterfaceTransfer  # solid P2 trace <-> fluid P2 wall dofs
@@ -67,7 +67,7 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     whose walls do not match). With `mesh.conforming` the wall dofs must coincide (the transfer
     is then a permutation); separately meshed walls need not.
     """
-    from soft_wetting.fluid.driver import build_problem
+    from soft_wetting.fluid.scene import build_problem
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
     from soft_wetting.solid.scene import solid_parameters
@@ -137,12 +137,16 @@ class CoupledSoftWetting:
     "step" (the whole trial step) — what `benchmarks/coupling.py` reports.
     """
 
-    def __init__(self, scene: Scene, comm, parts: CoupledParts | None = None):
-        """`parts` from `build_parts` (default: built from the scene)."""
-        from soft_wetting.fluid.driver import Observer
+    def __init__(self, scene: Scene, comm, parts: CoupledParts | None = None,
+                 extra_observables: tuple = ()):
+        """`parts` from `build_parts` (default: built from the scene); `extra_observables`:
+        functions of the system returning more metrics columns (a study's own measures, e.g.
+        `soft_wetting.analysis.material_frame.material_frame`), appended to every row."""
+        from soft_wetting.fluid.observables import Observer
 
         self.scene = scene
         self.comm = comm
+        self.extra_observables = tuple(extra_observables)
         self.parts = parts or build_parts(scene, comm)
         self.fluid = self.parts.fluid_problem.solver
         self.solid = self.parts.solid
@@ -228,6 +232,8 @@ class CoupledSoftWetting:
             out["phi_ridge_tip_deg"] = math.degrees(-central_slope(s, H, s_cl, step))
             out["ridge_lag_over_ell"] = z_top - s_cl
             out["wall_dz_at_cl_over_ell"] = z_cl - s_cl
+        for extra in self.extra_observables:
+            out.update(extra(self))
         return {k: float(v) for k, v in out.items()}
 
     def wall_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -255,7 +261,7 @@ class CoupledSoftWetting:
 
     def open_writers(self, rundir) -> None:
         """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""
-        from soft_wetting.fluid.driver import field_writers as fluid_writers
+        from soft_wetting.fluid.output import field_writers as fluid_writers
         from soft_wetting.solid.output import field_writers as solid_writers
 
         self.writers = (fluid_writers(self.fluid, rundir, True),
@@ -265,7 +271,7 @@ class CoupledSoftWetting:
     def write_fields(self, t: float) -> None:
         if self.writers is None:
             return
-        from soft_wetting.fluid.driver import write_fields as write_fluid
+        from soft_wetting.fluid.output import write_fields as write_fluid
         from soft_wetting.solid.output import write_fields as write_solid
 
         write_fluid(self.writers[0], self.fluid, t)

@@ -1,6 +1,9 @@
 """The two-phase fluid: phase-field Cahn-Hilliard with Stokes / Navier-Stokes, monolithic steps.
 
-`forms` holds the pure-UFL weak forms, `solver` the monolithic (c, μ, u, p) step and the coupler
-face, `observables` the contact-line and drop measurements, `driver` the rigid-wall time loop that
-`soft-wetting run` calls.
+The rooms every physics package has: `forms` (pure UFL weak forms), `solver` (the step object
+`FluidSolver`: the monolithic (c, μ, u, p) step and the coupler face; `step_cache` keeps its
+factorised linearised step), `scene` (Scene → coefficients, set-up and the built problem),
+`observables` (contact line, angles, drops, the per-step `Observer`), `output` (VTX writers,
+figures) and `driver` (the rigid-wall time-loop stepper and `run`). `timestep` holds the |Δc|
+rule that the drivers share.
 """

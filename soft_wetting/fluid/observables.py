@@ -1,5 +1,7 @@
 """Observables of the two-phase fluid (MODEL §8): contact line, isoline and force angles, apex,
-Laplace jump, spurious currents, drop/bubble area, circularity and centre of mass.
+Laplace jump, spurious currents, drop/bubble area, circularity and centre of mass; the phase
+change of a step; and `Observer`, the per-step row of a run (the same in the rigid-wall and the
+coupled run).
 
 Every function is collective over the solver's communicator and returns the same numbers on every
 rank (P1 data along a wall or an isoline is small and gathered; integrals are reduced), so that 1
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import soft_wetting._petsc  # noqa: F401
 
@@ -19,6 +22,9 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from soft_wetting.fluid import forms
+
+if TYPE_CHECKING:
+    from soft_wetting.fluid.scene import Problem
 
 
 def _gather_rows(comm, rows: np.ndarray, width: int) -> np.ndarray:
@@ -310,3 +316,110 @@ def planar_cap(solver) -> Cap:
     area = 2.0 * phase_body(solver, 1, normalise=True).size
     expected = cap_radius_planar(area, math.radians(solver.coeffs.contact_angle_deg))
     return Cap(radius=radius, angle_deg=angle, area=area, expected_radius=expected)
+
+
+def max_phase_change(solver) -> float:
+    """max |c^{n+1} − c^n| over the mesh (global): how far the step moved the interface."""
+    idx = solver.maps[0][: solver.V_c.dofmap.index_map.size_local]
+    local = np.abs(solver.x.x.array[idx] - solver.x_old.x.array[idx])
+    return solver.comm.allreduce(float(local.max()) if local.size else 0.0, op=MPI.MAX)
+
+
+CL_SPEED_STATES = 5  # v_cl is the slope of z_cl(t) fitted over this many accepted states
+
+
+def contact_line_speed(history: list[tuple[float, float]]) -> float:
+    """v_cl: the least-squares slope of z_cl(t) over the (t, z_cl) pairs of `history`.
+
+    MODEL §8 asks for dz_cl/dt "smoothed over a few steps": z_cl hops by a fraction of a cell
+    as the contact line crosses wall nodes, and a one-step difference turns that into spikes
+    of hop/Δt (a 0.007τ step gave 0.81 at V̄ = 0.3). A uniform motion is returned exactly.
+    """
+    pts = np.array([(t, z) for t, z in history if math.isfinite(z)], dtype=float)
+    if len(pts) < 2 or np.ptp(pts[:, 0]) <= 0.0:
+        return float("nan")
+    t = pts[:, 0] - pts[:, 0].mean()
+    return float(np.dot(t, pts[:, 1] - pts[:, 1].mean()) / np.dot(t, t))
+
+
+class Observer:
+    """The per-step observables of a set-up, as one flat dict (the metrics.csv row)."""
+
+    def __init__(self, problem: Problem):
+        self.p = problem
+        self.mass0 = problem.solver.mass()
+        self.size0 = None
+        self.cl_history: list[tuple[float, float]] = []  # (t, z_cl) of the last few states
+        self.outflow = 0.0  # ∫ boundary flux dt of the accepted steps
+
+    def state(self) -> dict:
+        """What the observables carry from step to step (checkpointed)."""
+        t, z = zip(*self.cl_history, strict=True) if self.cl_history else ((), ())
+        return {"mass0": self.mass0, "outflow": self.outflow,
+                "cl_t": np.asarray(t, dtype=float), "cl_z": np.asarray(z, dtype=float)}
+
+    def restore(self, state: dict) -> None:
+        self.mass0, self.outflow = state["mass0"], state["outflow"]
+        self.cl_history = [(float(t), float(z))
+                           for t, z in zip(state["cl_t"], state["cl_z"], strict=True)]
+
+    def accepted(self, dt: float) -> None:
+        """Book the step's boundary flux (call between solve and advance)."""
+        self.outflow += dt * self.p.solver.boundary_flux()
+
+    def row(self) -> dict:
+        s = self.p.solver
+        case = self.p.case
+        eps = self.p.coeffs.width
+        lo, hi = s.c_bounds()
+        row = {"t": s.t, "dt": float(s.dt.value), "iterations": s.report.iterations,
+               "residual0": s.report.residual_norm0,  # at the accepted state (both modes)
+               "residual": s.report.residual_norm,  # after Newton (NaN: linearised, not formed)
+               "c_min": lo, "c_max": hi,
+               "mass": s.mass(), "max_speed": max_speed(s)}
+        if case.setup == "meniscus":
+            inflow = self.p.solver.inflow_speed * (2.0 if s.coeffs.axisymmetric else 1.5)
+            # ∫c changes only by what the ends let through: the drift is the balance's residual
+            row["mass_drift"] = row["mass"] - self.mass0 + self.outflow
+            pts = contact_points(s)
+            z_cl = pts[0][1] if pts else float("nan")
+            r_cl = pts[0][0] if pts else float("nan")
+            row["z_cl"] = z_cl
+            if not self.cl_history or s.t > self.cl_history[-1][0]:
+                self.cl_history = [*self.cl_history, (s.t, z_cl)][-CL_SPEED_STATES:]
+            row["v_cl"] = contact_line_speed(self.cl_history)
+            row["apex"] = axis_crossing(s)
+            iso = isoline_points(s)
+            window = tuple(w * eps for w in case.isoline_window_over_eps)
+            row["phi_iso_deg"] = math.degrees(isoline_angle(iso, (r_cl, z_cl), window))
+            row["phi_force_deg"] = math.degrees(
+                force_angle(s, (r_cl, z_cl), case.force_window_over_eps * eps))
+            row["max_speed_minus_poiseuille"] = max_speed(
+                s, lambda x: np.vstack([0.0 * x[0], inflow * (1.0 - (x[0] / self.p.radius) ** 2)]))
+        else:
+            row["mass_drift"] = row["mass"] - self.mass0
+            phase = 1 if case.setup == "drop" else -1
+            body = phase_body(s, phase)
+            row["phase_size"] = body.size  # ∫(1 ± c)/2: conserved exactly
+            row["centre_x"], row["centre_y"] = body.centre
+            row["rise_velocity"] = body.velocity[1]
+            if case.setup == "bubble":
+                # Hysing et al. define centre and rise velocity over the bubble {c < 0}; the
+                # diffuse χ also weighs the wake the bubble leaves behind (kept as *_diffuse)
+                sharp = phase_body(s, phase, sharp=True)
+                row["centre_y_diffuse"], row["rise_velocity_diffuse"] = (row["centre_y"],
+                                                                         row["rise_velocity"])
+                row["centre_x"], row["centre_y"] = sharp.centre
+                row["rise_velocity"] = sharp.velocity[1]
+                # half domain (symmetry x[0] = 0): the whole bubble has twice area and perimeter
+                area = level_set_area(s, phase)
+                row["circularity"] = circularity(2.0 * area, 2.0 * isoline_length(s))
+            else:
+                pts = contact_points(s)
+                row["contact_x"] = pts[-1][0] if pts else float("nan")
+                cap = planar_cap(s)  # the benchmark's and the tests' definition
+                row["cap_radius"] = cap.radius
+                row["cap_angle_deg"] = cap.angle_deg
+                row["cap_radius_expected"] = cap.expected_radius
+                row["cap_radius_error"] = cap.radius_error
+        return {k: (float(v) if not isinstance(v, int) else v) for k, v in row.items()}

@@ -26,6 +26,7 @@ class PhaseChangeRule:
 
 
 PHASE_CHANGE = PhaseChangeRule()
+NEWTON_ITERATIONS_TARGET = 6  # Newton iterations above which a step counts as hard
 
 
 @dataclass
@@ -36,7 +37,7 @@ class StepController:
     adaptive: bool = True
     dc_target: float = PHASE_CHANGE.target
     dc_reject: float = PHASE_CHANGE.reject
-    max_iterations_target: int = 6
+    max_iterations_target: int = NEWTON_ITERATIONS_TARGET
 
     def accept(self, dc: float) -> bool:
         """Whether a solved step whose phase field changed by `dc` is accepted."""

@@ -3,9 +3,13 @@
 - `forms`: pure UFL (constitutive law, axisymmetric/planar operators, γ_s terms, tractions);
 - `kelvin_voigt.KelvinVoigtLayer`: lab-frame time stepping (BE/BDF2) and the coupler face;
 - `comoving.ComovingRidge`: the steady ridge under a moving load, one solve in the co-moving frame;
+- `scene`: Scene → `SolidParameters` (the coupled wall and the solid-only layer alike), the
+  prescribed load and its layer mesh;
 - `observables`: H(s), ridge height/lag, rotation φ = −∂H/∂s;
+- `output`: the VTX writer and the ridge-profile figure;
 - `layer_mesh`: a graded structured layer mesh with the project's facet tags;
-- `driver.run`: the solid-only `soft-wetting run` (run directory, metrics, fields, figure).
+- `linear_solver`: the factorise-once direct solve;
+- `driver`: the solid-only time-loop stepper and `run` (`soft-wetting run`).
 
 Heavy imports (dolfinx) happen in the submodules, not here.
 """

@@ -24,9 +24,8 @@ STATES = ("pending", "running", "done", "stopped", "failed")
 # summary.json "status" values of the shared time loop (io.timeloop: every driver): a final one
 # means done, an unfinished one means the run ended early with a checkpoint (wall-time limit, STOP
 # file, SIGTERM from Slurm or a user) and continues from it; any other value ("failed", or one this
-# code does not know) counts as failed. "completed" is what the fluid driver wrote before it moved
-# onto the shared loop: old run directories stay done.
-FINAL_STATUSES = ("end_time", "steady", "completed")
+# code does not know) counts as failed.
+FINAL_STATUSES = ("end_time", "steady")
 UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "terminated", "stopped")
 TIME_KEYS = ("t_over_tau", "t_end_over_tau", "final_t_over_tau")
 LOCK_WAIT_S = 2.0  # how long a starting task waits for a point's lock before calling it busy

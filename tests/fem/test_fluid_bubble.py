@@ -10,6 +10,7 @@ from mpi4py import MPI
 
 from soft_wetting.config import load_scene
 from soft_wetting.fluid import driver
+from soft_wetting.fluid.scene import case_from_scene
 from soft_wetting.io.rundir import RunDirectory
 
 COARSE = [f"mesh.{k}=0.04" for k in ("contact_line_size_over_ell", "interface_size_over_ell",
@@ -21,7 +22,7 @@ def run_bubble(repo_root, tmp, extra):
                        overrides=COARSE + ["fluid.interface_width=0.04", "output.fields_every=0",
                                            "output.figures=false", f'output.directory="{tmp}"']
                        + extra)
-    assert driver.case_from_scene(scene).setup == "bubble"
+    assert case_from_scene(scene).setup == "bubble"
     rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
     summary = driver.run(scene, rundir, MPI.COMM_WORLD)
     rundir.close()

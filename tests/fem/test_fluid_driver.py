@@ -19,8 +19,8 @@ from soft_wetting.fluid import driver
 from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.forms import FluidCoefficients
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.structured import band_grading, tube_rectangle
 from soft_wetting.io.rundir import RunDirectory
+from soft_wetting.mesh.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 SCENE = "demos/scenes/rigid_tube_meniscus.toml"
@@ -261,17 +261,12 @@ def test_failure_names_the_cause_and_leaves_a_checkpoint(repo_root, mpi_tmp_path
 
 
 def test_restart_without_a_loop_checkpoint_is_refused(repo_root, mpi_tmp_path):
-    """--restart needs checkpoint/latest.json; the old driver's npz files are named, not read."""
+    """--restart needs checkpoint/latest.json: refused before anything is built, no summary."""
     from soft_wetting.errors import SolverError
 
     scene = load_scene(repo_root / SCENE, overrides=[f'output.directory="{mpi_tmp_path}"'])
     rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
     with pytest.raises(SolverError, match="no checkpoint in .* to restart from$"):
-        driver.run(scene, rundir, MPI.COMM_WORLD, restart=True)
-    if MPI.COMM_WORLD.rank == 0:
-        (rundir.checkpoint_dir / "fluid_rank0.npz").write_bytes(b"")
-    MPI.COMM_WORLD.barrier()
-    with pytest.raises(SolverError, match="fluid_rank0.npz .* cannot be continued: run afresh"):
         driver.run(scene, rundir, MPI.COMM_WORLD, restart=True)
     rundir.close()
     assert not (rundir.path / "summary.json").exists()

@@ -12,7 +12,7 @@ from mpi4py import MPI
 from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.structured import tube_rectangle
+from soft_wetting.mesh.structured import tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 EPS, R0 = 0.04, 0.5

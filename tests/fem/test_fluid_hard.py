@@ -13,7 +13,7 @@ from soft_wetting.errors import SolverError
 from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.structured import band_grading, tube_rectangle
+from soft_wetting.mesh.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 R, L, Z_M = 2.0, 4.0, 1.5

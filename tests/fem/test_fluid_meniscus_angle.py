@@ -22,7 +22,7 @@ from mpi4py import MPI
 
 from soft_wetting.config import load_scene
 from soft_wetting.fluid import observables as obs
-from soft_wetting.fluid.driver import build_problem, meniscus_depth, meniscus_distance
+from soft_wetting.fluid.scene import build_problem, meniscus_depth, meniscus_distance
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "coupling"))
 from test_coupled_run import TINY  # noqa: E402  (the same tiny tube)
@@ -128,11 +128,11 @@ def test_cap_through_coarse_cells_stops_cleanly_naming_the_phase_field(mpi_tmp_p
     import json
 
     from soft_wetting.errors import SolverError
-    from soft_wetting.fluid import driver
+    from soft_wetting.reporting import LOG
     from soft_wetting.run import run_scene
 
     warned = []
-    monkeypatch.setattr(driver.LOG, "warning", lambda msg, *args: warned.append(msg % args))
+    monkeypatch.setattr(LOG, "warning", lambda msg, *args: warned.append(msg % args))
 
     scene = load_scene(overrides=[*TINY, "solid.model=rigid", "forcing.speed_ratio=0.3",
                                   "fluid.contact_angle_deg=30.0", 'output.run_id="wild"',

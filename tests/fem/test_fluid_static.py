@@ -14,7 +14,7 @@ from mpi4py import MPI
 
 from soft_wetting.fluid import forms
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.structured import band_grading, tube_rectangle
+from soft_wetting.mesh.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 R, L, Z_M, EPS = 2.0, 4.0, 2.0, 0.125

@@ -24,7 +24,7 @@ from petsc4py import PETSc
 
 from soft_wetting.fluid import forms
 from soft_wetting.fluid.solver import Boundaries, FluidSolver
-from soft_wetting.fluid.structured import band_grading, tube_rectangle
+from soft_wetting.mesh.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 R, L, Z_M, EPS = 1.0, 3.0, 1.5, 0.125

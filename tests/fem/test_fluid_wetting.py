@@ -17,8 +17,8 @@ from mpi4py import MPI
 from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.structured import tube_rectangle
 from soft_wetting.fluid.timestep import StepController
+from soft_wetting.mesh.structured import tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
 
 W, H, R0 = 1.5, 1.0, 0.5

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from soft_wetting.fluid.driver import CL_SPEED_STATES, contact_line_speed
+from soft_wetting.fluid.observables import CL_SPEED_STATES, contact_line_speed
 
 
 def test_uniform_motion_is_exact_on_uneven_steps():

@@ -358,7 +358,7 @@ def test_demo_sweeps_expand(repo_root, name, count):
 
 
 @pytest.mark.parametrize("status, state", [
-    ("end_time", "done"), ("steady", "done"), ("completed", "done"),  # loop; old fluid driver
+    ("end_time", "done"), ("steady", "done"),
     ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("terminated", "stopped"),
     ("stopped", "stopped"),
     ("failed", "failed"), ("diverged", "failed")])  # an unknown status is not taken as done
