@@ -51,10 +51,11 @@ def test_fixed_point_is_the_comoving_solve(comm, kind, radius):
     """A steady state of the backward-Euler translating step is the co-moving solve itself.
 
     With d^{n+1} = d^n the step's equations are `comoving_forms` with the same SUPG weight, so the
-    fixed point must agree to round-off on any mesh. Steps of Δt = 1e5 τ reach it fast (each damps
-    the slowest mode, the outflow end's, by ≈ 1/(1 + Δt/100τ)); measured after 5 steps: rms/H_max
-    1e-13 (planar, h = 0.1ℓ). 1e-10 bounds round-off of a direct solve of these ~1e4-conditioned
-    systems on 1 or 2 ranks and nothing else: a wrong sign of the SUPG weight or of V_f, or the
+    fixed point must agree to round-off on any mesh. Steps of Δt = 1e5 τ reach it fast (measured:
+    rms/H_max 4e-6, 8e-10, 1e-12 after steps 1–3, then flat). After 5 steps, measured rms/H_max
+    2.3e-12 (both geometries; 1e-13 at h = 0.1ℓ) and max |Δv|/max |v| 9.6e-11: v is the transport
+    residual's derivative-like field, so it carries more of the solve's round-off. Asserted 1e-10
+    and 1e-8, round-off bounds on 1 or 2 ranks: a wrong sign of the SUPG weight or of V_f, or the
     d = 0 datum on the wrong end, moves the profile by ≥ 1e-3.
     """
     V = 0.86
@@ -71,7 +72,7 @@ def test_fixed_point_is_the_comoving_solve(comm, kind, radius):
     assert frame.load_centre_in_frame() == pytest.approx(CENTRE)
     assert rms_over_hmax(frame.surface.values(frame.d_n), H_ref) < 1e-10
     # v = ḋ at steady state is the co-moving W = −V ∂_s D: the same field.
-    assert global_max(comm, frame.v_n.x.array - steady.velocity.x.array) < 1e-10 * global_max(
+    assert global_max(comm, frame.v_n.x.array - steady.velocity.x.array) < 1e-8 * global_max(
         comm, steady.velocity.x.array)
     assert frame.solver.factorisations == 1
     frame.destroy()
@@ -132,7 +133,7 @@ def test_rotation_v03_matches_the_analytical_model(relaxed_v03):
 def test_zero_frame_velocity_is_the_lab_layer(comm):
     """V_f = 0: the transport rows give d^{n+1} = d^n + Δt v exactly, so every step equals the
     backward-Euler step of `KelvinVoigtLayer` (here under a load moving at 0.5 in the lab, with a
-    change of Δt) to round-off: measured max |Δd| / max |d| 1e-14; asserted 1e-10."""
+    change of Δt) to round-off: measured max |Δd| / max |d| ≤ 1.3e-13; asserted 1e-10."""
     msh, tags = layer(comm, h=0.25, fine=(-2.0, 2.0))
     load = LoadSpec(start=CENTRE - 1.0, speed=0.5)
     lab = KelvinVoigtLayer(msh, tags, SolidParameters(), load)
@@ -167,8 +168,10 @@ SCHEDULE = [(0.2, 0.5), (0.2, 0.5), (0.1, 0.8), (0.1, 0.0), (0.2, -0.3), (0.2, -
 
 def test_save_restore_and_coupler_face(comm):
     """Save after three steps of a varying V_f; the next three steps, repeated after a restore
-    into the same object and into a fresh one, give the same state (direct solves of the same
-    matrices: bit-for-bit; asserted to 1e-13 of the field). The coupler face: `read` of the
+    into the same object and into a fresh one, give the same state: bit-for-bit serially; on 2
+    ranks MUMPS's parallel factorisation is reproducible only to round-off (measured 1.9e-14 of d,
+    1.0e-13 of v); asserted 1e-12, a decade above that round-off and far below any state left
+    unrestored (the velocity changes by O(1) per step). The coupler face: `read` of the
     prescribed traction's values reproduces the prescribed-load step, `solve` restarts from the
     accepted state, `wall_velocity` is ḋ − V_f e_s, `mesh_velocity` is ∂_t d."""
     msh, tags = layer(comm, h=0.5, fine=(-3.0, 3.0))
@@ -189,9 +192,9 @@ def test_save_restore_and_coupler_face(comm):
     scale = global_max(comm, first[0])
     assert scale > 1e-2
     for again in (model, fresh):
-        assert global_max(comm, again.d_n.x.array - first[0]) < 1e-13 * scale
-        assert global_max(comm, again.v_n.x.array - first[1]) <= 1e-13 * global_max(comm,
-                                                                                   first[1])
+        assert global_max(comm, again.d_n.x.array - first[0]) < 1e-12 * scale
+        assert global_max(comm, again.v_n.x.array - first[1]) < 1e-12 * global_max(comm,
+                                                                                  first[1])
         assert (again.t, again.frame_position) == pytest.approx(first[2:])
     # Coupler face: the Gaussian's values on the interface dofs, read as a traction, act as the
     # prescribed load (the P2 interpolant differs at O(h³) of a 1.5h-wide bump: 5e-2 at most).
