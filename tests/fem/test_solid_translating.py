@@ -22,6 +22,7 @@ from soft_wetting.errors import SolverError
 from soft_wetting.solid.comoving import ComovingRidge
 from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
 from soft_wetting.solid.layer_mesh import LayerMeshSpec, build_layer_mesh
+from soft_wetting.solid.observables import value_at
 from soft_wetting.solid.translating import TranslatingLayer
 
 ALPHA_S = 0.038
@@ -154,6 +155,43 @@ def test_zero_frame_velocity_is_the_lab_layer(comm):
     assert frame.solver.factorisations == 3  # Δt = 0.1, 0.2, 0.05
     lab.destroy()
     frame.destroy()
+
+
+def _carried_profiles(comm, V, dt, t_end):
+    """A load fixed in the lab (and in the material) seen from a frame moving at V: the frame's
+    profile around the load against the lab layer's at the same time, on ξ ∈ [−5, 5]."""
+    msh, tags = layer(comm, h=0.1, fine=(-1.0 - V * t_end, 1.0))  # fine along the load's path
+    load = LoadSpec(start=CENTRE, speed=0.0)
+    lab = KelvinVoigtLayer(msh, tags, SolidParameters(), load)
+    frame = TranslatingLayer(msh, tags, SolidParameters(), load, frame_velocity=V)
+    for _ in range(int(round(t_end / dt))):
+        lab.step(dt)
+        frame.step(dt)
+    xi = np.linspace(-5.0, 5.0, 201)
+    s_lab, H_lab = lab.surface.s, lab.surface.values(lab.d_n)
+    s_fr, H_fr = frame.surface.s, frame.surface.values(frame.d_n)
+    centre = frame.load_centre_in_frame()
+    lab_profile = np.array([value_at(s_lab, H_lab, CENTRE + x) for x in xi])
+    frame_profile = np.array([value_at(s_fr, H_fr, centre + x) for x in xi])
+    lab.destroy()
+    frame.destroy()
+    return centre, lab_profile, frame_profile
+
+
+def test_load_fixed_in_the_material_is_carried_through_the_frame(comm):
+    """Galilean check of the transport: a static load creeping in the lab (2τ) equals the same
+    load moving at −V = −1 through the translating frame, up to the backward-Euler transport
+    error, first order in VΔt. Measured at h = 0.1ℓ, rms/H_max over |ξ| ≤ 5ℓ: 8.1e-3, 4.4e-3,
+    2.4e-3 at Δt = 0.1, 0.05, 0.025τ (orders 0.86, 0.91). Asserted: 9e-3 at Δt = 0.05 (2×) and a
+    ratio > 1.6 from Δt = 0.1 to 0.05 (first order: 2, measured 1.82)."""
+    errors = []
+    for dt in (0.1, 0.05):
+        centre, lab_profile, frame_profile = _carried_profiles(comm, 1.0, dt, 2.0)
+        assert centre == pytest.approx(CENTRE - 2.0)  # the frame moved 2ℓ: the load −2ℓ in it
+        errors.append(float(np.sqrt(np.mean((frame_profile - lab_profile) ** 2))
+                            / np.max(lab_profile)))
+    assert errors[1] < 9e-3
+    assert errors[0] / errors[1] > 1.6, errors
 
 
 def _run(model, schedule):
