@@ -11,6 +11,8 @@ step are (d^{n+1}, v^{n+1}, p^{n+1}), Taylor–Hood P2, P2, P1, with v = ḋ the
 * transport (tested with the d-slot test function χ, so that the inflow datum d = 0 replaces its
   rows): (d^{n+1} − d^n)/Δt − V_f ∂_s d^{n+1} − v^{n+1} = 0, backward Euler with V_f constant
   within the step (the caller's value), weighted by SUPG, χ − δ V_f ∂_s χ with δ = h/(4|V_f|);
+  optionally variable-step BDF2 for ∂_t d at fixed ζ (c₀d^{n+1} + c₁d^n + c₂d^{n−1}, the
+  coefficients of `KelvinVoigtLayer`; first step BE), V_f still taken at the new time level;
 * incompressibility: −∫ q div d^{n+1} = 0 (on d, so the constraint does not drift).
 
 Why this discretisation: ε(∂_s d) never appears (broken second derivatives of C⁰ elements would make
@@ -19,11 +21,12 @@ residual, time term included, so it is consistent at any h and Δt, and it damps
 plain Galerkin leaves in a first-order transport with an inflow datum. δ is exactly the one of the
 steady co-moving solve (`forms.comoving_forms`): a steady state of this scheme (d^{n+1} = d^n) then
 solves the co-moving equations themselves, so the time-dependent solver relaxes to the
-`ComovingRidge` solution to round-off, whatever Δt. Backward Euler and the implicit transport
-make the step unconditionally stable (no Courant limit on V_fΔt/h); the price is first order in
-time. At V_f = 0 the transport rows are a projection in the displacement's own space, so
-d^{n+1} = d^n + Δt v^{n+1} exactly and the step is that of `KelvinVoigtLayer` (the Stokes-like
-problem with viscosity η + Δt and the pre-stress 2ε(d^n)).
+`ComovingRidge` solution to round-off, whatever Δt (BDF2 too: c₀ + c₁ + c₂ = 0). Backward Euler
+(or A-stable BDF2) with the implicit transport has no Courant limit on V_fΔt/h; BE is first
+order in time (its transport error is measured in docs/solid.md), BDF2 second. At V_f = 0 the
+transport rows are a projection in the displacement's own space, so d^{n+1} = d^n + Δt v^{n+1}
+exactly and the step is that of `KelvinVoigtLayer` (the Stokes-like problem with viscosity
+η + Δt and the pre-stress 2ε(d^n)); with BDF2 it is that layer's BDF2 step.
 
 γ_s is semi-implicit on the reference surface: its stiffness acts on d^{n+1}, i.e. on the surface
 position X_ref + d^{n+1} that the transport gives (the MODEL's "use w, not u": the surface moves
@@ -57,20 +60,27 @@ from mpi4py import MPI
 from soft_wetting.errors import SolverError
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.solid import forms
-from soft_wetting.solid.kelvin_voigt import LoadSpec, SolidParameters, mixed_space, zero_dirichlet
+from soft_wetting.solid.kelvin_voigt import (
+    SCHEMES,
+    LoadSpec,
+    SolidParameters,
+    mixed_space,
+    zero_dirichlet,
+)
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
 
 log = logging.getLogger(__name__)
 
 
-def translating_step_forms(kin: forms.Kinematics, trial, test, d_old, load_vector, eta,
-                           inv_dt, speed, upwind, gamma, n, dx, ds_surface, h,
+def translating_step_forms(kin: forms.Kinematics, trial, test, history_rate, load_vector, eta,
+                           rate_coeff, speed, upwind, gamma, n, dx, ds_surface, h,
                            surface_form: str = "linearised", reference_tension: bool = True):
-    """One backward-Euler step of (d, v, p) on the translating reference (module docstring).
+    """One implicit step of (d, v, p) on the translating reference (module docstring).
 
-    ``inv_dt`` = 1/Δt, ``speed`` = V_f and ``upwind`` = sign(V_f)/4 are Constants, so the forms
-    are compiled once for any step and frame velocity: δ V_f = h sign(V_f)/4 is the SUPG weight of
+    ∂_t d ≈ rate_coeff·d^{n+1} + history_rate (backward Euler: 1/Δt and −d^n/Δt). ``rate_coeff``,
+    ``speed`` = V_f and ``upwind`` = sign(V_f)/4 are Constants, so the forms are compiled once for
+    any step and frame velocity: δ V_f = h sign(V_f)/4 is the SUPG weight of
     `forms.comoving_forms` with δ = h/(4|V_f|).
     """
     d, v, p = trial
@@ -79,12 +89,12 @@ def translating_step_forms(kin: forms.Kinematics, trial, test, d_old, load_vecto
                 - p * kin.div(psi) * kin.weight * dx
                 + forms.surface_tension_stiffness(kin, d, psi, n, gamma, ds_surface, surface_form))
     weight_fn = chi - h * upwind * kin.wall_derivative(chi)
-    residual = inv_dt * d - speed * kin.wall_derivative(d) - v
+    residual = rate_coeff * d - speed * kin.wall_derivative(d) - v
     transport = ufl.dot(residual, weight_fn) * kin.weight * dx
     continuity = -q * kin.div(d) * kin.weight * dx
     a = momentum + transport + continuity
     L = (ufl.dot(load_vector, psi) * kin.weight * ds_surface
-         + inv_dt * ufl.dot(d_old, weight_fn) * kin.weight * dx)
+         - ufl.dot(history_rate, weight_fn) * kin.weight * dx)
     if reference_tension:
         L += forms.surface_tension_load(kin, psi, n, gamma, ds_surface)
     return a, L
@@ -109,15 +119,18 @@ class TranslatingLayer:
 
     A ``load`` (LoadSpec) is prescribed in the lab: its centre is at ``start + speed·t`` in the lab
     and at that minus :attr:`frame_position` in the frame (fixed in the frame if speed = V_f).
-    Only backward Euler (the transport is first order in time anyway).
+    ``scheme``: "backward_euler" (default) or "bdf2" (variable step, first step BE).
     """
 
     def __init__(self, msh, facet_tags, params: SolidParameters | None = None,
                  load: LoadSpec | None = None, frame_velocity: float = 0.0,
-                 interface_load: str = "traction", petsc_options: dict | None = None,
-                 prefix: str = "sw_solid_") -> None:
+                 scheme: str = "backward_euler", interface_load: str = "traction",
+                 petsc_options: dict | None = None, prefix: str = "sw_solid_") -> None:
+        if scheme not in SCHEMES:
+            raise ValueError(f"time scheme {scheme!r} not in {SCHEMES}")
         if interface_load not in ("traction", "force"):
             raise ValueError(f"interface_load {interface_load!r} not in ('traction', 'force')")
+        self.scheme = scheme
         params = params or SolidParameters()
         self.mesh, self.facet_tags, self.params = msh, facet_tags, params
         self.load = load or LoadSpec(kind="none")
@@ -139,8 +152,10 @@ class TranslatingLayer:
                      0: [zero_dirichlet(self.W, 0, facet_tags, (bonded,)), v_bc]}
         # Accepted state.
         self.d_n = fem.Function(self.V0, name="displacement")
+        self.d_nm1 = fem.Function(self.V0)
         self.v_n = fem.Function(self.V0, name="velocity")
         self.t = 0.0
+        self.dt_prev: float | None = None
         self._position = 0.0
         self.steps = 0
         self._frame_velocity = 0.0
@@ -151,7 +166,9 @@ class TranslatingLayer:
         self.v_new = fem.Function(self.V0, name="velocity")
         self._solved: tuple[float, float] | None = None  # (Δt, V_f) of the last solve
         # Step constants.
-        self.inv_dt = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self.c0 = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self.c1 = fem.Constant(msh, PETSc.ScalarType(-1.0))
+        self.c2 = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.speed = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.upwind = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.load_centre = fem.Constant(msh, PETSc.ScalarType(0.0))
@@ -165,7 +182,7 @@ class TranslatingLayer:
         self._build_forms()
         self.solver = DirectSolver(self.comm, prefix, petsc_options)
         self._A = None
-        self._factorised_for: tuple[float, float] | None = None
+        self._factorised_for: tuple[float, float] | None = None  # (c₀, V_f)
         self._dt: float | None = None
 
     # ----------------------------------------------------------------------------------------
@@ -182,9 +199,10 @@ class TranslatingLayer:
             load_vector = load_vector + self.traction_ext
         gamma = fem.Constant(msh, PETSc.ScalarType(self.params.surface_tension))
         eta = fem.Constant(msh, PETSc.ScalarType(self.params.viscosity))
+        history = self.c1 * self.d_n + self.c2 * self.d_nm1
         a, L = translating_step_forms(
-            kin, ufl.TrialFunctions(self.W), ufl.TestFunctions(self.W), self.d_n, load_vector,
-            eta, self.inv_dt, self.speed, self.upwind, gamma, ufl.FacetNormal(msh), dx, ds_free,
+            kin, ufl.TrialFunctions(self.W), ufl.TestFunctions(self.W), history, load_vector,
+            eta, self.c0, self.speed, self.upwind, gamma, ufl.FacetNormal(msh), dx, ds_free,
             ufl.CellDiameter(msh), self.params.surface_form, self.params.reference_tension)
         self.a_form, self.L_form = fem.form(a), fem.form(L)
         self._b = fem_petsc.create_vector(self.W)
@@ -194,11 +212,17 @@ class TranslatingLayer:
         """The Dirichlet conditions of the current frame velocity (inflow end by its sign)."""
         return self._bcs[int(np.sign(self._frame_velocity))]
 
-    def _ensure_matrix(self, dt: float, speed: float) -> None:
-        key = (dt, speed)
+    def _coefficients(self, dt: float) -> tuple[float, float, float]:
+        if self.scheme == "bdf2" and self.dt_prev is not None:
+            w = dt / self.dt_prev
+            return (1 + 2 * w) / ((1 + w) * dt), -(1 + w) / dt, w * w / ((1 + w) * dt)
+        return 1.0 / dt, -1.0 / dt, 0.0
+
+    def _ensure_matrix(self, c0: float, speed: float) -> None:
+        key = (c0, speed)
         if self._A is not None and self._factorised_for == key:
             return
-        self.inv_dt.value = 1.0 / dt
+        self.c0.value = c0
         self.speed.value = speed
         self.upwind.value = 0.25 * float(np.sign(speed))
         if self._A is not None:
@@ -207,7 +231,7 @@ class TranslatingLayer:
         self._A.assemble()
         self.solver.set_matrix(self._A)
         self._factorised_for = key
-        log.debug("translating solid matrix assembled for dt = %g, V_f = %g", dt, speed)
+        log.debug("translating solid matrix assembled for c0 = %g, V_f = %g", c0, speed)
 
     # ---------------------------------------------------------------- per-step inputs --------
     @property
@@ -290,7 +314,9 @@ class TranslatingLayer:
         lab_centre = self.load.centre(t_new)
         self.load_centre.value = lab_centre - (self._position + speed * dt)
         self.load_on.value = 1.0 if t_new >= self.load.start_time - 1e-12 else 0.0
-        self._ensure_matrix(dt, speed)
+        c0, c1, c2 = self._coefficients(dt)
+        self.c1.value, self.c2.value = c1, c2
+        self._ensure_matrix(c0, speed)
         b = self._b
         with b.localForm() as local:
             local.set(0.0)
@@ -303,7 +329,7 @@ class TranslatingLayer:
         self.solver.solve(b, self.w.x.petsc_vec)
         self.d_new.x.array[:] = self.w.x.array[self.d_map]
         self.v_new.x.array[:] = self.w.x.array[self.v_map]
-        self._solved = (dt, speed)
+        self._solved = (dt, speed, c0, c1, c2)
         finite = bool(np.all(np.isfinite(self.w.x.array)))
         if not self.comm.allreduce(finite, op=MPI.LAND):  # collective: every rank raises
             raise SolverError(f"translating solid solve produced NaN/inf at t = {t_new:g} τ "
@@ -325,34 +351,42 @@ class TranslatingLayer:
         return values
 
     def mesh_velocity(self) -> np.ndarray:
-        """∂_t d = (d^{n+1} − d^n)/Δt on the interface: how Γ moves through the frame mesh."""
+        """∂_t d on the interface as the scheme has it (BE: (d^{n+1} − d^n)/Δt): how Γ moves
+        through the frame mesh."""
         if self._solved is None:
             return np.zeros(self._iface.size)
-        return (self.d_new.x.array[self._iface] - self.d_n.x.array[self._iface]) / self._solved[0]
+        c0, c1, c2 = self._solved[2:]
+        i = self._iface
+        return (c0 * self.d_new.x.array[i] + c1 * self.d_n.x.array[i]
+                + c2 * self.d_nm1.x.array[i])
 
     def advance(self) -> None:
         """Accept the last solve (the frame moves by V_f Δt)."""
         if self._solved is None:
             raise SolverError("solid: solve() before advance()")
-        dt, speed = self._solved
+        dt, speed = self._solved[:2]
+        self.d_nm1.x.array[:] = self.d_n.x.array
         self.d_n.x.array[:] = self.d_new.x.array
         self.v_n.x.array[:] = self.v_new.x.array
         self.t += dt
         self._position += speed * dt
         self.steps += 1
+        self.dt_prev = dt
         self._solved = None
 
     def save_state(self) -> dict:
-        return {"d_n": self.d_n.x.array.copy(), "v_n": self.v_n.x.array.copy(), "t": self.t,
+        return {"d_n": self.d_n.x.array.copy(), "d_nm1": self.d_nm1.x.array.copy(),
+                "v_n": self.v_n.x.array.copy(), "t": self.t, "dt_prev": self.dt_prev,
                 "frame_position": self._position, "frame_velocity": self._frame_velocity,
                 "steps": self.steps}
 
     def restore_state(self, state: dict) -> None:
         self.d_n.x.array[:] = state["d_n"]
+        self.d_nm1.x.array[:] = state["d_nm1"]
         self.v_n.x.array[:] = state["v_n"]
         self.d_new.x.array[:] = state["d_n"]
         self.v_new.x.array[:] = state["v_n"]
-        self.t, self.steps = state["t"], state["steps"]
+        self.t, self.steps, self.dt_prev = state["t"], state["steps"], state["dt_prev"]
         self._position = state["frame_position"]
         self.frame_velocity = state["frame_velocity"]
         self._solved = None

@@ -131,14 +131,16 @@ def test_rotation_v03_matches_the_analytical_model(relaxed_v03):
     assert relaxed_v03["obs"].ridge_lag < 0  # behind the load, on the liquid side
 
 
-def test_zero_frame_velocity_is_the_lab_layer(comm):
-    """V_f = 0: the transport rows give d^{n+1} = d^n + Δt v exactly, so every step equals the
-    backward-Euler step of `KelvinVoigtLayer` (here under a load moving at 0.5 in the lab, with a
-    change of Δt) to round-off: measured max |Δd| / max |d| ≤ 1.3e-13; asserted 1e-10."""
+@pytest.mark.parametrize("scheme", ["backward_euler", "bdf2"])
+def test_zero_frame_velocity_is_the_lab_layer(comm, scheme):
+    """V_f = 0: the transport rows give ∂_t d = v exactly in the displacement's space, so every
+    step equals the step of `KelvinVoigtLayer` with the same scheme (here under a load moving at
+    0.5 in the lab, with changes of Δt) to round-off: measured max |Δd| / max |d| ≤ 1.3e-13 (BE);
+    asserted 1e-10."""
     msh, tags = layer(comm, h=0.25, fine=(-2.0, 2.0))
     load = LoadSpec(start=CENTRE - 1.0, speed=0.5)
-    lab = KelvinVoigtLayer(msh, tags, SolidParameters(), load)
-    frame = TranslatingLayer(msh, tags, SolidParameters(), load)
+    lab = KelvinVoigtLayer(msh, tags, SolidParameters(), load, scheme=scheme)
+    frame = TranslatingLayer(msh, tags, SolidParameters(), load, scheme=scheme)
     on_frame_space = fem.Function(frame.V0)
     for dt in (0.1, 0.1, 0.2, 0.2, 0.05):
         lab.step(dt)
@@ -152,18 +154,18 @@ def test_zero_frame_velocity_is_the_lab_layer(comm):
         comm, on_frame_space.x.array)
     assert frame.frame_position == 0.0
     assert frame.inflow_tag is None
-    assert frame.solver.factorisations == 3  # Δt = 0.1, 0.2, 0.05
+    assert frame.solver.factorisations == lab.solver.factorisations
     lab.destroy()
     frame.destroy()
 
 
-def _carried_profiles(comm, V, dt, t_end):
+def _carried_profiles(comm, V, dt, t_end, scheme):
     """A load fixed in the lab (and in the material) seen from a frame moving at V: the frame's
     profile around the load against the lab layer's at the same time, on ξ ∈ [−5, 5]."""
     msh, tags = layer(comm, h=0.1, fine=(-1.0 - V * t_end, 1.0))  # fine along the load's path
     load = LoadSpec(start=CENTRE, speed=0.0)
-    lab = KelvinVoigtLayer(msh, tags, SolidParameters(), load)
-    frame = TranslatingLayer(msh, tags, SolidParameters(), load, frame_velocity=V)
+    lab = KelvinVoigtLayer(msh, tags, SolidParameters(), load, scheme=scheme)
+    frame = TranslatingLayer(msh, tags, SolidParameters(), load, frame_velocity=V, scheme=scheme)
     for _ in range(int(round(t_end / dt))):
         lab.step(dt)
         frame.step(dt)
@@ -178,20 +180,23 @@ def _carried_profiles(comm, V, dt, t_end):
     return centre, lab_profile, frame_profile
 
 
-def test_load_fixed_in_the_material_is_carried_through_the_frame(comm):
+@pytest.mark.parametrize("scheme, tolerance, ratio", [("backward_euler", 9e-3, 1.6),
+                                                     ("bdf2", 1.8e-3, 2.6)])
+def test_load_fixed_in_the_material_is_carried_through_the_frame(comm, scheme, tolerance, ratio):
     """Galilean check of the transport: a static load creeping in the lab (2τ) equals the same
-    load moving at −V = −1 through the translating frame, up to the backward-Euler transport
-    error, first order in VΔt. Measured at h = 0.1ℓ, rms/H_max over |ξ| ≤ 5ℓ: 8.1e-3, 4.4e-3,
-    2.4e-3 at Δt = 0.1, 0.05, 0.025τ (orders 0.86, 0.91). Asserted: 9e-3 at Δt = 0.05 (2×) and a
-    ratio > 1.6 from Δt = 0.1 to 0.05 (first order: 2, measured 1.82)."""
+    load moving at −V = −1 through the translating frame (same scheme in both), up to the
+    transport's time error. Measured at h = 0.1ℓ, rms/H_max over |ξ| ≤ 5ℓ at Δt = 0.1, 0.05,
+    0.025, 0.0125τ: BE 8.1e-3, 4.4e-3, 2.4e-3, 1.2e-3 (order 0.9); BDF2 2.8e-3, 8.7e-4, 2.3e-4,
+    6.5e-5 (orders 1.7, 1.9, 1.8). Asserted at Δt = 0.05: 2× the measured error, and a ratio
+    from Δt = 0.1 to 0.05 above 1.6 (BE, measured 1.82) or 2.6 (BDF2, measured 3.24)."""
     errors = []
     for dt in (0.1, 0.05):
-        centre, lab_profile, frame_profile = _carried_profiles(comm, 1.0, dt, 2.0)
+        centre, lab_profile, frame_profile = _carried_profiles(comm, 1.0, dt, 2.0, scheme)
         assert centre == pytest.approx(CENTRE - 2.0)  # the frame moved 2ℓ: the load −2ℓ in it
         errors.append(float(np.sqrt(np.mean((frame_profile - lab_profile) ** 2))
                             / np.max(lab_profile)))
-    assert errors[1] < 9e-3
-    assert errors[0] / errors[1] > 1.6, errors
+    assert errors[1] < tolerance
+    assert errors[0] / errors[1] > ratio, errors
 
 
 def _run(model, schedule):
@@ -204,7 +209,8 @@ def _run(model, schedule):
 SCHEDULE = [(0.2, 0.5), (0.2, 0.5), (0.1, 0.8), (0.1, 0.0), (0.2, -0.3), (0.2, -0.3)]
 
 
-def test_save_restore_and_coupler_face(comm):
+@pytest.mark.parametrize("scheme", ["backward_euler", "bdf2"])
+def test_save_restore_and_coupler_face(comm, scheme):
     """Save after three steps of a varying V_f; the next three steps, repeated after a restore
     into the same object and into a fresh one, give the same state: bit-for-bit serially; on 2
     ranks MUMPS's parallel factorisation is reproducible only to round-off (measured 1.9e-14 of d,
@@ -214,7 +220,7 @@ def test_save_restore_and_coupler_face(comm):
     accepted state, `wall_velocity` is ḋ − V_f e_s, `mesh_velocity` is ∂_t d."""
     msh, tags = layer(comm, h=0.5, fine=(-3.0, 3.0))
     load = LoadSpec(kind="gaussian", start=CENTRE, speed=0.3, width=0.75)
-    model = TranslatingLayer(msh, tags, SolidParameters(), load)
+    model = TranslatingLayer(msh, tags, SolidParameters(), load, scheme=scheme)
     assert isinstance(model, InterfaceSolver)
     _run(model, SCHEDULE[:3])
     saved = model.save_state()
@@ -224,7 +230,7 @@ def test_save_restore_and_coupler_face(comm):
     model.restore_state(saved)
     assert model.t == pytest.approx(0.5) and model.frame_velocity == 0.8
     _run(model, SCHEDULE[3:])
-    fresh = TranslatingLayer(msh, tags, SolidParameters(), load)
+    fresh = TranslatingLayer(msh, tags, SolidParameters(), load, scheme=scheme)
     fresh.restore_state(saved)
     _run(fresh, SCHEDULE[3:])
     scale = global_max(comm, first[0])
@@ -236,7 +242,7 @@ def test_save_restore_and_coupler_face(comm):
         assert (again.t, again.frame_position) == pytest.approx(first[2:])
     # Coupler face: the Gaussian's values on the interface dofs, read as a traction, act as the
     # prescribed load (the P2 interpolant differs at O(h³) of a 1.5h-wide bump: 5e-2 at most).
-    face = TranslatingLayer(msh, tags, SolidParameters(), None)
+    face = TranslatingLayer(msh, tags, SolidParameters(), None, scheme=scheme)
     face.restore_state(saved)
     model.restore_state(saved)
     model.frame_velocity = face.frame_velocity = 0.4
@@ -254,8 +260,10 @@ def test_save_restore_and_coupler_face(comm):
     np.testing.assert_allclose(face.wall_velocity()[0::2], face.write()[0::2] - 0.4)
     np.testing.assert_allclose(face.wall_velocity()[1::2], face.write()[1::2])
     iface = face.interface_dofs()
-    np.testing.assert_allclose(face.mesh_velocity(), (face.interface_displacement()
-                                                      - face.d_n.x.array[iface]) / 0.1)
+    rate = (face.c0.value * face.interface_displacement() + face.c1.value
+            * face.d_n.x.array[iface] + face.c2.value * face.d_nm1.x.array[iface])
+    assert (scheme == "bdf2") == (face.c2.value != 0.0)  # the restored dt_prev switches BDF2 on
+    np.testing.assert_allclose(face.mesh_velocity(), rate)
     face.advance()
     diff = global_max(comm, face.d_n.x.array - model.d_n.x.array)
     assert diff < 5e-2 * global_max(comm, model.d_n.x.array - saved["d_n"])
