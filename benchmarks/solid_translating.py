@@ -7,9 +7,8 @@ Paper parameters (α_s = 0.038, ε = 0.125ℓ), planar layer 8 h_s long, h = 0.1
   whole surface and over |ξ| ≤ 5ℓ, φ and H(0) relative differences at t = 4, 6, 8, 10τ; φ against
   `analytic.ridge.rotation`.
 * ``carried``: a load fixed in the lab, creeping for 2τ, seen from a frame moving at V_f = 1,
-  against
-  the lab-frame `KelvinVoigtLayer` with the same scheme: rms of the profile difference (|ξ| ≤ 5ℓ),
-  H(0) and the spurious φ of the frame, for BE and BDF2 at Δt = 0.1 … 0.0125τ.
+  against the lab-frame `KelvinVoigtLayer` with the same scheme: rms of the profile difference
+  (|ξ| ≤ 5ℓ), H(0) and the spurious φ of the frame, for BE and BDF2 at Δt = 0.1 … 0.0125τ.
 
     .venv/bin/python benchmarks/solid_translating.py [relax] [carried]
 """
