@@ -14,11 +14,13 @@ import soft_wetting._petsc  # noqa: F401
 
 import numpy as np
 import pytest
-from dolfinx import fem
+import ufl
+from dolfinx import fem, la
 
 from soft_wetting.analytic import ridge
 from soft_wetting.coupling.interface import InterfaceSolver
 from soft_wetting.errors import SolverError
+from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.solid.comoving import ComovingRidge
 from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters
 from soft_wetting.solid.layer_mesh import LayerMeshSpec, build_layer_mesh
@@ -269,7 +271,28 @@ def test_save_restore_and_coupler_face(comm, scheme):
     assert diff < 5e-2 * global_max(comm, model.d_n.x.array - saved["d_n"])
     with pytest.raises(SolverError, match="frame_velocity must be finite"):
         face.frame_velocity = float("nan")
-    for m in (model, fresh, face):
+    # "force" mode (the coupled run's): the nodal forces ∫ t·ψ ds of the same P2 traction, added
+    # to the momentum rows, give the traction-mode step to round-off.
+    forced = TranslatingLayer(msh, tags, SolidParameters(), None, scheme=scheme,
+                              interface_load="force")
+    forced.restore_state(saved)
+    t_h = fem.Function(forced.V0)
+    t_h.x.array[iface] = traction
+    t_h.x.scatter_forward()
+    ds = ufl.Measure("ds", domain=msh, subdomain_data=tags)(int(FacetTag.FREE_SURFACE))
+    nodal = fem.assemble_vector(fem.form(ufl.dot(t_h, ufl.TestFunction(forced.V0)) * ds))
+    nodal.scatter_reverse(la.InsertMode.add)
+    face.restore_state(saved)
+    for m in (face, forced):
+        m.frame_velocity = 0.4
+        m.set_time_step(0.1)
+    face.read(traction)
+    forced.read(nodal.array[iface])
+    face.solve()
+    forced.solve()
+    assert global_max(comm, forced.d_new.x.array - face.d_new.x.array) < 1e-12 * global_max(
+        comm, face.d_new.x.array)
+    for m in (model, fresh, face, forced):
         m.destroy()
 
 
