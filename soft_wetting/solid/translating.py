@@ -164,7 +164,7 @@ class TranslatingLayer:
         self.w = fem.Function(self.W)
         self.d_new = fem.Function(self.V0, name="displacement")
         self.v_new = fem.Function(self.V0, name="velocity")
-        self._solved: tuple[float, float] | None = None  # (Δt, V_f) of the last solve
+        self._solved: tuple | None = None  # (Δt, V_f, c₀, c₁, c₂) of the last solve
         # Step constants.
         self.c0 = fem.Constant(msh, PETSc.ScalarType(1.0))
         self.c1 = fem.Constant(msh, PETSc.ScalarType(-1.0))
