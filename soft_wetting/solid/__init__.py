@@ -3,6 +3,8 @@
 - `forms`: pure UFL (constitutive law, axisymmetric/planar operators, γ_s terms, tractions);
 - `kelvin_voigt.KelvinVoigtLayer`: lab-frame time stepping (BE/BDF2) and the coupler face;
 - `comoving.ComovingRidge`: the steady ridge under a moving load, one solve in the co-moving frame;
+- `translating.TranslatingLayer`: time stepping on the translating reference (the frame moves at
+  V_f, material enters upstream; d transported by SUPG), the coupler face of a moving frame;
 - `scene`: Scene → `SolidParameters` (the coupled wall and the solid-only layer alike), the
   prescribed load and its layer mesh;
 - `observables`: H(s), ridge height/lag, rotation φ = −∂H/∂s;
