@@ -8,15 +8,13 @@ under a prescribed load), `soft_wetting.fluid.driver` (rigid walls), `soft_wetti
 from __future__ import annotations
 
 import importlib
-import logging
 from pathlib import Path
 
 from soft_wetting.config.loader import scene_warnings
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SceneError
 from soft_wetting.plan import physics_plan
-
-LOG = logging.getLogger("soft_wetting")
+from soft_wetting.reporting import LOG
 
 DRIVERS = {
     "solid_only": "soft_wetting.solid.driver",

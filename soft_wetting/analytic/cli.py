@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +23,7 @@ from soft_wetting.analytic.ridge import (
     profile_result,
     rotation_curve,
 )
-
-log = logging.getLogger(__name__)
+from soft_wetting.reporting import LOG
 
 DEFAULT_OUT = "results/analytic"
 DEFAULT_SPEEDS = "0,0.3,1,3"
@@ -100,7 +98,7 @@ def write_curve(params: RidgeParameters, v_min: float, v_max: float, n: int, out
         try:
             v_peak, phi_peak = maximum_rotation(params, which, (v_min, v_max))
         except ValueError:
-            log.warning("the %s rotation has no interior maximum in [%g, %g]", which, v_min, v_max)
+            LOG.warning("the %s rotation has no interior maximum in [%g, %g]", which, v_min, v_max)
             continue
         ax.plot([v_peak], [math.degrees(phi_peak)], style)
         ax.annotate(f"max {math.degrees(phi_peak):.2f}° at V = {v_peak:.3f}",

@@ -20,13 +20,13 @@ All global operations go through :class:`~soft_wetting.coupling.interface.Interf
 
 from __future__ import annotations
 
-import logging
 from typing import Protocol
 
 import numpy as np
 from mpi4py import MPI
 
 from soft_wetting.coupling.interface import InterfaceNorm
+from soft_wetting.reporting import LOG
 
 __all__ = [
     "Accelerator",
@@ -36,7 +36,6 @@ __all__ = [
     "filtered_qr",
 ]
 
-logger = logging.getLogger(__name__)
 
 
 class Accelerator(Protocol):
@@ -127,7 +126,7 @@ class Aitken:
                 if self.omega_max is not None:
                     self.omega = float(np.clip(self.omega, -self.omega_max, self.omega_max))
         self._previous_residual = residual.copy()
-        logger.debug("Aitken omega = %.6g", self.omega)
+        LOG.debug("Aitken omega = %.6g", self.omega)
         return x + self.omega * residual
 
     def converged(self, x_tilde: np.ndarray, residual: np.ndarray) -> None:
@@ -172,7 +171,7 @@ def filtered_qr(columns: list[np.ndarray], norm: InterfaceNorm, threshold: float
         first = norm.column_dots(np.column_stack([q, column]), column)
         length = float(np.sqrt(max(first[-1], 0.0)))
         if not np.isfinite(length) or length == 0.0:
-            logger.debug("QR filter: column %d has zero or non-finite length, dropped", index)
+            LOG.debug("QR filter: column %d has zero or non-finite length, dropped", index)
             continue
         coefficients = first[:-1].copy()
         remainder = column - q @ coefficients
@@ -181,7 +180,7 @@ def filtered_qr(columns: list[np.ndarray], norm: InterfaceNorm, threshold: float
         coefficients += correction
         remainder_length = norm.norm(remainder)
         if remainder_length < threshold * length:
-            logger.debug("QR filter: column %d dropped (%.3g < %.3g x %.3g)", index,
+            LOG.debug("QR filter: column %d dropped (%.3g < %.3g x %.3g)", index,
                          remainder_length, threshold, length)
             continue
         q_matrix[:, p] = remainder / remainder_length
@@ -266,7 +265,7 @@ class IQNILS:
             return x + self.omega0 * residual
         q, r, kept = filtered_qr(self._v, self.norm, self.filter_threshold)
         if len(kept) < len(self._v):
-            logger.debug("IQN-ILS: QR filter dropped %d of %d columns",
+            LOG.debug("IQN-ILS: QR filter dropped %d of %d columns",
                          len(self._v) - len(kept), len(self._v))
             self._keep(kept)
         if not kept:

@@ -20,7 +20,6 @@ with a smaller Δt directly (the modules' ``solve`` always starts from their acc
 
 from __future__ import annotations
 
-import logging
 import time
 from typing import TYPE_CHECKING
 
@@ -32,13 +31,13 @@ from soft_wetting.coupling.errors import CouplingDivergence, CouplingNotConverge
 from soft_wetting.coupling.interface import InterfaceNorm, InterfaceSolver
 from soft_wetting.coupling.predictor import Predictor, make_predictor
 from soft_wetting.coupling.report import CouplingReport, CouplingStepSummary
+from soft_wetting.reporting import LOG
 
 if TYPE_CHECKING:
     from soft_wetting.config.schema import Coupling
 
 __all__ = ["DirichletNeumannCoupler", "coupler_from_config"]
 
-logger = logging.getLogger(__name__)
 
 
 class DirichletNeumannCoupler:
@@ -125,7 +124,7 @@ class DirichletNeumannCoupler:
                 relative_residuals=tuple(report.relative_residuals),
                 fluid_solve_seconds=tuple(seconds[0]), solid_solve_seconds=tuple(seconds[1]),
                 seconds=time.perf_counter() - t_start)
-        logger.debug("coupling step %d: %d iterations, |r| = %.3e", report.step, report.iterations,
+        LOG.debug("coupling step %d: %d iterations, |r| = %.3e", report.step, report.iterations,
                     report.final_residual)
         self._pending = (x_tilde, dt)
         if accept:
@@ -155,7 +154,7 @@ class DirichletNeumannCoupler:
             report.residual_norms.append(residual_norm)
             report.relative_residuals.append(residual_norm / output_norm if output_norm > 0.0
                                              else float("inf"))
-            logger.debug("step %d iteration %d: |r| = %.3e, |r|/|x| = %.3e", report.step,
+            LOG.debug("step %d iteration %d: |r| = %.3e, |r|/|x| = %.3e", report.step,
                          iteration, residual_norm, report.relative_residuals[-1])
             if not (np.isfinite(residual_norm) and np.isfinite(output_norm)):
                 raise CouplingDivergence(

@@ -7,7 +7,6 @@ writes the summary with the analytical rotations at the run's own V̄, α_s and 
 
 from __future__ import annotations
 
-import logging
 from typing import Any
 
 from soft_wetting.analytic.reference import coupled_rotations
@@ -17,8 +16,8 @@ from soft_wetting.coupling.output import draw_figures
 from soft_wetting.coupling.system import CoupledSoftWetting
 from soft_wetting.io.summary import run_summary
 from soft_wetting.io.timeloop import run_time_loop
+from soft_wetting.reporting import LOG
 
-LOG = logging.getLogger("soft_wetting")
 STEADY_KEYS = ("v_cl", "phi_iso_deg", "ridge_height_over_ell")
 LOG_KEYS = ("coupling_iterations", "coupling_residual", "z_cl", "v_cl", "phi_iso_deg",
             "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell", "mesh_quality")

@@ -13,8 +13,6 @@ to X_ref + m, after a quality check that refuses a step which would invert or cr
 
 from __future__ import annotations
 
-import logging
-
 import soft_wetting._petsc  # noqa: F401
 from soft_wetting._petsc import make_ksp
 
@@ -26,8 +24,6 @@ from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
 from soft_wetting.errors import SolverError
-
-LOG = logging.getLogger(__name__)
 
 DEFAULT_PETSC_OPTIONS = {"ksp_type": "preonly", "pc_type": "lu",
                          "pc_factor_mat_solver_type": "mumps"}

@@ -18,7 +18,6 @@ wall coordinate z (`LineInterfaceTransfer`: a permutation when they coincide).
 
 from __future__ import annotations
 
-import logging
 import math
 import time
 from collections import defaultdict
@@ -37,8 +36,8 @@ from soft_wetting.fluid.observables import max_phase_change
 from soft_wetting.fluid.timestep import PHASE_CHANGE
 from soft_wetting.io.timeloop import StepResult
 from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.reporting import LOG
 
-LOG = logging.getLogger(__name__)
 WALL_AXIS = 1  # the reference wall coordinate is z = x[1] in the tube
 
 

@@ -21,7 +21,6 @@ stress (minus the variationally consistent reaction).
 
 from __future__ import annotations
 
-import logging
 import math
 from dataclasses import dataclass, field
 
@@ -42,8 +41,7 @@ from soft_wetting.errors import SolverError
 from soft_wetting.fem_spaces import collapse
 from soft_wetting.fluid import forms
 from soft_wetting.fluid.step_cache import LinearisedStepCache
-
-LOG = logging.getLogger(__name__)
+from soft_wetting.reporting import LOG
 
 OPTIONS_PREFIX = "sw_fluid_"
 DEFAULT_PETSC_OPTIONS = {

@@ -25,8 +25,7 @@ from soft_wetting.config.loader import scene_to_dict, scene_to_toml
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SceneError, SoftWettingError, SolverError
 from soft_wetting.parallel import collective, describe, is_collective, on_root
-
-LOG = logging.getLogger("soft_wetting")
+from soft_wetting.reporting import LOG
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -18,7 +18,6 @@ Times are in units of τ throughout.
 
 from __future__ import annotations
 
-import logging
 import math
 import signal
 import threading
@@ -31,8 +30,7 @@ from soft_wetting.errors import SolverError
 from soft_wetting.io.checkpoint import Checkpointer
 from soft_wetting.io.rundir import RunDirectory
 from soft_wetting.parallel import collective
-
-LOG = logging.getLogger("soft_wetting")
+from soft_wetting.reporting import LOG
 
 
 @dataclass

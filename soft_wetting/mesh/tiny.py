@@ -16,8 +16,7 @@ from mpi4py import MPI
 from soft_wetting.mesh.builders import box, solid_layer, tube
 from soft_wetting.mesh.result import MeshResult
 from soft_wetting.mesh.sizing import MeshSizes
-
-logger = logging.getLogger(__name__)
+from soft_wetting.reporting import LOG
 
 TINY_SIZES = MeshSizes(contact_line=0.25, interface=0.5, wall=0.5, bulk=1.0, refine_radius=1.0)
 """Sizes of the tiny tube and layer: R = 5, h_s = 2, L = 10, z_m = 4 (in ℓ)."""
@@ -48,7 +47,7 @@ def write_tiny_meshes(out_dir: Path, comm: MPI.Comm = MPI.COMM_SELF) -> list[Pat
         path = out_dir / f"{stem}.msh"
         path.write_bytes(msh)
         written.append(path)
-        logger.info("%s: %d cells", path, result.main.report()["cells"])
+        LOG.info("%s: %d cells", path, result.main.report()["cells"])
     return written
 
 

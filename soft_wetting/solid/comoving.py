@@ -10,8 +10,6 @@ V > 0, the material moves at −V e_s), on both ends for V = 0, nothing else at 
 
 from __future__ import annotations
 
-import logging
-
 import soft_wetting._petsc  # noqa: F401
 from soft_wetting._petsc import PETSc
 
@@ -28,8 +26,6 @@ from soft_wetting.solid import forms
 from soft_wetting.solid.kelvin_voigt import LoadSpec, SolidParameters, mixed_space, zero_dirichlet
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
-
-log = logging.getLogger(__name__)
 
 
 class ComovingRidge:

@@ -10,7 +10,6 @@ Displacement is bonded (d = 0) on ``BONDED`` and clamped on the two ends (far fr
 
 from __future__ import annotations
 
-import logging
 import math
 from dataclasses import dataclass
 
@@ -27,11 +26,10 @@ from mpi4py import MPI
 from soft_wetting.errors import SolverError
 from soft_wetting.fem_spaces import collapse
 from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
-
-log = logging.getLogger(__name__)
 
 SCHEMES = ("backward_euler", "bdf2")
 
@@ -221,7 +219,7 @@ class KelvinVoigtLayer:
         self._A.assemble()
         self.solver.set_matrix(self._A)
         self._c0_factorised = effective
-        log.debug("solid matrix assembled for η c0 = %g", effective)
+        LOG.debug("solid matrix assembled for η c0 = %g", effective)
 
     # ---------------------------------------------------------------- coupler face -----------
     def interface_dofs(self) -> np.ndarray:

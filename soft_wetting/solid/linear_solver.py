@@ -10,13 +10,9 @@ defaults set here.
 
 from __future__ import annotations
 
-import logging
-
 from soft_wetting._petsc import PETSc, make_ksp
 
 from soft_wetting.errors import SolverError
-
-log = logging.getLogger(__name__)
 
 DEFAULT_OPTIONS = {
     "ksp_type": "preonly",

@@ -45,7 +45,6 @@ The matrix depends on (Δt, V_f): it is assembled and factorised again only when
 
 from __future__ import annotations
 
-import logging
 import math
 
 import soft_wetting._petsc  # noqa: F401
@@ -59,6 +58,7 @@ from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
 from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
 from soft_wetting.solid.kelvin_voigt import (
     SCHEMES,
@@ -69,8 +69,6 @@ from soft_wetting.solid.kelvin_voigt import (
 )
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
-
-log = logging.getLogger(__name__)
 
 
 def translating_step_forms(kin: forms.Kinematics, trial, test, history_rate, load_vector, eta,
@@ -231,7 +229,7 @@ class TranslatingLayer:
         self._A.assemble()
         self.solver.set_matrix(self._A)
         self._factorised_for = key
-        log.debug("translating solid matrix assembled for c0 = %g, V_f = %g", c0, speed)
+        LOG.debug("translating solid matrix assembled for c0 = %g, V_f = %g", c0, speed)
 
     # ---------------------------------------------------------------- per-step inputs --------
     @property

@@ -8,7 +8,6 @@ appends its output to <root>/logs/point_<i>.log and writes <root>/tasks/<i>.json
 
 from __future__ import annotations
 
-import logging
 import os
 import shutil
 import signal
@@ -24,6 +23,7 @@ from pathlib import Path
 
 from soft_wetting.errors import SceneError
 from soft_wetting.io.rundir import atomic_write_json
+from soft_wetting.reporting import LOG
 from soft_wetting.sweep.spec import Point, Sweep
 from soft_wetting.sweep.state import (
     PointBusy,
@@ -35,8 +35,6 @@ from soft_wetting.sweep.state import (
     read_json,
     record_path,
 )
-
-LOG = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
