@@ -126,6 +126,15 @@ class Mesh:
     file: str = text("", doc="the scene's own tube mesh in any format meshio reads (coordinates "
                              "in ℓ, tags of soft_wetting.mesh.tags; relative to the scene file); "
                              "empty: mesh the scene with gmsh")
+    interface_far_size_over_ell: float | None = opt_num(
+        0.0, lo_open=True, doc="cell size of the meniscus band away from the wall: it grows at "
+                               "the mesh grading from the interface size beyond "
+                               "refine_radius_over_ell from the wall; default: the interface "
+                               "size everywhere")
+    wall_grading: float = num(0.0, 0.0, doc="growth of the wall cell size per ℓ of distance "
+                                            "along the wall from the contact-line path (a "
+                                            "geometric coarsening of the wall cells); 0: the "
+                                            "wall size along the whole wall")
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,7 +8,6 @@ triangles of order 1. Tags and coordinates are described in `soft_wetting.mesh.t
 from __future__ import annotations
 
 import logging
-import math
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -25,7 +24,7 @@ from dolfinx.mesh import GhostMode, create_cell_partitioner
 from mpi4py import MPI
 
 from soft_wetting.mesh.result import MeshResult, TaggedMesh
-from soft_wetting.mesh.sizing import MeshSizes, SizeField
+from soft_wetting.mesh.sizing import MeshSizes, SizeField, tube_size_field
 from soft_wetting.mesh.tags import CellTag, FacetTag, PointTag
 
 logger = logging.getLogger(__name__)
@@ -159,27 +158,6 @@ def _check_positive(**values: float) -> None:
     for key, value in values.items():
         if not value > 0.0:
             raise ValueError(f"{key} = {value!r} must be > 0")
-
-
-def tube_size_field(radius: float, length: float, meniscus_z: float,
-                    sizes: MeshSizes) -> SizeField:
-    """Contact line (R, z_m), meniscus z = z_m (0 ≤ r ≤ R) and wall r = R, graded to the bulk.
-
-    With ``sizes.travel`` > 0 the contact-line refinement is the wall segment from z_m to
-    z_m + travel, and the meniscus band is a row of cross-sections no more than one band width
-    apart, so that the band covers every position the meniscus passes.
-    """
-    z_end = min(meniscus_z + sizes.travel, length)
-    field = (SizeField(sizes.bulk, sizes.grading)
-             .with_segment((radius, meniscus_z), (radius, z_end), sizes.contact_line,
-                           sizes.refine_radius)
-             .with_segment((radius, 0.0), (radius, length), sizes.wall))
-    band = max(sizes.interface_band, 1e-3)
-    n = max(1, math.ceil((z_end - meniscus_z) / band)) if z_end > meniscus_z else 0
-    for k in range(n + 1):
-        z = meniscus_z + (z_end - meniscus_z) * k / max(n, 1)
-        field = field.with_segment((0.0, z), (radius, z), sizes.interface, sizes.interface_band)
-    return field
 
 
 def _tube_model(radius: float, thickness: float, length: float, zm: float, kind: str,

@@ -11,7 +11,7 @@ from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SceneError
 from soft_wetting.mesh.builders import solid_layer, tube
 from soft_wetting.mesh.result import MeshResult
-from soft_wetting.mesh.sizing import MeshSizes
+from soft_wetting.mesh.sizing import MeshSizes, scene_sizes
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,17 +33,8 @@ def scaled_geometry(scene: Scene) -> ScaledGeometry:
 
 
 def sizes_from_scene(scene: Scene) -> MeshSizes:
-    """The scene's `[mesh]` sizes (already in ℓ); grading keeps its default.
-
-    The travel is a scene key, not derived from the end time, so that a run restarted with a
-    later end time keeps its mesh (`soft_wetting.config.scene_warnings` says when it is short).
-    """
-    m = scene.mesh
-    travel = m.refine_travel_over_ell if scene.fluid.model == "two_phase" else 0.0
-    return MeshSizes(contact_line=m.contact_line_size_over_ell, interface=m.interface_size_over_ell,
-                     wall=m.wall_size_over_ell, bulk=m.bulk_size_over_ell,
-                     refine_radius=m.refine_radius_over_ell,
-                     interface_band=m.interface_band_over_ell, travel=travel)
+    """The scene's `[mesh]` sizes (already in ℓ); see `soft_wetting.mesh.sizing.scene_sizes`."""
+    return scene_sizes(scene)
 
 
 def tube_from_scene(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD,

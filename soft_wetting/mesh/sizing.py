@@ -1,10 +1,15 @@
 """Target cell sizes: fine near features (contact line, meniscus, wall), graded to the bulk size.
 
 The size at a point is ``min(bulk, min_f(size_f + grading * max(d_f - band_f, 0)))`` over the
-features f, with d_f the exact distance to the feature. The same function drives gmsh (as its size
-callback, so separately meshed fluid and solid get the same sizes) and is available vectorised to
-check a mesh against it. A linear growth with slope ``grading`` makes neighbouring cells differ by a
-factor of about ``1 + grading``.
+features f, with d_f the exact distance to the feature. A segment's own size may grow along it
+(a "ramp"): ``size_f = min(cap, size + growth * max(s - offset, 0))`` at the closest point, s its
+distance from the segment's first end, so that a feature can be fine where it meets another and
+coarser away from it (the meniscus away from the wall, the wall away from the contact line).
+The same function drives gmsh (as its size callback, so separately meshed fluid and solid get the
+same sizes), is available vectorised to check a mesh against it, and is integrated by
+`soft_wetting.plan_cost` to count cells before meshing (it needs neither gmsh nor dolfinx). A
+linear growth with slope ``grading`` makes neighbouring cells differ by a factor of about
+``1 + grading``.
 """
 
 from __future__ import annotations
@@ -30,6 +35,15 @@ class MeshSizes:
         grading: size increase per unit distance outside the fine regions.
         travel: how far ahead (+z) of its initial position the meniscus is expected to move; the
             contact-line and meniscus refinement cover that whole path (lab frame).
+        interface_far: size of the meniscus band away from the wall (None: ``interface``
+            everywhere). The band is at ``interface`` within ``refine_radius`` of the wall and grows
+            at ``grading`` per ℓ to this size: only the contact line needs the fine cells, the rest
+            of the meniscus only has to resolve ε across itself (a smaller value than
+            ``interface`` makes the whole band that size).
+        wall_grading: growth of the wall size per unit distance along the wall from the
+            contact-line path (0: ``wall`` along the whole wall). Linear growth of the size is a
+            geometric growth of the cells, the way the ridge's tails flatten away from the contact
+            line; capped by ``bulk``.
     """
 
     contact_line: float = 0.05
@@ -40,12 +54,16 @@ class MeshSizes:
     interface_band: float = 0.5
     grading: float = 0.25
     travel: float = 0.0
+    interface_far: float | None = None
+    wall_grading: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("contact_line", "interface", "wall", "bulk", "grading"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"mesh size {name} = {getattr(self, name)!r} must be > 0")
-        for name in ("refine_radius", "interface_band", "travel"):
+        if self.interface_far is not None and not self.interface_far > 0.0:
+            raise ValueError(f"mesh size interface_far = {self.interface_far!r} must be > 0")
+        for name in ("refine_radius", "interface_band", "travel", "wall_grading"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"mesh {name} = {getattr(self, name)!r} must be >= 0")
 
@@ -53,6 +71,21 @@ class MeshSizes:
     def uniform(cls, size: float) -> MeshSizes:
         """The same size everywhere."""
         return cls(contact_line=size, interface=size, wall=size, bulk=size)
+
+
+def scene_sizes(scene) -> MeshSizes:
+    """A scene's `[mesh]` sizes (already in ℓ); grading keeps its default.
+
+    The travel is a scene key, not derived from the end time, so that a run restarted with a
+    later end time keeps its mesh (`soft_wetting.config.scene_warnings` says when it is short).
+    """
+    m = scene.mesh
+    travel = m.refine_travel_over_ell if scene.fluid.model == "two_phase" else 0.0
+    return MeshSizes(contact_line=m.contact_line_size_over_ell, interface=m.interface_size_over_ell,
+                     wall=m.wall_size_over_ell, bulk=m.bulk_size_over_ell,
+                     refine_radius=m.refine_radius_over_ell,
+                     interface_band=m.interface_band_over_ell, travel=travel,
+                     interface_far=m.interface_far_size_over_ell, wall_grading=m.wall_grading)
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,6 +96,9 @@ class _Feature:
     data: tuple[float, ...]
     size: float
     band: float
+    growth: float = 0.0  # segments: the size grows along the segment from its first end ...
+    offset: float = 0.0  # ... beyond this distance from it ...
+    cap: float = math.inf  # ... up to this size
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,8 +113,10 @@ class SizeField:
         return self._add(_Feature("segment", (x, y, x, y), size, band))
 
     def with_segment(self, a: tuple[float, float], b: tuple[float, float], size: float,
-                     band: float = 0.0) -> SizeField:
-        return self._add(_Feature("segment", (*a, *b), size, band))
+                     band: float = 0.0, *, growth: float = 0.0, offset: float = 0.0,
+                     cap: float = math.inf) -> SizeField:
+        """A segment a→b at ``size``; with ``growth`` > 0 its own size grows from ``a`` (a ramp)."""
+        return self._add(_Feature("segment", (*a, *b), size, band, growth, offset, cap))
 
     def with_circle(self, centre: tuple[float, float], radius: float, size: float,
                     band: float = 0.0) -> SizeField:
@@ -90,12 +128,15 @@ class SizeField:
     def __call__(self, x: float, y: float) -> float:
         size = self.bulk
         for f in self.features:
+            own = f.size
             if f.shape == "segment":
-                d = _segment_distance(x, y, *f.data)
+                d, along = _segment_distance(x, y, *f.data)
+                if f.growth > 0.0:
+                    own = min(f.cap, f.size + f.growth * max(along - f.offset, 0.0))
             else:
                 cx, cy, radius = f.data
                 d = abs(math.hypot(x - cx, y - cy) - radius)
-            size = min(size, f.size + self.grading * max(d - f.band, 0.0))
+            size = min(size, own + self.grading * max(d - f.band, 0.0))
         return size
 
     def evaluate(self, points: npt.NDArray[np.floating]) -> npt.NDArray[np.float64]:
@@ -103,6 +144,7 @@ class SizeField:
         x, y = points[:, 0], points[:, 1]
         size = np.full(x.shape, self.bulk, dtype=np.float64)
         for f in self.features:
+            own: float | npt.NDArray[np.float64] = f.size
             if f.shape == "segment":
                 ax, ay, bx, by = f.data
                 dx, dy = bx - ax, by - ay
@@ -110,15 +152,55 @@ class SizeField:
                 t = np.zeros_like(x) if length2 == 0.0 else np.clip(
                     ((x - ax) * dx + (y - ay) * dy) / length2, 0.0, 1.0)
                 d = np.hypot(x - (ax + t * dx), y - (ay + t * dy))
+                if f.growth > 0.0:
+                    along = t * math.sqrt(length2)
+                    own = np.minimum(f.cap, f.size + f.growth * np.maximum(along - f.offset, 0.0))
             else:
                 cx, cy, radius = f.data
                 d = np.abs(np.hypot(x - cx, y - cy) - radius)
-            size = np.minimum(size, f.size + self.grading * np.maximum(d - f.band, 0.0))
+            size = np.minimum(size, own + self.grading * np.maximum(d - f.band, 0.0))
         return size
 
 
-def _segment_distance(x: float, y: float, ax: float, ay: float, bx: float, by: float) -> float:
+def _segment_distance(x: float, y: float, ax: float, ay: float, bx: float,
+                      by: float) -> tuple[float, float]:
+    """Distance to the segment, and the closest point's distance from its first end."""
     dx, dy = bx - ax, by - ay
     length2 = dx * dx + dy * dy
     t = 0.0 if length2 == 0.0 else min(max(((x - ax) * dx + (y - ay) * dy) / length2, 0.0), 1.0)
-    return math.hypot(x - (ax + t * dx), y - (ay + t * dy))
+    return math.hypot(x - (ax + t * dx), y - (ay + t * dy)), t * math.sqrt(length2)
+
+
+def tube_size_field(radius: float, length: float, meniscus_z: float,
+                    sizes: MeshSizes) -> SizeField:
+    """Contact line (R, z_m), meniscus z = z_m (0 ≤ r ≤ R) and wall r = R, graded to the bulk.
+
+    With ``sizes.travel`` > 0 the contact-line refinement is the wall segment from z_m to
+    z_m + travel, and the meniscus band is a row of cross-sections no more than one band width
+    apart, so that the band covers every position the meniscus passes. ``interface_far`` grades
+    the meniscus band away from the wall, ``wall_grading`` the wall away from the contact-line
+    path (see `MeshSizes`); at their defaults the field is the ungraded one.
+    """
+    z_end = min(meniscus_z + sizes.travel, length)
+    wall = dict(size=sizes.wall, growth=sizes.wall_grading, cap=sizes.bulk)
+    field = (SizeField(sizes.bulk, sizes.grading)
+             .with_segment((radius, meniscus_z), (radius, z_end), sizes.contact_line,
+                           sizes.refine_radius))
+    if sizes.wall_grading > 0.0:  # the wall's size grows away from the contact-line path
+        field = (field.with_segment((radius, meniscus_z), (radius, 0.0), **wall)
+                 .with_segment((radius, meniscus_z), (radius, z_end), sizes.wall)
+                 .with_segment((radius, z_end), (radius, length), **wall))
+    else:
+        field = field.with_segment((radius, 0.0), (radius, length), sizes.wall)
+    far = sizes.interface if sizes.interface_far is None else sizes.interface_far
+    # the meniscus: from the wall (its first end) inward, fine within refine_radius of the wall
+    # (a far size below the interface size makes the whole band that fine)
+    meniscus = dict(size=sizes.interface, band=sizes.interface_band, growth=sizes.grading,
+                    offset=sizes.refine_radius, cap=far) if far > sizes.interface else dict(
+                        size=far, band=sizes.interface_band)
+    band = max(sizes.interface_band, 1e-3)
+    n = max(1, math.ceil((z_end - meniscus_z) / band)) if z_end > meniscus_z else 0
+    for k in range(n + 1):
+        z = meniscus_z + (z_end - meniscus_z) * k / max(n, 1)
+        field = field.with_segment((radius, z), (0.0, z), **meniscus)
+    return field
