@@ -1,0 +1,197 @@
+"""What a run will need, before it starts: cells, dofs, memory and time per step (a-priori).
+
+Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
+
+- **Cells.** gmsh meshes to the size field h(x) of `soft_wetting.mesh.sizing`; a triangle of edge
+  h covers √3/4·h², so a region holds ≈ κ ∫ 4/(√3 h²) dA cells. The integral is taken by an
+  adaptive quadtree (boxes split until 1/h² varies by < 20 % over a box or the box is smaller than
+  a quarter of the smallest size in it); κ (`GMSH_CELL_FACTOR`) is gmsh's own packing, measured on
+  the meshes of `docs/paper_scene.md`.
+- **Dofs.** A triangulation with T cells and B boundary edges has E = (3T + B)/2 edges and
+  V = E − T + 1 vertices (one hole-free region; B ≈ ∮ ds/h). The fluid's P1 c, P1 μ, P2 vector u,
+  P1 p have 5V + 2E dofs, the solid's P2 vector + P1 pressure 3V + 2E.
+- **Memory and time.** Linear in the fluid dofs N_f (the fluid's LU factorisation each step
+  dominates both), fitted to coupled runs on this machine (2 ranks, `docs/paper_scene.md`, which
+  also states the error on a case the fit did not see).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from soft_wetting.mesh.sizing import SizeField, scene_sizes, tube_size_field
+
+# gmsh's Frontal-Delaunay cells per "ideal" cell of ∫ 4/(√3 h²) dA (docs/paper_scene.md)
+GMSH_CELL_FACTOR = 1.1
+# Peak resident memory summed over the ranks of a coupled run ≈ MEM_PER_RANK·ranks +
+# MEM_PER_DOF·N_f bytes; wall seconds per coupled step on 2 ranks ≈ STEP_BASE + STEP_PER_DOF·N_f
+# (least squares on 4 runs of 11 k–245 k fluid dofs, docs/paper_scene.md "Cost model"; other rank
+# counts are scaled as ideal, which was not measured).
+MEM_PER_RANK = 0.24e9
+MEM_PER_DOF = 6.65e3
+STEP_BASE = 0.165
+STEP_PER_DOF = 1.39e-4
+CALIBRATED_RANKS = 2
+# Only this fraction of the machine's memory is planned for (the OS, other users, MUMPS peaks
+# during the analysis that the fit's peak RSS may miss).
+MEMORY_HEADROOM = 0.8
+
+
+@dataclass(frozen=True, slots=True)
+class Region:
+    """Cells, boundary edges and dofs of one meshed region (fluid or solid)."""
+
+    cells: float
+    boundary_edges: float
+
+    @property
+    def edges(self) -> float:
+        return (3.0 * self.cells + self.boundary_edges) / 2.0
+
+    @property
+    def vertices(self) -> float:
+        return self.edges - self.cells + 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class CostEstimate:
+    fluid: Region | None
+    solid: Region | None
+    memory_bytes: float
+    seconds_per_step: float
+    ranks: int
+
+    @property
+    def fluid_dofs(self) -> float:
+        return 0.0 if self.fluid is None else 5.0 * self.fluid.vertices + 2.0 * self.fluid.edges
+
+    @property
+    def solid_dofs(self) -> float:
+        return 0.0 if self.solid is None else 3.0 * self.solid.vertices + 2.0 * self.solid.edges
+
+
+def ideal_cells(field: SizeField, x0: float, x1: float, y0: float, y1: float,
+                tol: float = 0.5) -> float:
+    """∫ 4/(√3 h²) over the box [x0, x1] × [y0, y1]: the equilateral cells of the size field."""
+    h_min = min([f.size for f in field.features] + [field.bulk])
+    # start from boxes small enough that their samples (corners, centre) see every feature's
+    # graded zone, which reaches (bulk - size)/grading from it
+    start = max(0.5 * (field.bulk - h_min) / field.grading, h_min)
+    nx, ny = (max(1, math.ceil((b - a) / start)) for a, b in ((x0, x1), (y0, y1)))
+    xs, ys = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
+    gx, gy = np.meshgrid(xs[:-1], ys[:-1], indexing="ij")
+    boxes = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, (x1 - x0) / nx),
+                             np.full(gx.size, (y1 - y0) / ny)])
+    total = 0.0
+    for _ in range(40):
+        if boxes.size == 0:
+            break
+        x, y, w, h = boxes.T
+        pts = np.concatenate([np.column_stack([x + a * w, y + b * h])
+                              for a, b in ((0, 0), (1, 0), (0, 1), (1, 1), (0.5, 0.5))])
+        size = field.evaluate(pts).reshape(5, -1)
+        f = 1.0 / size**2
+        done = (f.max(axis=0) < (1.0 + tol) * f.min(axis=0)) | (
+            np.maximum(w, h) < 0.25 * size.min(axis=0))
+        mean = (f[:4].mean(axis=0) + 2.0 * f[4]) / 3.0
+        total += float(np.sum((w * h * mean)[done]))
+        rest = boxes[~done]
+        x, y, w, h = rest.T / np.array([1.0, 1.0, 2.0, 2.0])[:, None]
+        boxes = np.concatenate([np.column_stack([x + a * w, y + b * h, w, h])
+                                for a, b in ((0, 0), (1, 0), (0, 1), (1, 1))])
+    return total * 4.0 / math.sqrt(3.0)
+
+
+def boundary_edges(field: SizeField, corners: list[tuple[float, float]]) -> float:
+    """∮ ds/h around the polygon ``corners``: the boundary edges gmsh puts on it."""
+    h_min = min([f.size for f in field.features] + [field.bulk])
+    total = 0.0
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
+        length = math.hypot(bx - ax, by - ay)
+        n = max(2, math.ceil(4.0 * length / h_min))
+        t = (np.arange(n) + 0.5) / n
+        pts = np.column_stack([ax + t * (bx - ax), ay + t * (by - ay)])
+        total += float(np.sum(1.0 / field.evaluate(pts))) * length / n
+    return total
+
+
+def _region(field: SizeField, x0: float, x1: float, y0: float, y1: float) -> Region:
+    corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+    return Region(cells=GMSH_CELL_FACTOR * ideal_cells(field, x0, x1, y0, y1),
+                  boundary_edges=boundary_edges(field, corners))
+
+
+def estimate(scene, ranks: int = CALIBRATED_RANKS) -> CostEstimate | None:
+    """The a-priori cost of a tube scene meshed by gmsh (None for solid-only or file meshes)."""
+    from soft_wetting.config.scales import derived_groups
+
+    if scene.fluid.model == "none" or scene.mesh.file:
+        return None
+    g = derived_groups(scene)
+    R, h_s, L = g.radius_over_ell, g.thickness_over_ell, g.length_over_ell
+    field = tube_size_field(R, L, scene.geometry.meniscus_position * L, scene_sizes(scene))
+    fluid = _region(field, 0.0, R, 0.0, L)
+    solid = None if scene.solid.model == "rigid" else _region(field, R, R + h_s, 0.0, L)
+    n_f = 5.0 * fluid.vertices + 2.0 * fluid.edges
+    memory = MEM_PER_RANK * ranks + MEM_PER_DOF * n_f
+    seconds = (STEP_BASE + STEP_PER_DOF * n_f) * CALIBRATED_RANKS / ranks
+    return CostEstimate(fluid=fluid, solid=solid, memory_bytes=memory, seconds_per_step=seconds,
+                        ranks=ranks)
+
+
+@dataclass(frozen=True, slots=True)
+class Machine:
+    memory_bytes: float  # total physical memory
+    cores: int
+
+
+def this_machine() -> Machine:
+    """Physical memory (os.sysconf, else /proc/meminfo) and cores (os.cpu_count)."""
+    try:
+        memory = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        memory = math.nan
+        try:
+            with open("/proc/meminfo") as fh:
+                for line in fh:
+                    if line.startswith("MemTotal:"):
+                        memory = float(line.split()[1]) * 1024.0
+        except OSError:
+            pass
+    return Machine(memory_bytes=memory, cores=os.cpu_count() or 1)
+
+
+def describe(est: CostEstimate, machine: Machine) -> list[str]:
+    """The lines `validate` prints under "cost (a-priori)"."""
+    lines = []
+    if est.fluid is not None:
+        lines.append(f"fluid         : ≈ {est.fluid.cells:,.0f} cells, {est.fluid_dofs:,.0f} dofs "
+                     "(P1 c, P1 μ, P2 u, P1 p)")
+    if est.solid is not None:
+        lines.append(f"solid         : ≈ {est.solid.cells:,.0f} cells, {est.solid_dofs:,.0f} dofs "
+                     "(P2 d, P1 p)")
+    lines.append(f"memory        : ≈ {est.memory_bytes / 1e9:.2g} GB on {est.ranks} ranks "
+                 f"(this machine: {machine.memory_bytes / 1e9:.3g} GB, {machine.cores} cores)")
+    lines.append(f"time per step : ≈ {est.seconds_per_step:.2g} s on {est.ranks} ranks "
+                 "(coupled step, a quiet machine)")
+    return lines
+
+
+def cost_warnings(est: CostEstimate, machine: Machine) -> list[str]:
+    """A run that will not fit this machine's memory, or wants more ranks than it has cores."""
+    out = []
+    budget = MEMORY_HEADROOM * machine.memory_bytes
+    if est.memory_bytes > budget:
+        out.append(f"the run needs ≈ {est.memory_bytes / 1e9:.3g} GB but this machine has "
+                   f"{machine.memory_bytes / 1e9:.3g} GB ({MEMORY_HEADROOM:.0%} of it is planned "
+                   f"for): ≈ {est.fluid_dofs:,.0f} fluid dofs; coarsen mesh.* (e.g. "
+                   "mesh.interface_far_size_over_ell, mesh.refine_travel_over_ell) or shorten "
+                   "the tube")
+    if est.ranks > machine.cores:
+        out.append(f"the estimate is for {est.ranks} ranks but this machine has "
+                   f"{machine.cores} cores")
+    return out
