@@ -58,6 +58,14 @@ def _load(args):
 def cmd_validate(args) -> int:
     from soft_wetting.config import derived_groups, scene_warnings
     from soft_wetting.plan import physics_plan
+    from soft_wetting.plan_cost import (
+        cost_warnings,
+        describe_domain,
+        domain_check,
+        estimate,
+        this_machine,
+    )
+    from soft_wetting.plan_cost import describe as describe_cost
 
     scene = _load(args)
     g = derived_groups(scene)
@@ -82,8 +90,19 @@ def cmd_validate(args) -> int:
         f"m^2/(Pa s), M* = {g.mobility_scaled:.4g})",
         "physics plan:",
         *("  " + line for line in plan.describe()),
-        *(f"warning: {w}" for w in scene_warnings(scene)),
     ]
+    warnings = scene_warnings(scene)
+    cost = estimate(scene)
+    domain = domain_check(scene)
+    if cost is not None or domain is not None:
+        machine = this_machine()
+        out.append("cost (a-priori, docs/paper_scene.md):")
+        if cost is not None:
+            out += ["  " + line for line in describe_cost(cost, machine)]
+            warnings += cost_warnings(cost, machine)
+        if domain is not None:
+            out += ["  " + line for line in describe_domain(domain)]
+    out += [f"warning: {w}" for w in warnings]
     print("\n".join(out))
     return 0
 

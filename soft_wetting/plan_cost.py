@@ -177,7 +177,7 @@ def describe(est: CostEstimate, machine: Machine) -> list[str]:
     lines.append(f"memory        : ≈ {est.memory_bytes / 1e9:.2g} GB on {est.ranks} ranks "
                  f"(this machine: {machine.memory_bytes / 1e9:.3g} GB, {machine.cores} cores)")
     lines.append(f"time per step : ≈ {est.seconds_per_step:.2g} s on {est.ranks} ranks "
-                 "(coupled step, a quiet machine)")
+                 "(a coupled step as measured on this machine, shared with other jobs)")
     return lines
 
 
@@ -195,3 +195,96 @@ def cost_warnings(est: CostEstimate, machine: Machine) -> list[str]:
         out.append(f"the estimate is for {est.ranks} ranks but this machine has "
                    f"{machine.cores} cores")
     return out
+
+
+# MODEL "Frame choice": clamp the solid at least ~4 h_s from the meniscus on both sides (the
+# ridge's tails, H(±100ℓ) ≈ −0.004ℓ at h_s = 26ℓ), plus the wake behind it, which relaxes as
+# exp(−x/(V̄τ)): 3 V̄τ leave 5 % of it at the clamp.
+CLAMP_OVER_THICKNESS = 4.0
+WAKE_OVER_SPEED_TAU = 3.0
+FRAMES = ("lab", "translating")
+
+
+def frame_of(scene) -> str:
+    """The scene's frame ("lab" | "translating"); "lab" where the scene has no such key."""
+    for section in (scene, scene.geometry, scene.forcing, scene.time, scene.coupling):
+        value = getattr(section, "frame", None)
+        if isinstance(value, str) and value in FRAMES:
+            return value
+    return "lab"
+
+
+@dataclass(frozen=True, slots=True)
+class DomainCheck:
+    """Distances (ℓ) from the meniscus to the clamped solid ends, against what they must be.
+
+    ``travel`` is how far the meniscus moves through the mesh: V̄·end_time in the lab frame, 0 in
+    the translating frame; ``wake`` is the relaxing solid behind it, V̄·min(end_time, 3τ) in
+    either frame (in the lab frame it lies on the path travelled). Behind it the end must clear
+    the clamp distance at the start and the clamp distance plus the wake at the end; ahead of it
+    the clamp distance at the end.
+    """
+
+    frame: str
+    length: float
+    meniscus_z: float
+    travel: float
+    clamp: float
+    wake: float
+    ell: float  # m
+
+    @property
+    def behind(self) -> float:
+        return min(self.meniscus_z, self.meniscus_z + self.travel - self.wake)
+
+    @property
+    def ahead(self) -> float:
+        return self.length - self.meniscus_z - self.travel
+
+    def length_needed(self) -> float:
+        """The shortest tube (ℓ) at the scene's meniscus_position that passes."""
+        p = self.meniscus_z / self.length
+        return max((self.travel + self.clamp) / (1.0 - p), self.clamp / p,
+                   (self.clamp + max(self.wake - self.travel, 0.0)) / p)
+
+
+def domain_check(scene) -> DomainCheck | None:
+    """For a fluid-loaded deformable wall with a meniscus (None otherwise)."""
+    from soft_wetting.config.scales import derived_groups
+
+    if (scene.fluid.model != "two_phase" or scene.solid.model == "rigid"
+            or scene.forcing.load != "fluid"):
+        return None
+    g = derived_groups(scene)
+    frame = frame_of(scene)
+    speed, end = abs(g.speed_ratio), scene.time.end_time_over_tau
+    return DomainCheck(frame=frame, length=g.length_over_ell,
+                       meniscus_z=scene.geometry.meniscus_position * g.length_over_ell,
+                       travel=speed * end if frame == "lab" else 0.0,
+                       clamp=CLAMP_OVER_THICKNESS * g.thickness_over_ell,
+                       wake=speed * min(end, WAKE_OVER_SPEED_TAU), ell=g.ell)
+
+
+def describe_domain(dc: DomainCheck) -> list[str]:
+    return [f"domain        : {dc.frame} frame; solid clamped {dc.behind:.4g} ℓ behind and "
+            f"{dc.ahead:.4g} ℓ ahead of the meniscus over the run (travel {dc.travel:.3g} ℓ); "
+            f"needs ≥ {dc.clamp:.4g} ℓ (4 h_s) on both sides + the wake {dc.wake:.3g} ℓ "
+            "(V̄·min(end_time, 3τ)) behind"]
+
+
+def domain_warnings(dc: DomainCheck | None) -> list[str]:
+    if dc is None:
+        return []
+    short = []
+    if dc.ahead < dc.clamp:
+        short.append(f"the clamped solid end ahead of the meniscus is {dc.ahead:.4g} ℓ away at "
+                     f"the end of the run ({dc.frame} frame, travel {dc.travel:.3g} ℓ), below "
+                     f"4 h_s = {dc.clamp:.4g} ℓ")
+    if dc.behind < dc.clamp:
+        short.append(f"the clamped solid end behind the meniscus is {dc.behind:.4g} ℓ from it "
+                     f"(the wake of {dc.wake:.3g} ℓ excluded), below 4 h_s = "
+                     f"{dc.clamp:.4g} ℓ")
+    need = dc.length_needed()
+    return [f"{s}: set geometry.length ≥ {need * dc.ell:.3g} m (= {need:.4g} ℓ at "
+            f"geometry.meniscus_position = {dc.meniscus_z / dc.length:.3g}), or move "
+            "geometry.meniscus_position" for s in short]

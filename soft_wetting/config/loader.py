@@ -303,6 +303,7 @@ STEP_TRAVEL_WARNING = 0.005
 def scene_warnings(scene: Scene) -> list[str]:
     """Legal but probably unintended settings, for `validate` to print and `run` to log."""
     from soft_wetting.config.scales import derived_groups
+    from soft_wetting.plan_cost import domain_check, domain_warnings
 
     out = []
     g = derived_groups(scene)
@@ -328,4 +329,5 @@ def scene_warnings(scene: Scene) -> list[str]:
                        "(docs/coupled.md, measured at V̄ = 0.1: φ_iso +26 % at 0.01 ℓ per step, "
                        f"+6 % at 0.002 ℓ); set {key} ≤ {STEP_TRAVEL_WARNING / g.speed_ratio:.3g} "
                        "for 10 % rotations")
+    out += domain_warnings(domain_check(scene))  # the clamped ends far enough from the meniscus
     return out
