@@ -285,6 +285,12 @@ def domain_warnings(dc: DomainCheck | None) -> list[str]:
                      f"(the wake of {dc.wake:.3g} ℓ excluded), below 4 h_s = "
                      f"{dc.clamp:.4g} ℓ")
     need = dc.length_needed()
-    return [f"{s}: set geometry.length ≥ {need * dc.ell:.3g} m (= {need:.4g} ℓ at "
+    return [f"{s}: set geometry.length ≥ {_round_up(need * dc.ell):.3g} m (= {need:.4g} ℓ at "
             f"geometry.meniscus_position = {dc.meniscus_z / dc.length:.3g}), or move "
             "geometry.meniscus_position" for s in short]
+
+
+def _round_up(x: float, digits: int = 3) -> float:
+    """``x`` rounded up to ``digits`` significant digits (a printed bound that still holds)."""
+    scale = 10.0 ** (math.floor(math.log10(abs(x))) - digits + 1)
+    return math.ceil(x / scale) * scale

@@ -27,15 +27,16 @@ def test_scene_travel_is_a_key_and_a_short_one_is_warned_about():
     from soft_wetting.config import scene_warnings
 
     small_steps = "time.dt_max_over_tau=0.01"  # 0.003ℓ per step: no time-step warning
+    long_tube = "geometry.length=9e-3"  # the clamped ends ≥ 4 h_s from the meniscus (no warning)
     scene = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
-                                  "mesh.interface_band_over_ell=0.75", small_steps])
+                                  "mesh.interface_band_over_ell=0.75", small_steps, long_tube])
     sizes = sizes_from_scene(scene)
     assert sizes.travel == 0.0 and sizes.interface_band == 0.75
     # 0.3 × 20 = 6ℓ of travel against 0 + 3ℓ of refinement: warned, naming the key and the need
     (warning,) = scene_warnings(scene)
     assert "mesh.refine_travel_over_ell ≥ 6" in warning
     covered = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
-                                    "mesh.refine_travel_over_ell=6", small_steps])
+                                    "mesh.refine_travel_over_ell=6", small_steps, long_tube])
     assert sizes_from_scene(covered).travel == 6.0
     assert scene_warnings(covered) == []
 
@@ -44,7 +45,7 @@ def test_a_time_step_that_moves_the_contact_line_far_is_warned_about():
     """V̄·Δt above 0.005ℓ per step: the rotations carry a time-step error (docs/coupled.md)."""
     from soft_wetting.config import scene_warnings
 
-    base = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=1"]
+    base = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=1", "geometry.length=9e-3"]
     (warning,) = scene_warnings(load_scene(overrides=[*base, "time.dt_max_over_tau=0.05"]))
     assert "0.015 ℓ per step" in warning and "time.dt_max_over_tau ≤ 0.0167" in warning
     fixed = [*base, "time.adaptive=false", "time.dt_over_tau=0.05"]

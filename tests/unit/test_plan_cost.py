@@ -1,0 +1,113 @@
+"""The graded size field, the a-priori cell count, and what `validate` says a run needs."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from soft_wetting.config import load_scene, scene_warnings
+from soft_wetting.mesh.sizing import MeshSizes, SizeField, tube_size_field
+from soft_wetting.plan_cost import (
+    DomainCheck,
+    Machine,
+    cost_warnings,
+    domain_check,
+    domain_warnings,
+    estimate,
+    ideal_cells,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENES = ROOT / "demos" / "scenes"
+# the paper scene as it was before the grading: 0.05ℓ over the whole meniscus along its 20ℓ path
+OLD_PAPER_MESH = ["mesh.interface_far_size_over_ell=0.05", "mesh.wall_grading=0",
+                  "mesh.refine_radius_over_ell=3"]
+
+
+def test_grading_keeps_the_contact_line_fine_and_coarsens_the_meniscus_and_wall():
+    R, L, zm = 26.0, 200.0, 100.0
+    graded = MeshSizes(contact_line=0.05, interface=0.05, wall=0.2, bulk=2.0, refine_radius=2.0,
+                       interface_far=0.1, wall_grading=0.1)
+    field = tube_size_field(R, L, zm, graded)
+    assert field(R, zm) == pytest.approx(0.05)  # contact line
+    assert field(R + 1.5, zm) == pytest.approx(0.05)  # the ridge, in the solid
+    assert field(R - 2.0, zm) == pytest.approx(0.05)  # meniscus next to the wall
+    assert field(R - 2.2, zm) == pytest.approx(0.05 + 0.25 * 0.2)  # grows at the grading ...
+    assert field(0.0, zm) == pytest.approx(0.1)  # ... to the far size on the axis
+    assert field(R, zm + 10.0) == pytest.approx(0.2 + 0.1 * 10.0)  # wall away from the line
+    assert field(R, zm - 10.0) == pytest.approx(0.2 + 0.1 * 10.0)
+    assert field(R, 0.0) == pytest.approx(2.0)  # capped by the bulk size
+    # the defaults of the new keys are the ungraded field: the meniscus fine up to the axis
+    default = tube_size_field(R, L, zm, MeshSizes(contact_line=0.05, interface=0.05, wall=0.2,
+                                                  bulk=2.0, refine_radius=2.0))
+    assert default(0.0, zm) == pytest.approx(0.05)
+    assert default(R, 0.0) == pytest.approx(0.2)
+
+
+def test_ideal_cell_count_integrates_the_size_field():
+    uniform = SizeField(0.5, 0.25)
+    # 10 × 4 at h = 0.5: 40 / (√3/4 · 0.25) equilateral cells, exactly for a constant size
+    assert ideal_cells(uniform, 0.0, 10.0, 0.0, 4.0) == pytest.approx(40 / (math.sqrt(3) / 16))
+    graded = SizeField(2.0, 0.25).with_segment((0.0, 5.0), (4.0, 5.0), 0.05, 0.5)
+    n = 2000  # midpoint sum of 4/(√3 h²) on a grid finer than the smallest size
+    x, y = np.meshgrid((np.arange(n) + 0.5) * 4.0 / n, (np.arange(n) + 0.5) * 10.0 / n)
+    h = graded.evaluate(np.column_stack([x.ravel(), y.ravel()]))
+    brute = float(np.sum(4.0 / (math.sqrt(3) * h**2))) * 40.0 / n**2
+    # the quadtree accepts boxes where 1/h² varies by < 50 %: measured 0.3 % from the brute sum
+    assert ideal_cells(graded, 0.0, 4.0, 0.0, 10.0) == pytest.approx(brute, rel=0.01)
+
+
+def test_the_old_paper_scene_does_not_fit_and_the_graded_one_does():
+    machine = Machine(memory_bytes=24e9, cores=2)  # the workstation of the issue
+    old = estimate(load_scene(SCENES / "soft_wetting.toml", OLD_PAPER_MESH))
+    # the user's run of the old scene built 3.0 M fluid and 0.39 M solid dofs (issue 13)
+    assert old.fluid_dofs == pytest.approx(3.0e6, rel=0.15)
+    assert old.solid_dofs == pytest.approx(0.39e6, rel=0.15)
+    (warning,) = cost_warnings(old, machine)
+    assert "GB but this machine has 24 GB" in warning and "mesh.interface_far" in warning
+    for name in ("soft_wetting", "paper_point"):
+        graded = estimate(load_scene(SCENES / f"{name}.toml"))
+        assert graded.fluid_dofs < old.fluid_dofs / 2
+        assert cost_warnings(graded, machine) == []
+
+
+def test_validate_prints_the_cost_and_warns_when_it_will_not_fit():
+    cmd = [sys.executable, "-m", "soft_wetting", "validate", str(SCENES / "soft_wetting.toml")]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    assert "cost (a-priori" in out and "dofs (P1 c, P1 μ, P2 u, P1 p)" in out
+    assert "memory        : ≈" in out and "time per step : ≈" in out and "domain        :" in out
+    assert "warning" not in out
+    # a path of 200ℓ at 0.05ℓ: tens of millions of dofs, more than any machine here
+    big = subprocess.run([*cmd, "--set", "mesh.refine_travel_over_ell=200", "--set",
+                          "time.end_time_over_tau=200", "--set", "geometry.length=0.02",
+                          "--set", "mesh.interface_far_size_over_ell=0.05"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "warning: the run needs ≈" in big
+
+
+def test_the_clamped_ends_must_clear_the_meniscus_by_four_thicknesses():
+    # the default tube (h_s = 26ℓ, L = 210ℓ, meniscus half-way) at V̄ = 1 for 20τ: the meniscus
+    # ends 85ℓ from the outlet end, below 4 h_s = 105ℓ; (20 + 105.3)/0.5 = 250.5ℓ = 9.52 mm pass
+    scene = load_scene(overrides=["forcing.speed_ratio=1", "time.end_time_over_tau=20",
+                                  "time.dt_over_tau=0.005", "time.dt_max_over_tau=0.005",
+                                  "mesh.refine_travel_over_ell=20"])
+    dc = domain_check(scene)
+    assert dc.frame == "lab" and dc.travel == pytest.approx(20.0)
+    assert dc.ahead == pytest.approx(210.5 - 105.3 - 20, abs=0.1)
+    (warning,) = scene_warnings(scene)
+    assert "ahead of the meniscus" in warning and "geometry.length ≥ 0.00952 m" in warning
+    fixed = load_scene(overrides=["forcing.speed_ratio=1", "time.end_time_over_tau=20",
+                                  "time.dt_over_tau=0.005", "time.dt_max_over_tau=0.005",
+                                  "mesh.refine_travel_over_ell=20",
+                                  "geometry.length=0.00952"])
+    assert scene_warnings(fixed) == []
+    # the translating frame: nothing travels, but the wake (3 V̄τ) lies behind the meniscus
+    translating = DomainCheck(frame="translating", length=220.0, meniscus_z=106.0, travel=0.0,
+                              clamp=105.0, wake=3.0, ell=3.8e-5)
+    (warning,) = domain_warnings(translating)
+    assert "behind the meniscus is 103 ℓ" in warning and "geometry.length" in warning
+    assert domain_warnings(DomainCheck(frame="translating", length=220.0, meniscus_z=108.0,
+                                       travel=0.0, clamp=105.0, wake=3.0, ell=3.8e-5)) == []
