@@ -10,8 +10,8 @@ Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
 - **Dofs.** A triangulation with T cells and B boundary edges has E = (3T + B)/2 edges and
   V = E − T + 1 vertices (one hole-free region; B ≈ ∮ ds/h). The fluid's P1 c, P1 μ, P2 vector u,
   P1 p have 5V + 2E dofs, the solid's P2 vector + P1 pressure 3V + 2E.
-- **Memory and time.** Linear in the fluid dofs N_f (the fluid's LU factorisation each step
-  dominates both), fitted to coupled runs on this machine (2 ranks, `docs/paper_scene.md`, which
+- **Memory and time.** Memory linear in the fluid dofs N_f, time a power of N_f (the fluid's LU
+  factorisation each step dominates both), fitted to coupled runs on this machine (2 ranks, `docs/paper_scene.md`, which
   also states the error on a case the fit did not see).
 """
 
@@ -26,15 +26,15 @@ import numpy as np
 from soft_wetting.mesh.sizing import SizeField, scene_sizes, tube_size_field
 
 # gmsh's Frontal-Delaunay cells per "ideal" cell of ∫ 4/(√3 h²) dA (docs/paper_scene.md)
-GMSH_CELL_FACTOR = 1.1
+GMSH_CELL_FACTOR = 1.05
 # Peak resident memory summed over the ranks of a coupled run ≈ MEM_PER_RANK·ranks +
-# MEM_PER_DOF·N_f bytes; wall seconds per coupled step on 2 ranks ≈ STEP_BASE + STEP_PER_DOF·N_f
-# (least squares on 4 runs of 11 k–245 k fluid dofs, docs/paper_scene.md "Cost model"; other rank
-# counts are scaled as ideal, which was not measured).
+# MEM_PER_DOF·N_f bytes; wall seconds per coupled step on 2 ranks ≈ STEP_COEF·N_f^STEP_EXP
+# (least squares on 4 runs of 11 k–245 k fluid dofs, checked on two of ≈ 1 M; docs/paper_scene.md
+# "Cost model"; other rank counts are scaled as ideal, which was not measured).
 MEM_PER_RANK = 0.24e9
 MEM_PER_DOF = 6.65e3
-STEP_BASE = 0.165
-STEP_PER_DOF = 1.39e-4
+STEP_COEF = 5.6e-4
+STEP_EXP = 0.88
 CALIBRATED_RANKS = 2
 # Only this fraction of the machine's memory is planned for (the OS, other users, MUMPS peaks
 # during the analysis that the fit's peak RSS may miss).
@@ -79,8 +79,9 @@ def ideal_cells(field: SizeField, x0: float, x1: float, y0: float, y1: float,
     """∫ 4/(√3 h²) over the box [x0, x1] × [y0, y1]: the equilateral cells of the size field."""
     h_min = min([f.size for f in field.features] + [field.bulk])
     # start from boxes small enough that their samples (corners, centre) see every feature's
-    # graded zone, which reaches (bulk - size)/grading from it
-    start = max(0.5 * (field.bulk - h_min) / field.grading, h_min)
+    # graded zone, which reaches (bulk - size)/grading from it (a zone narrower than 5 h_min
+    # changes the count little)
+    start = max(0.5 * (field.bulk - h_min) / field.grading, 10.0 * h_min)
     nx, ny = (max(1, math.ceil((b - a) / start)) for a, b in ((x0, x1), (y0, y1)))
     xs, ys = np.linspace(x0, x1, nx + 1), np.linspace(y0, y1, ny + 1)
     gx, gy = np.meshgrid(xs[:-1], ys[:-1], indexing="ij")
@@ -138,7 +139,7 @@ def estimate(scene, ranks: int = CALIBRATED_RANKS) -> CostEstimate | None:
     solid = None if scene.solid.model == "rigid" else _region(field, R, R + h_s, 0.0, L)
     n_f = 5.0 * fluid.vertices + 2.0 * fluid.edges
     memory = MEM_PER_RANK * ranks + MEM_PER_DOF * n_f
-    seconds = (STEP_BASE + STEP_PER_DOF * n_f) * CALIBRATED_RANKS / ranks
+    seconds = STEP_COEF * n_f**STEP_EXP * CALIBRATED_RANKS / ranks
     return CostEstimate(fluid=fluid, solid=solid, memory_bytes=memory, seconds_per_step=seconds,
                         ranks=ranks)
 

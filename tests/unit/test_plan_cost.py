@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from soft_wetting.config import load_scene, scene_warnings
-from soft_wetting.mesh.sizing import MeshSizes, SizeField, tube_size_field
+from soft_wetting.mesh.sizing import MeshSizes, SizeField, scene_sizes, tube_size_field
 from soft_wetting.plan_cost import (
     DomainCheck,
     Machine,
@@ -80,12 +80,17 @@ def test_validate_prints_the_cost_and_warns_when_it_will_not_fit():
     assert "cost (a-priori" in out and "dofs (P1 c, P1 μ, P2 u, P1 p)" in out
     assert "memory        : ≈" in out and "time per step : ≈" in out and "domain        :" in out
     assert "warning" not in out
-    # a path of 200ℓ at 0.05ℓ: tens of millions of dofs, more than any machine here
-    big = subprocess.run([*cmd, "--set", "mesh.refine_travel_over_ell=200", "--set",
-                          "time.end_time_over_tau=200", "--set", "geometry.length=0.02",
-                          "--set", "mesh.interface_far_size_over_ell=0.05"],
-                         capture_output=True, text=True, check=True).stdout
+    # 0.05ℓ everywhere in the paper's tube: ≈ 30 M dofs, more than any machine here
+    big = subprocess.run([*cmd, "--set", "mesh.bulk_size_over_ell=0.05"], capture_output=True,
+                         text=True, check=True).stdout
     assert "warning: the run needs ≈" in big
+
+
+def test_the_scene_keys_reach_the_size_field():
+    graded = scene_sizes(load_scene(SCENES / "soft_wetting.toml"))
+    assert (graded.interface_far, graded.wall_grading, graded.travel) == (0.1, 0.1, 20.0)
+    default = scene_sizes(load_scene())
+    assert (default.interface_far, default.wall_grading) == (None, 0.0)
 
 
 def test_the_clamped_ends_must_clear_the_meniscus_by_four_thicknesses():
