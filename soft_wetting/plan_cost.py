@@ -11,8 +11,8 @@ Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
   V = E − T + 1 vertices (one hole-free region; B ≈ ∮ ds/h). The fluid's P1 c, P1 μ, P2 vector u,
   P1 p have 5V + 2E dofs, the solid's P2 vector + P1 pressure 3V + 2E.
 - **Memory and time.** Memory linear in the fluid dofs N_f, time a power of N_f (the fluid's LU
-  factorisation each step dominates both), fitted to coupled runs on this machine (2 ranks, `docs/paper_scene.md`, which
-  also states the error on a case the fit did not see).
+  factorisation each step dominates both), fitted to coupled runs on this machine (2 ranks,
+  `docs/paper_scene.md`, which also states the error on cases the fit did not see).
 """
 
 from __future__ import annotations
