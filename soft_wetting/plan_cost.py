@@ -4,7 +4,7 @@ Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
 
 - **Cells.** gmsh meshes to the size field h(x) of `soft_wetting.mesh.sizing`; a triangle of edge
   h covers √3/4·h², so a region holds ≈ κ ∫ 4/(√3 h²) dA cells. The integral is taken by an
-  adaptive quadtree (boxes split until 1/h² varies by < 20 % over a box or the box is smaller than
+  adaptive quadtree (boxes split until 1/h² varies by < 50 % over a box or the box is smaller than
   a quarter of the smallest size in it); κ (`GMSH_CELL_FACTOR`) is gmsh's own packing, measured on
   the meshes of `docs/paper_scene.md`.
 - **Dofs.** A triangulation with T cells and B boundary edges has E = (3T + B)/2 edges and

@@ -56,8 +56,8 @@ def test_ideal_cell_count_integrates_the_size_field():
     x, y = np.meshgrid((np.arange(n) + 0.5) * 4.0 / n, (np.arange(n) + 0.5) * 10.0 / n)
     h = graded.evaluate(np.column_stack([x.ravel(), y.ravel()]))
     brute = float(np.sum(4.0 / (math.sqrt(3) * h**2))) * 40.0 / n**2
-    # the quadtree accepts boxes where 1/h² varies by < 50 %: measured 0.3 % from the brute sum
-    assert ideal_cells(graded, 0.0, 4.0, 0.0, 10.0) == pytest.approx(brute, rel=0.01)
+    # the quadtree accepts boxes where 1/h² varies by < 50 %: measured −0.2 % from the brute sum
+    assert ideal_cells(graded, 0.0, 4.0, 0.0, 10.0) == pytest.approx(brute, rel=0.005)
 
 
 def test_the_old_paper_scene_does_not_fit_and_the_graded_one_does():
