@@ -36,8 +36,8 @@ MEM_PER_DOF = 6.65e3
 STEP_COEF = 5.6e-4
 STEP_EXP = 0.88
 CALIBRATED_RANKS = 2
-# Only this fraction of the machine's memory is planned for (the OS, other users, MUMPS peaks
-# during the analysis that the fit's peak RSS may miss).
+# Only this fraction of the machine's memory is planned for: the OS and other users need the rest,
+# and the memory model is good to about ±6 % (docs/paper_scene.md).
 MEMORY_HEADROOM = 0.8
 
 

@@ -41,11 +41,11 @@ def test_a_priori_dofs_match_the_mesh(case):
     est = estimate(scene)
     result = build_for_scene(scene, MPI.COMM_WORLD)
     fluid_dofs = _dofs(result.parts["fluid"])[0]
-    # measured: within 1–6 % on these and on meshes up to 245 k fluid dofs (docs/paper_scene.md);
-    # 15 % is 2–3× that
-    assert est.fluid_dofs == pytest.approx(fluid_dofs, rel=0.15)
+    # measured on these: −9 % (the demo's solid) to −2 %; up to 1.2 M dofs within −9 % to +3 %
+    # (docs/paper_scene.md). 20 % is about twice the worst
+    assert est.fluid_dofs == pytest.approx(fluid_dofs, rel=0.2)
     if "solid" in result.parts:
-        assert est.solid_dofs == pytest.approx(_dofs(result.parts["solid"])[1], rel=0.15)
+        assert est.solid_dofs == pytest.approx(_dofs(result.parts["solid"])[1], rel=0.2)
     else:
         assert est.solid is None
 
