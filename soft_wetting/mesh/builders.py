@@ -7,7 +7,6 @@ triangles of order 1. Tags and coordinates are described in `soft_wetting.mesh.t
 
 from __future__ import annotations
 
-import logging
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -26,8 +25,7 @@ from mpi4py import MPI
 from soft_wetting.mesh.result import MeshResult, TaggedMesh
 from soft_wetting.mesh.sizing import MeshSizes, SizeField, tube_size_field
 from soft_wetting.mesh.tags import CellTag, FacetTag, PointTag
-
-logger = logging.getLogger(__name__)
+from soft_wetting.reporting import LOG
 
 KINDS = ("axisymmetric", "planar")
 TUBE_PARTS = ("fluid", "solid")
@@ -103,7 +101,7 @@ def _mesh_and_distribute(comm: MPI.Comm, name: str, kind: str, size_field: SizeF
             comm.bcast(error, root=0)
             if error:
                 raise RuntimeError(error)
-            logger.debug("gmsh meshed %s in %.2f s", name, time.perf_counter() - start)
+            LOG.debug("gmsh meshed %s in %.2f s", name, time.perf_counter() - start)
             data = dolfinx_gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2,
                                               partitioner=_partitioner(comm))
     else:
