@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 import time
 from collections import defaultdict
-from dataclasses import dataclass
 
 import soft_wetting._petsc  # noqa: F401
 
@@ -29,72 +28,12 @@ import numpy as np
 
 from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
-from soft_wetting.coupling.mesh_motion import HarmonicMeshMotion
-from soft_wetting.coupling.transfer import LineInterfaceTransfer, SolidSeenFromFluid
+from soft_wetting.coupling.scene import CoupledParts, build_parts
+from soft_wetting.coupling.transfer import SolidSeenFromFluid
 from soft_wetting.errors import SolverError
 from soft_wetting.fluid.observables import max_phase_change
 from soft_wetting.fluid.timestep import PHASE_CHANGE
 from soft_wetting.io.timeloop import StepResult
-from soft_wetting.mesh.tags import FacetTag
-from soft_wetting.reporting import LOG
-
-WALL_AXIS = 1  # the reference wall coordinate is z = x[1] in the tube
-
-
-def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
-    """The wall coordinate of each interface node from rows that may repeat per component."""
-    rows = coords[::per_node]
-    if per_node > 1 and not np.allclose(coords.reshape(-1, per_node, coords.shape[1]),
-                                        rows[:, None, :]):
-        raise ValueError("interface coordinates do not repeat per component as expected")
-    return rows[:, WALL_AXIS].copy()
-
-
-@dataclass
-class CoupledParts:
-    fluid_problem: object  # soft_wetting.fluid.scene.Problem
-    solid: object  # soft_wetting.solid.kelvin_voigt.KelvinVoigtLayer
-    mesh_motion: HarmonicMeshMotion
-    force_transfer: LineInterfaceTransfer  # solid P2 trace <-> fluid P2 wall dofs
-    mesh_transfer: LineInterfaceTransfer  # solid P2 trace -> fluid P1 wall nodes (mesh motion)
-
-
-def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
-    """Mesh the tube and build both modules, the transfers and the mesh motion.
-
-    `meshes` = (fluid TaggedMesh, solid TaggedMesh) replaces the scene's tube (e.g. two meshes
-    whose walls do not match). With `mesh.conforming` the wall dofs must coincide (the transfer
-    is then a permutation); separately meshed walls need not.
-    """
-    from soft_wetting.fluid.scene import build_problem
-    from soft_wetting.mesh import tube_from_scene
-    from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
-    from soft_wetting.solid.scene import solid_parameters
-
-    if meshes is None:
-        tube = tube_from_scene(scene, comm)
-        meshes = (tube.parts["fluid"], tube.parts["solid"])
-    fluid_part, solid_part = meshes
-    problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
-    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags,
-                             solid_parameters(scene, wall=True),
-                             scheme=scene.time.scheme, interface_load="force",
-                             petsc_options=dict(scene.petsc.get("solid", {})))
-    s_solid = _node_coordinate(solid.interface_coordinates(), 2)
-    s_fluid = _node_coordinate(problem.solver.interface_coordinates(), 1)
-    force_transfer = LineInterfaceTransfer(s_solid, s_fluid, 2, comm)
-    if scene.mesh.conforming and not force_transfer.is_permutation:
-        raise SolverError("the fluid and solid wall dofs of the conforming tube do not coincide")
-    LOG.info("interface transfer: %s (%d fluid, %d solid wall dofs)",
-             "conforming (a permutation)" if force_transfer.is_permutation else "non-matching",
-             force_transfer.matrix.shape[0], force_transfer.matrix.shape[1])
-    motion = HarmonicMeshMotion(fluid_part.mesh, fluid_part.facet_tags,
-                                wall_tags=[FacetTag.INTERFACE], axis_tags=[FacetTag.AXIS],
-                                end_tags=[FacetTag.INLET, FacetTag.OUTLET],
-                                petsc_options=scene.petsc.get("mesh", {}))
-    mesh_transfer = LineInterfaceTransfer(s_solid, motion.wall_coordinates()[:, WALL_AXIS], 2,
-                                          comm)
-    return CoupledParts(problem, solid, motion, force_transfer, mesh_transfer)
 
 
 class Timed:

@@ -136,7 +136,8 @@ def test_nonmatching_walls_conserve_force_and_agree_with_conforming(comm):
     (docs/solid.md, co-moving ladder)."""
     import dataclasses
 
-    from soft_wetting.coupling.system import CoupledSoftWetting, build_parts
+    from soft_wetting.coupling.scene import build_parts
+    from soft_wetting.coupling.system import CoupledSoftWetting
     from soft_wetting.mesh import tube
     from soft_wetting.mesh.scene import scaled_geometry, sizes_from_scene
 
