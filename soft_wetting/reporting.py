@@ -30,6 +30,8 @@ def rank_from_env() -> int:
 
 
 def setup_logging(verbose: bool = False, all_ranks: bool = False) -> None:
+    """One line per message on stderr; ranks other than 0 show warnings only (unless
+    `all_ranks`, which prefixes every line with its rank)."""
     rank = rank_from_env()
     handler = logging.StreamHandler(sys.stderr)
     prefix = f"[{rank}] " if all_ranks else ""
@@ -39,7 +41,6 @@ def setup_logging(verbose: bool = False, all_ranks: bool = False) -> None:
     LOG.handlers[:] = [handler]
     LOG.setLevel(logging.DEBUG if verbose else logging.INFO)
     LOG.propagate = False
-
 
 
 INTERRUPTED = 130  # the shell's status for a process ended by SIGINT (128 + 2)

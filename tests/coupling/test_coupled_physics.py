@@ -119,9 +119,10 @@ def test_resting_meniscus_makes_the_static_ridge_of_the_solid_alone(resting):
 def test_resting_meniscus_has_no_rotation(resting):
     """φ = 0 by symmetry about z_m; only the unstructured (asymmetric) mesh breaks it.
 
-    Isoline and force angle: 0.5° is < 10 % of φ_w(V̄ = 0.3) ≈ 8°, the accuracy aimed at in
-    coupled rung 1 (measured 0.16° and 0.03°). The mesh also shifts the resting contact line by
-    δ = |z_cl − z_m| (measured 0.0018ℓ = 0.015ε; asserted < 0.05ε), and the ridge follows it.
+    Isoline and force angle, measured (1 and 2 ranks alike) 0.164° / 0.0067° in the tube and
+    0.176° / 0.0108° in the channel: asserted below 0.45° and 0.03°, about 2.5× the larger. The
+    mesh also shifts the resting contact line by δ = |z_cl − z_m| (measured 0.015ε tube, 0.025ε
+    channel; asserted < 0.05ε), and the ridge follows it.
     Slopes near the ridge tip are hypersensitive to such a shift (MODEL §8): the transient tip
     here has |H″| ≈ 6/ℓ (measured from the slopes at z_cl and z_m, −0.37° and +0.32°, 0.0018ℓ
     apart), so the ridge-tip rotation at z_cl and the slope at z_m may each be off by up to
@@ -131,8 +132,8 @@ def test_resting_meniscus_has_no_rotation(resting):
 
     system = resting["system"]
     obs = resting["history"][-1]["obs"]
-    assert abs(obs["phi_iso_deg"]) < 0.5
-    assert abs(obs["phi_force_deg"]) < 0.5
+    assert abs(obs["phi_iso_deg"]) < 0.45
+    assert abs(obs["phi_force_deg"]) < 0.03
     offset = abs(obs["z_cl"] - MENISCUS_Z)
     assert offset < 0.05 * resting["eps"]  # the contact line stays put
     bound = math.degrees(1.5 * 6.0 * offset) + 0.1
