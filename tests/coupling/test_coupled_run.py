@@ -131,9 +131,9 @@ def test_dirichlet_neumann_contracts_and_aitken_helps(tmp_path):
 def test_nonmatching_walls_conserve_force_and_agree_with_conforming(comm):
     """Fluid and solid meshed separately with different wall resolutions (solid 0.25ℓ at the
     contact line, fluid 0.125ℓ): the force handed over keeps its total to round-off (transpose of
-    the P2 interpolation), and the ridge after 4 steps agrees with the conforming run's within
-    5 % — the solid's own discretisation error at 0.2–0.25ℓ is ≈ 2 % in φ and less in H
-    (docs/solid.md, co-moving ladder)."""
+    the P2 interpolation), and the ridge after 4 steps agrees with the conforming run's: measured
+    −3.0e-4 in the ridge height and −3.6e-5ℓ in z_cl (1 and 2 ranks alike); asserted at 1e-3
+    and 1e-4ℓ, about 3× those."""
     import dataclasses
 
     from soft_wetting.coupling.scene import build_parts
@@ -168,5 +168,5 @@ def test_nonmatching_walls_conserve_force_and_agree_with_conforming(comm):
                        rtol=1e-12, atol=1e-12)
     reference = run(CoupledSoftWetting(conforming, comm))
     assert obs["ridge_height_over_ell"] == pytest.approx(reference["ridge_height_over_ell"],
-                                                         rel=0.05)
-    assert obs["z_cl"] == pytest.approx(reference["z_cl"], abs=0.02)
+                                                         rel=1e-3)
+    assert obs["z_cl"] == pytest.approx(reference["z_cl"], abs=1e-4)
