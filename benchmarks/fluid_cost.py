@@ -12,20 +12,15 @@ benchmarks/results/fluid_cost.csv and prints a table.
 from __future__ import annotations
 
 import csv
-import math
 import resource
 import time
 from pathlib import Path
 
 import soft_wetting._petsc  # noqa: F401
 
-import numpy as np
 from mpi4py import MPI
 
-from soft_wetting.fluid import forms
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.mesh.structured import band_grading, tube_rectangle
-from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing import fluid_cases
 
 ROOT = Path(__file__).resolve().parent.parent
 COMM = MPI.COMM_WORLD
@@ -33,15 +28,7 @@ R, L, ZM, EPS, ETA = 4.0, 8.0, 3.0, 0.125, 3.3e-4
 
 
 def measure(n_x: int, n_y: int, mode: str, steps: int = 5) -> dict:
-    msh, ft = tube_rectangle(COMM, R, L, n_x, n_y, diagonal="right",
-                             y_grading=band_grading(ZM / L, 0.1, 0.6))
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=EPS**2 / ETA,
-                                     viscosity_liquid=ETA, viscosity_ambient=ETA,
-                                     axisymmetric=True)
-    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
-                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
-    s = FluidSolver(msh, coeffs, bnd, dt=0.01, inflow_speed=1.0, newton=NewtonSettings(mode=mode))
-    s.set_initial(lambda x: np.tanh((ZM - x[1]) / (math.sqrt(2.0) * EPS)))
+    s = fluid_cases.meniscus_in_tube(COMM, R, L, ZM, n_x, n_y, EPS, ETA, mode, dt=0.01)
     s.solve()  # warm-up (form compilation is cached, first factorisation symbolic)
     s.advance()
     assemble = solve = 0.0

@@ -31,6 +31,7 @@ from soft_wetting.fluid import observables as obs
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
 from soft_wetting.mesh.structured import band_grading, tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing import fluid_cases
 
 ROOT = Path(__file__).resolve().parent.parent
 COMM = MPI.COMM_WORLD
@@ -75,14 +76,7 @@ def meniscus(n_y: int, form: str) -> dict:
 
 def drop(n: int, form: str) -> dict:
     eps, r0 = 0.04, 0.5
-    msh, ft = tube_rectangle(COMM, 1.0, 1.0, n, n, diagonal="right")
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=eps, mobility=1e-3,
-                                     viscosity_liquid=1.0, viscosity_ambient=1.0,
-                                     axisymmetric=False, capillary_form=form)
-    bnd = Boundaries(ft, no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET), axis=(FacetTag.AXIS,),
-                     free_slip={int(FacetTag.INLET): 1})
-    s = FluidSolver(msh, coeffs, bnd, dt=0.1, newton=NewtonSettings(mode="newton"))
-    s.set_initial(lambda x: np.tanh((r0 - np.hypot(x[0], x[1])) / (math.sqrt(2.0) * eps)))
+    s = fluid_cases.quarter_drop(COMM, n, eps, r0, axisymmetric=False, capillary_form=form)
     start = time.perf_counter()
     for _ in range(10):
         s.solve()

@@ -11,35 +11,22 @@ benchmarks/results/fluid_step_accuracy.csv.
 from __future__ import annotations
 
 import csv
-import math
 import time
 from pathlib import Path
 
 import soft_wetting._petsc  # noqa: F401
 
-import numpy as np
 from mpi4py import MPI
 
-from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.mesh.structured import band_grading, tube_rectangle
-from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing import fluid_cases
 
 ROOT = Path(__file__).resolve().parent.parent
 R, L, ZM, EPS, ETA, T_END = 4.0, 8.0, 3.0, 0.125, 3.3e-4, 0.4
 
 
 def run(mode: str, dt: float) -> dict:
-    msh, ft = tube_rectangle(MPI.COMM_WORLD, R, L, 8, 80, diagonal="right",
-                             y_grading=band_grading(ZM / L, 0.1, 0.6))
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=EPS**2 / ETA,
-                                     viscosity_liquid=ETA, viscosity_ambient=ETA,
-                                     axisymmetric=True)
-    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
-                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
-    s = FluidSolver(msh, coeffs, bnd, dt=dt, inflow_speed=1.0, newton=NewtonSettings(mode=mode))
-    s.set_initial(lambda x: np.tanh((ZM - x[1]) / (math.sqrt(2.0) * EPS)))
+    s = fluid_cases.meniscus_in_tube(MPI.COMM_WORLD, R, L, ZM, 8, 80, EPS, ETA, mode, dt)
     start = time.perf_counter()
     iterations = 0
     for _ in range(int(round(T_END / dt))):

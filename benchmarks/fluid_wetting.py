@@ -15,50 +15,25 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import time
 from pathlib import Path
 
 import soft_wetting._petsc  # noqa: F401
 
-import numpy as np
 from mpi4py import MPI
 
-from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.timestep import StepController
-from soft_wetting.mesh.structured import tube_rectangle
-from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing.fluid_cases import relax_adaptively, wetting_drop
 
 ROOT = Path(__file__).resolve().parent.parent
 W, H, R0, EPS = 1.5, 1.0, 0.5, 0.04
 
 
 def relax(theta: float, h: float, t_end: float) -> dict:
-    msh, ft = tube_rectangle(MPI.COMM_WORLD, W, H, round(W / h), round(H / h), diagonal="right")
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=EPS**2,
-                                     viscosity_liquid=1.0, viscosity_ambient=1.0,
-                                     axisymmetric=False, contact_angle_deg=theta)
-    bnd = Boundaries(ft, wall=(FacetTag.INLET,), axis=(FacetTag.AXIS,),
-                     no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET))
-    s = FluidSolver(msh, coeffs, bnd, dt=0.01, newton=NewtonSettings(mode="linearised"))
-    s.set_initial(lambda x: np.tanh((R0 - np.hypot(x[0], x[1])) / (math.sqrt(2.0) * EPS)))
+    s = wetting_drop(MPI.COMM_WORLD, W, H, h, EPS, theta, R0)
     mass0 = s.mass()
-    ctrl = StepController(dt=0.01, dt_min=1e-6, dt_max=0.5)
-    idx = s.maps[0]
-    start, steps = time.perf_counter(), 0
-    while s.t < t_end - 1e-12:
-        while True:
-            s.solve(min(ctrl.dt, t_end - s.t))
-            dc = s.comm.allreduce(float(np.abs(s.x.x.array[idx] - s.x_old.x.array[idx]).max()),
-                                  op=MPI.MAX)
-            if ctrl.accept(dc):
-                break
-            ctrl.reject()
-        s.advance()
-        steps += 1
-        ctrl.next_dt(dc, s.report.iterations)
+    start = time.perf_counter()
+    steps = relax_adaptively(s, t_end)
     cap = obs.planar_cap(s)  # the definition the fluid run's summary reports
     row = {"theta_deg": theta, "h": h, "t_end": t_end, "h_over_eps": h / EPS, "steps": steps,
            "cap_radius": cap.radius, "expected_radius": cap.expected_radius,

@@ -9,11 +9,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.mesh.structured import tube_rectangle
-from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing import fluid_cases
 
 EPS, R0 = 0.04, 0.5
 
@@ -21,14 +18,7 @@ EPS, R0 = 0.04, 0.5
 def quarter_drop(n: int, axisymmetric: bool, capillary_form: str = "potential"):
     """A drop of radius R0 centred at the origin of [0, 1]²; x[0] = 0 and x[1] = 0 are symmetry
     lines (axisymmetric: a sphere cut by its equatorial symmetry plane), the other sides walls."""
-    msh, ft = tube_rectangle(MPI.COMM_WORLD, 1.0, 1.0, n, n, diagonal="right")
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=1e-3,
-                                     viscosity_liquid=1.0, viscosity_ambient=1.0,
-                                     axisymmetric=axisymmetric, capillary_form=capillary_form)
-    bnd = Boundaries(ft, no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET), axis=(FacetTag.AXIS,),
-                     free_slip={int(FacetTag.INLET): 1})
-    solver = FluidSolver(msh, coeffs, bnd, dt=0.1, newton=NewtonSettings(mode="newton"))
-    solver.set_initial(lambda x: np.tanh((R0 - np.hypot(x[0], x[1])) / (math.sqrt(2.0) * EPS)))
+    solver = fluid_cases.quarter_drop(MPI.COMM_WORLD, n, EPS, R0, axisymmetric, capillary_form)
     mass0 = solver.mass()
     for _ in range(10):
         solver.solve()

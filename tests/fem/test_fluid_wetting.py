@@ -2,7 +2,6 @@
 relaxes to the circular cap of the same area, A = R²(θ - sinθ cosθ)."""
 
 import json
-import math
 import os
 import subprocess
 import sys
@@ -10,16 +9,11 @@ from pathlib import Path
 
 import soft_wetting._petsc  # noqa: F401
 
-import numpy as np
 import pytest
 from mpi4py import MPI
 
-from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.fluid.timestep import StepController
-from soft_wetting.mesh.structured import tube_rectangle
-from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing.fluid_cases import relax_adaptively, wetting_drop
 
 W, H, R0 = 1.5, 1.0, 0.5
 
@@ -27,28 +21,9 @@ W, H, R0 = 1.5, 1.0, 0.5
 def relax_drop(theta_deg: float, h: float, eps: float, t_end: float, viscosity: float = 1.0):
     """Half drop (symmetry x = 0) on the wall y = 0, started as a semicircle (90°) of radius R0;
     l_D = √(Mη) = ε; adaptive linearised steps. Returns the solver and the mass drift."""
-    msh, ft = tube_rectangle(MPI.COMM_WORLD, W, H, round(W / h), round(H / h), diagonal="right")
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=eps, mobility=eps**2 / viscosity,
-                                     viscosity_liquid=viscosity, viscosity_ambient=viscosity,
-                                     axisymmetric=False, contact_angle_deg=theta_deg)
-    bnd = Boundaries(ft, wall=(FacetTag.INLET,), axis=(FacetTag.AXIS,),
-                     no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET))
-    solver = FluidSolver(msh, coeffs, bnd, dt=0.01, newton=NewtonSettings(mode="linearised"))
-    solver.set_initial(lambda x: np.tanh((R0 - np.hypot(x[0], x[1])) / (math.sqrt(2.0) * eps)))
+    solver = wetting_drop(MPI.COMM_WORLD, W, H, h, eps, theta_deg, R0, viscosity)
     mass0 = solver.mass()
-    ctrl = StepController(dt=0.01, dt_min=1e-6, dt_max=0.5)
-    idx = solver.maps[0]
-    while solver.t < t_end - 1e-12:
-        while True:
-            solver.solve(min(ctrl.dt, t_end - solver.t))
-            dc = solver.comm.allreduce(
-                float(np.abs(solver.x.x.array[idx] - solver.x_old.x.array[idx]).max()),
-                op=MPI.MAX)
-            if ctrl.accept(dc):
-                break
-            ctrl.reject()
-        solver.advance()
-        ctrl.next_dt(dc, solver.report.iterations)
+    relax_adaptively(solver, t_end)
     return solver, solver.mass() - mass0
 
 

@@ -1,0 +1,96 @@
+"""Standard small fluid problems on structured rectangles, built the same way by the tests and
+the benchmarks that measure them (`soft_wetting.mesh.structured.tube_rectangle`; lengths in the
+units of the problem, surface tension 1).
+
+- `quarter_drop`: a drop centred at the origin of [0, 1]² (symmetry lines x[0] = 0 and x[1] = 0,
+  walls elsewhere; axisymmetric: a sphere cut by its equatorial plane), full Newton, Δt = 0.1;
+- `wetting_drop`: a planar half drop on the wall x[1] = 0 with angle θ, started as a semicircle,
+  l_D = √(Mη) = ε, linearised steps (relax it with `relax_adaptively`);
+- `meniscus_in_tube`: the flat meniscus in an axisymmetric rigid tube with Poiseuille inflow on
+  a mesh graded toward the meniscus.
+"""
+
+from __future__ import annotations
+
+import math
+
+import soft_wetting._petsc  # noqa: F401
+
+import numpy as np
+from mpi4py import MPI
+
+from soft_wetting.fluid import forms
+from soft_wetting.fluid.observables import max_phase_change
+from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
+from soft_wetting.fluid.timestep import StepController
+from soft_wetting.mesh.structured import band_grading, tube_rectangle
+from soft_wetting.mesh.tags import FacetTag
+
+
+def _circle(radius: float, eps: float, centre: tuple[float, float] = (0.0, 0.0)):
+    return lambda x: np.tanh((radius - np.hypot(x[0] - centre[0], x[1] - centre[1]))
+                             / (math.sqrt(2.0) * eps))
+
+
+def quarter_drop(comm: MPI.Comm, n: int, eps: float, radius: float, axisymmetric: bool,
+                 capillary_form: str = "potential") -> FluidSolver:
+    """The quarter drop of `radius` on an n × n mesh of [0, 1]² (see the module docstring)."""
+    msh, ft = tube_rectangle(comm, 1.0, 1.0, n, n, diagonal="right")
+    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=eps, mobility=1e-3,
+                                     viscosity_liquid=1.0, viscosity_ambient=1.0,
+                                     axisymmetric=axisymmetric, capillary_form=capillary_form)
+    bnd = Boundaries(ft, no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET), axis=(FacetTag.AXIS,),
+                     free_slip={int(FacetTag.INLET): 1})
+    solver = FluidSolver(msh, coeffs, bnd, dt=0.1, newton=NewtonSettings(mode="newton"))
+    solver.set_initial(_circle(radius, eps))
+    return solver
+
+
+def wetting_drop(comm: MPI.Comm, width: float, height: float, h: float, eps: float,
+                 theta_deg: float, radius: float, viscosity: float = 1.0) -> FluidSolver:
+    """The half drop on the wall of a width × height box with cells of h (module docstring)."""
+    msh, ft = tube_rectangle(comm, width, height, round(width / h), round(height / h),
+                             diagonal="right")
+    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=eps, mobility=eps**2 / viscosity,
+                                     viscosity_liquid=viscosity, viscosity_ambient=viscosity,
+                                     axisymmetric=False, contact_angle_deg=theta_deg)
+    bnd = Boundaries(ft, wall=(FacetTag.INLET,), axis=(FacetTag.AXIS,),
+                     no_slip=(FacetTag.INTERFACE, FacetTag.OUTLET))
+    solver = FluidSolver(msh, coeffs, bnd, dt=0.01, newton=NewtonSettings(mode="linearised"))
+    solver.set_initial(_circle(radius, eps))
+    return solver
+
+
+def relax_adaptively(solver: FluidSolver, t_end: float, dt: float = 0.01) -> int:
+    """Step to `t_end` with the fluid's own |Δc| rule (`StepController`); the steps taken."""
+    ctrl = StepController(dt=dt, dt_min=1e-6, dt_max=0.5)
+    steps = 0
+    while solver.t < t_end - 1e-12:
+        while True:
+            solver.solve(min(ctrl.dt, t_end - solver.t))
+            dc = max_phase_change(solver)
+            if ctrl.accept(dc):
+                break
+            ctrl.reject()
+        solver.advance()
+        steps += 1
+        ctrl.next_dt(dc, solver.report.iterations)
+    return steps
+
+
+def meniscus_in_tube(comm: MPI.Comm, radius: float, length: float, z_m: float, n_x: int,
+                     n_y: int, eps: float, viscosity: float, mode: str, dt: float
+                     ) -> FluidSolver:
+    """The flat meniscus at z_m in a rigid axisymmetric tube, inflow speed 1 (module docstring);
+    the mesh is graded toward z_m (band 0.1 L, 0.6 of the cells)."""
+    msh, ft = tube_rectangle(comm, radius, length, n_x, n_y, diagonal="right",
+                             y_grading=band_grading(z_m / length, 0.1, 0.6))
+    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=eps, mobility=eps**2 / viscosity,
+                                     viscosity_liquid=viscosity, viscosity_ambient=viscosity,
+                                     axisymmetric=True)
+    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
+                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=radius)
+    solver = FluidSolver(msh, coeffs, bnd, dt=dt, inflow_speed=1.0,
+                         newton=NewtonSettings(mode=mode))
+    solver.set_initial(lambda x: np.tanh((z_m - x[1]) / (math.sqrt(2.0) * eps)))
+    return solver
