@@ -104,7 +104,39 @@ def zero_dirichlet(W: fem.FunctionSpace, sub: int, facet_tags, tags) -> fem.Diri
     return fem.dirichletbc(zero, dofs, W.sub(sub))
 
 
-class KelvinVoigtLayer:
+class InterfaceLoadReader:
+    """The coupler's load read by a layer (lab frame or translating frame alike).
+
+    The layer sets ``_iface`` (its owned interface dofs), ``interface_load`` ("traction": the
+    values load ``traction_ext`` on the free surface; "force": nodal forces added to the
+    right-hand side as ``_force_acting``), ``params`` and ``kin``.
+    """
+
+    def read(self, values: np.ndarray) -> None:
+        """Take the coupler's interface load (layout of :meth:`interface_dofs`)."""
+        values = np.asarray(values, dtype=float)
+        if values.shape != self._iface.shape:
+            raise ValueError(f"interface load has {values.shape} values, expected "
+                             f"{self._iface.shape}")
+        self.force_ext = values.copy()  # as handed over (the transfer's conservation is tested)
+        acting = self.acting_load(values)
+        if self.interface_load == "traction":
+            self.traction_ext.x.array[:] = 0.0
+            self.traction_ext.x.array[self._iface] = acting
+            self.traction_ext.x.scatter_forward()
+        else:
+            self._force_acting = acting
+
+    def acting_load(self, values: np.ndarray) -> np.ndarray:
+        """The part of an interface load (layout of :meth:`interface_dofs`) that acts: all of it,
+        or with ``load_direction = "normal"`` its component along the reference normal."""
+        acting = np.array(values, dtype=float)
+        if self.params.load_direction == "normal":
+            acting[self.kin.wall_index::2] = 0.0  # interleaved (x0, x1): the along-wall part
+        return acting
+
+
+class KelvinVoigtLayer(InterfaceLoadReader):
     """Lab-frame Kelvin–Voigt (or elastic) layer under a prescribed and/or coupler traction.
 
     Coupler face (``soft_wetting.coupling.interface.InterfaceSolver``): :meth:`read` takes the
@@ -235,28 +267,6 @@ class KelvinVoigtLayer:
         if not (dt > 0 and math.isfinite(dt)):
             raise SolverError(f"solid time step must be positive and finite, got {dt}")
         self._dt = float(dt)
-
-    def read(self, values: np.ndarray) -> None:
-        values = np.asarray(values, dtype=float)
-        if values.shape != self._iface.shape:
-            raise ValueError(f"interface load has {values.shape} values, expected "
-                             f"{self._iface.shape}")
-        self.force_ext = values.copy()  # as handed over (the transfer's conservation is tested)
-        acting = self.acting_load(values)
-        if self.interface_load == "traction":
-            self.traction_ext.x.array[:] = 0.0
-            self.traction_ext.x.array[self._iface] = acting
-            self.traction_ext.x.scatter_forward()
-        else:
-            self._force_acting = acting
-
-    def acting_load(self, values: np.ndarray) -> np.ndarray:
-        """The part of an interface load (layout of :meth:`interface_dofs`) that acts: all of it,
-        or with ``load_direction = "normal"`` its component along the reference normal."""
-        acting = np.array(values, dtype=float)
-        if self.params.load_direction == "normal":
-            acting[self.kin.wall_index::2] = 0.0  # interleaved (x0, x1): the along-wall part
-        return acting
 
     def solve(self) -> None:
         """Solve the step t → t + Δt from the accepted state (nothing is committed)."""

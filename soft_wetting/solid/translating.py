@@ -62,6 +62,7 @@ from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
 from soft_wetting.solid.kelvin_voigt import (
     SCHEMES,
+    InterfaceLoadReader,
     LoadSpec,
     SolidParameters,
     mixed_space,
@@ -103,7 +104,7 @@ def _collapsed(W, sub):
     return space, np.asarray(dof_map[0] if isinstance(dof_map, list) else dof_map)
 
 
-class TranslatingLayer:
+class TranslatingLayer(InterfaceLoadReader):
     """Kelvin–Voigt layer in a frame translating at ``frame_velocity`` along the wall.
 
     The coupler face is the one of `KelvinVoigtLayer` (``InterfaceSolver``): ``set_time_step``,
@@ -281,27 +282,6 @@ class TranslatingLayer:
         """Frame coordinates (n, 2) of the owned interface dofs, one row per interface value."""
         xyz = self.V0.tabulate_dof_coordinates()[:, :2]
         return xyz[self._iface // self.V0.dofmap.index_map_bs]
-
-    def read(self, values: np.ndarray) -> None:
-        values = np.asarray(values, dtype=float)
-        if values.shape != self._iface.shape:
-            raise ValueError(f"interface load has {values.shape} values, expected "
-                             f"{self._iface.shape}")
-        self.force_ext = values.copy()
-        acting = self.acting_load(values)
-        if self.interface_load == "traction":
-            self.traction_ext.x.array[:] = 0.0
-            self.traction_ext.x.array[self._iface] = acting
-            self.traction_ext.x.scatter_forward()
-        else:
-            self._force_acting = acting
-
-    def acting_load(self, values: np.ndarray) -> np.ndarray:
-        """All of the load, or with ``load_direction = "normal"`` its reference-normal part."""
-        acting = np.array(values, dtype=float)
-        if self.params.load_direction == "normal":
-            acting[self.kin.wall_index::2] = 0.0
-        return acting
 
     def solve(self) -> None:
         """Solve the step t → t + Δt at the current V_f from the accepted state (no commit)."""

@@ -15,6 +15,9 @@ from __future__ import annotations
 import numpy as np
 from mpi4py import MPI
 
+from soft_wetting.errors import SolverError
+from soft_wetting.io.timeloop import StepResult
+
 
 class Layout:
     """Owned rows of an n-dof interface on this rank, and the gather of a distributed vector."""
@@ -147,3 +150,32 @@ def fake_pair(n: int, rho: float = 0.5, comm: MPI.Comm = MPI.COMM_WORLD, *, spec
     layout = Layout(n, comm)
     return (FakeFluid(stiffness, forcing, layout, drift), FakeSolid(compliance, layout, memory),
             mu)
+
+
+class CreepStepper:
+    """x' = 1 − x by backward Euler: a time-loop `Stepper` with no dolfinx, whose step fails
+    (like a solver's) when Δt exceeds `fail_above`; `fields` records the field-output times."""
+
+    def __init__(self, fail_above: float = float("inf")):
+        self.x, self.trial, self.fail_above, self.fields = 0.0, None, fail_above, []
+
+    def try_step(self, t, dt):
+        if dt > self.fail_above:
+            raise SolverError(f"dt = {dt} too large for the toy")
+        self.trial = (self.x + dt) / (1 + dt)
+        return StepResult({"iterations": 1}, difficulty=0.2)
+
+    def accept(self):
+        self.x = self.trial
+
+    def observables(self):
+        return {"x": self.x}
+
+    def save_state(self):
+        return {"x": np.array(self.x)}
+
+    def restore_state(self, state):
+        self.x = float(state["x"])
+
+    def write_fields(self, t):
+        self.fields.append(t)

@@ -15,36 +15,11 @@ from soft_wetting.config import load_scene
 from soft_wetting.errors import SceneError, SolverError
 from soft_wetting.io.checkpoint import Checkpointer
 from soft_wetting.io.rundir import RunDirectory
-from soft_wetting.io.timeloop import StepResult, run_time_loop
+from soft_wetting.io.timeloop import run_time_loop
 from soft_wetting.parallel import collective, is_collective, on_root
+from soft_wetting.testing.fakes import CreepStepper as Creep
 
 pytestmark = pytest.mark.timeout(60)
-
-
-class Creep:
-    """x' = 1 − x by backward Euler: a Stepper with no dolfinx (as in test_timeloop.py)."""
-
-    def __init__(self):
-        self.x, self.trial = 0.0, None
-
-    def try_step(self, t, dt):
-        self.trial = (self.x + dt) / (1 + dt)
-        return StepResult({"iterations": 1}, difficulty=0.2)
-
-    def accept(self):
-        self.x = self.trial
-
-    def observables(self):
-        return {"x": self.x}
-
-    def save_state(self):
-        return {"x": np.array(self.x)}
-
-    def restore_state(self, state):
-        self.x = float(state["x"])
-
-    def write_fields(self, t):
-        pass
 
 
 def scene(*extra):

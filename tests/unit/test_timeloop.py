@@ -3,41 +3,13 @@
 import csv
 import math
 
-import numpy as np
 import pytest
 
 from soft_wetting.config import load_scene
 from soft_wetting.errors import SolverError
 from soft_wetting.io.rundir import RunDirectory
-from soft_wetting.io.timeloop import StepResult, run_time_loop
-
-
-class Creep:
-    """x' = 1 − x by backward Euler; fails on steps larger than `fail_above` (like a solver)."""
-
-    def __init__(self, fail_above=math.inf):
-        self.x, self.trial, self.fail_above, self.fields = 0.0, None, fail_above, []
-
-    def try_step(self, t, dt):
-        if dt > self.fail_above:
-            raise SolverError(f"dt = {dt} too large for the toy")
-        self.trial = (self.x + dt) / (1 + dt)
-        return StepResult({"iterations": 1}, difficulty=0.2)
-
-    def accept(self):
-        self.x = self.trial
-
-    def observables(self):
-        return {"x": self.x}
-
-    def save_state(self):
-        return {"x": np.array(self.x)}
-
-    def restore_state(self, state):
-        self.x = float(state["x"])
-
-    def write_fields(self, t):
-        self.fields.append(t)
+from soft_wetting.io.timeloop import run_time_loop
+from soft_wetting.testing.fakes import CreepStepper as Creep
 
 
 def scene(*extra):
