@@ -107,17 +107,21 @@ def _read_rows(path) -> list[dict]:
 
 
 def _assert_same_rows(rows, reference):
-    """Every metrics column but wall times equal to round-off: 1e-12 of max(1, |x|), NaN = NaN.
+    """Every metrics column but wall times equal to round-off, NaN = NaN: 1e-12 of max(1, |x|)
+    serially, 5e-11 on several ranks.
 
-    Absolute below 1: the mass drift (~1e-13) is itself round-off of ∫c ≈ 11, and on 2 ranks two
-    identical runs already differ by 3.6e-15 in ∫c (MUMPS in parallel is not bitwise repeatable).
+    Absolute below 1: the mass drift (~1e-13) is itself round-off of ∫c ≈ 11. MUMPS in parallel
+    is not bitwise repeatable: two identical 2-rank runs differ by 3.6e-15 in ∫c, and by 4.2e-12
+    in max_speed_minus_poiseuille (0.73) at step 1, before any restart (a fresh-clone CI run);
+    the demo scene's rotations differ by 3.5e-11 between two 2-rank runs of one commit.
     """
+    tol = 1e-12 if MPI.COMM_WORLD.size == 1 else 5e-11
     assert len(rows) == len(reference)
     for row, ref in zip(rows, reference, strict=True):
         assert row.keys() == ref.keys()
         for key in ref.keys() - set(TIMING):
             a, b = float(row[key]), float(ref[key])
-            assert (math.isnan(a) and math.isnan(b)) or abs(a - b) <= 1e-12 * max(1.0, abs(b)), (
+            assert (math.isnan(a) and math.isnan(b)) or abs(a - b) <= tol * max(1.0, abs(b)), (
                 row["step"], key, a, b)
 
 
