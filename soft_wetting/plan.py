@@ -26,6 +26,7 @@ class PhysicsPlan:
     mesh_motion: bool
     geometry: str  # axisymmetric | planar
     observables: tuple[str, ...]
+    frame: str = "lab"  # lab | translating (coupled runs only)
 
     @property
     def builds_fluid(self) -> bool:
@@ -61,6 +62,7 @@ class PhysicsPlan:
             f"solid load    : {self.load}",
             f"coupler       : {'Dirichlet-Neumann' if self.coupler else 'not built'}",
             f"mesh motion   : {'ALE harmonic extension' if self.mesh_motion else 'not built'}",
+            f"frame         : {self.frame}",
             f"observables   : {', '.join(self.observables)}",
         ]
         return lines
@@ -93,4 +95,5 @@ def physics_plan(scene: Scene) -> PhysicsPlan:
         mesh_motion=coupler,
         geometry=scene.geometry.kind,
         observables=tuple(obs),
+        frame=scene.frame.kind if coupler else "lab",
     )

@@ -203,16 +203,9 @@ def cost_warnings(est: CostEstimate, machine: Machine) -> list[str]:
 # exp(−x/(V̄τ)): 3 V̄τ leave 5 % of it at the clamp.
 CLAMP_OVER_THICKNESS = 4.0
 WAKE_OVER_SPEED_TAU = 3.0
-FRAMES = ("lab", "translating")
-
-
 def frame_of(scene) -> str:
-    """The scene's frame ("lab" | "translating"); "lab" where the scene has no such key."""
-    for section in (scene, scene.geometry, scene.forcing, scene.time, scene.coupling):
-        value = getattr(section, "frame", None)
-        if isinstance(value, str) and value in FRAMES:
-            return value
-    return "lab"
+    """The scene's frame ("lab" | "translating", `frame.kind`)."""
+    return scene.frame.kind
 
 
 @dataclass(frozen=True, slots=True)

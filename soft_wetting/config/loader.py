@@ -258,6 +258,7 @@ def check_consistency(scene: Scene) -> None:
         raise SceneError(f"mesh.bulk_size_over_ell = {m.bulk_size_over_ell:g} is finer than "
                          f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "
                          f"[{m.interface_size_over_ell:g}, inf)")
+    _check_frame(scene)
     _check_mesh_sizes(scene, ell)
     _check_tube_lengths(scene, ell)
     _check_time(scene, ell)
@@ -383,6 +384,25 @@ def _check_time(scene: Scene, ell: float) -> None:
         raise SceneError(f"V̄ = {speed:g} with {key} = {dt:g} moves the contact line "
                          f"{speed * dt:g} ℓ per step, more than geometry.length = {length:g} ℓ: "
                          f"allowed V̄·Δt in [0, {length:g}) ℓ")
+
+
+def _check_frame(scene: Scene) -> None:
+    """The translating frame is built for the coupled meniscus run (a fluid-loaded deformable
+    wall); Stokes has no frame-acceleration term, so a following frame needs inertia off."""
+    fr, f, s, fo = scene.frame, scene.fluid, scene.solid, scene.forcing
+    if fr.kind == "lab":
+        return
+    coupled = (f.model == "two_phase" and s.model in ("elastic", "kelvin_voigt")
+               and fo.load == "fluid" and fluid_setup(scene) == "meniscus")
+    if not coupled:
+        raise SceneError(f"frame.kind = '{fr.kind}' is built for the coupled meniscus run "
+                         "(fluid.model = 'two_phase', a deformable solid.model, forcing.load = "
+                         f"'fluid'); got fluid.model = '{f.model}', solid.model = '{s.model}', "
+                         f"forcing.load = '{fo.load}' (allowed here: 'lab')")
+    if f.inertia and fr.velocity == "contact_line":
+        raise SceneError("frame.velocity = 'contact_line' accelerates the frame, and the "
+                         "Navier-Stokes step has no −ρ dV_f/dt term: with fluid.inertia = true "
+                         "use frame.velocity = 'mean' (allowed: 'mean')")
 
 
 def _check_output(scene: Scene) -> None:

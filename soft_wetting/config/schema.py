@@ -179,6 +179,22 @@ class Coupling:
 
 
 @dataclass(frozen=True, slots=True)
+class Frame:
+    kind: str = choice("lab", ("lab", "translating"),
+                       doc="lab: the meniscus travels through the tube (the refined band must "
+                           "cover its path); translating: the mesh moves along the tube at "
+                           "V_f(t), the wall material streams through it (MODEL §4 'Frame "
+                           "choice'), and the meniscus stays in its band")
+    velocity: str = choice("mean", ("mean", "contact_line"),
+                           doc="translating frame: V_f = V̄ (mean), or V_f following the "
+                               "contact line (a smoothed v_cl plus a pull back to the "
+                               "meniscus's starting place in the mesh)")
+    follow_time_over_tau: float = num(0.2, 0.0, lo_open=True,
+                                      doc="velocity = 'contact_line': the time over which V_f "
+                                          "follows v_cl and pulls the contact line back home")
+
+
+@dataclass(frozen=True, slots=True)
 class Output:
     directory: str = text("results", doc="parent folder of the run directory")
     run_id: str = text("", doc="run directory name; default: a hash of the resolved scene")
@@ -198,11 +214,13 @@ class Scene:
     mesh: Mesh = field(default_factory=Mesh)
     time: Time = field(default_factory=Time)
     coupling: Coupling = field(default_factory=Coupling)
+    frame: Frame = field(default_factory=Frame)
     output: Output = field(default_factory=Output)
     # PETSc options per sub-problem, e.g. petsc.solid = {ksp_type = "preonly", pc_type = "lu"}.
     # Keys are checked against the known sub-problems; the options themselves are PETSc's.
     petsc: dict = field(default_factory=dict, metadata=dict(kind="petsc"))
 
 
-SECTIONS = ("geometry", "fluid", "solid", "forcing", "mesh", "time", "coupling", "output")
+SECTIONS = ("geometry", "fluid", "solid", "forcing", "mesh", "time", "coupling", "frame",
+            "output")
 PETSC_SUBPROBLEMS = ("fluid", "solid", "mesh")  # CH and Stokes are one monolithic solve

@@ -30,7 +30,8 @@ def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
 @dataclass
 class CoupledParts:
     fluid_problem: object  # soft_wetting.fluid.scene.Problem
-    solid: object  # soft_wetting.solid.kelvin_voigt.KelvinVoigtLayer
+    # KelvinVoigtLayer (lab frame) or translating.TranslatingLayer (frame.kind = "translating")
+    solid: object
     mesh_motion: HarmonicMeshMotion
     force_transfer: LineInterfaceTransfer  # solid P2 trace <-> fluid P2 wall dofs
     mesh_transfer: LineInterfaceTransfer  # solid P2 trace -> fluid P1 wall nodes (mesh motion)
@@ -47,16 +48,24 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
     from soft_wetting.solid.scene import solid_parameters
+    from soft_wetting.solid.translating import TranslatingLayer
 
     if meshes is None:
         tube = tube_from_scene(scene, comm)
         meshes = (tube.parts["fluid"], tube.parts["solid"])
     fluid_part, solid_part = meshes
     problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
-    solid = KelvinVoigtLayer(solid_part.mesh, solid_part.facet_tags,
-                             solid_parameters(scene, wall=True),
-                             scheme=scene.time.scheme, interface_load="force",
-                             petsc_options=dict(scene.petsc.get("solid", {})))
+    solid_options = dict(msh=solid_part.mesh, facet_tags=solid_part.facet_tags,
+                         params=solid_parameters(scene, wall=True), scheme=scene.time.scheme,
+                         interface_load="force",
+                         petsc_options=dict(scene.petsc.get("solid", {})))
+    if scene.frame.kind == "translating":
+        # the first step's V_f is the imposed mean speed whatever frame.velocity says: the
+        # contact line starts at rest, and the frame then learns its speed (coupling.frame)
+        solid = TranslatingLayer(**solid_options,
+                                 frame_velocity=problem.solver.inflow_speed)
+    else:
+        solid = KelvinVoigtLayer(**solid_options)
     s_solid = _node_coordinate(solid.interface_coordinates(), 2)
     s_fluid = _node_coordinate(problem.solver.interface_coordinates(), 1)
     force_transfer = LineInterfaceTransfer(s_solid, s_fluid, 2, comm)

@@ -14,6 +14,13 @@ One time step t → t + Δt (geometry explicit, MODEL §12):
 The fluid and the solid live on the two submeshes of one conforming tube mesh, or on two meshes
 made separately (`mesh.conforming = false`); their interface dofs are paired by their reference
 wall coordinate z (`LineInterfaceTransfer`: a permutation when they coincide).
+
+In a translating frame (`frame.kind = "translating"`, `coupling.frame.FrameMotion`) the mesh moves
+along the tube at V_f, held constant within a step: the solid is the `TranslatingLayer` (material
+streams through the mesh at −V_f), the fluid's wall datum is the wall material's velocity in the
+frame (ḋ − V_f e_z), its inflow the lab profile minus V_f, and the mesh follows X_ref + d as in the
+lab frame, so the mesh velocity on Γ is ∂_t d. z_cl and v_cl are reported in the lab
+(z = ζ + X_f); the angles and the ridge are measured in the mesh, where they are the same.
 """
 
 from __future__ import annotations
@@ -28,10 +35,11 @@ import numpy as np
 
 from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
+from soft_wetting.coupling.frame import FrameMotion
 from soft_wetting.coupling.scene import CoupledParts, build_parts
 from soft_wetting.coupling.transfer import SolidSeenFromFluid
 from soft_wetting.errors import SolverError
-from soft_wetting.fluid.observables import max_phase_change
+from soft_wetting.fluid.observables import contact_points, max_phase_change
 from soft_wetting.fluid.timestep import PHASE_CHANGE
 from soft_wetting.io.timeloop import StepResult
 
@@ -56,6 +64,12 @@ class Timed:
 
     def write(self):
         return self._timed("write")
+
+    def wall_velocity(self):  # what the solid writes for the fluid: booked as its write
+        t0 = time.perf_counter()
+        out = self.inner.wall_velocity()
+        self.timings[f"{self.name} write"] += time.perf_counter() - t0
+        return out
 
     def save_state(self):
         return self.inner.save_state()
@@ -100,12 +114,38 @@ class CoupledSoftWetting:
         self._dt: float | None = None
         self.eps = self.parts.fluid_problem.coeffs.width
         self.writers = None
+        self.frame: FrameMotion | None = None
+        if scene.frame.kind == "translating":
+            self.frame = FrameMotion(scene.frame.velocity, self.fluid.inflow_speed,
+                                     home=self._contact_line_in_mesh(),
+                                     follow_time=scene.frame.follow_time_over_tau)
+            self.frame.start(self.fluid.t, self.frame.home)
+
+    # ------------------------------------------------------------------ the frame
+    @property
+    def frame_velocity(self) -> float:
+        """V_f of the next step (0 in the lab frame)."""
+        return 0.0 if self.frame is None else self.frame.velocity
+
+    @property
+    def frame_position(self) -> float:
+        """X_f of the accepted state: lab z = mesh ζ + X_f (0 in the lab frame)."""
+        return 0.0 if self.frame is None else self.frame.position
+
+    def _contact_line_in_mesh(self) -> float:
+        pts = contact_points(self.fluid)
+        return float(pts[0][1]) if pts else math.nan
 
     # ------------------------------------------------------------------ the step
     def try_step(self, t: float, dt: float) -> StepResult:
         t0 = time.perf_counter()
         self.fluid.dt.value = dt
         self.solid.set_time_step(dt)
+        if self.frame is not None:
+            speed = self.frame.velocity
+            self.solid.frame_velocity = speed
+            if speed != self.fluid.frame_velocity:
+                self.fluid.set_inflow_speed(self.fluid.inflow_speed, speed)
         report = self.coupler.step(dt, accept=False)
         # the mesh this step's wall displacement asks for, checked before anything is committed
         t1 = time.perf_counter()
@@ -141,6 +181,9 @@ class CoupledSoftWetting:
         self.fluid.set_geometry(self._candidate, self._dt)
         self.motion.m_old.x.array[:] = self.motion.m.x.array
         self._candidate = None
+        if self.frame is not None:
+            self.frame.accepted(self.fluid.t, self._dt, self._contact_line_in_mesh())
+            self.observer.frame_position = self.frame.position
 
     # --------------------------------------------------------------- observables
     def observables(self) -> dict[str, float]:
@@ -158,7 +201,10 @@ class CoupledSoftWetting:
         out = {k: row[k] for k in ("z_cl", "v_cl", "phi_iso_deg", "phi_force_deg", "apex",
                                    "mass_drift", "c_min", "c_max", "max_speed") if k in row}
         s, H, d_t = self.wall_profile()
-        z_cl = row.get("z_cl", math.nan)
+        z_cl = row.get("z_cl", math.nan) - self.frame_position  # in the mesh, as s is
+        if self.frame is not None:
+            out.update(z_cl_mesh=z_cl, frame_position=self.frame.position,
+                       frame_velocity=self.frame.velocity)
         step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
         z_top, h_top = ridge_maximum(s, H)
         out.update(phi_ridge_tip_deg=math.nan, ridge_lag_over_ell=math.nan,
@@ -185,9 +231,12 @@ class CoupledSoftWetting:
 
     # --------------------------------------------------------------- state, output
     def save_state(self) -> dict:
-        return {"fluid": self.fluid.save_state(), "solid": self.solid.save_state(),
-                "coupler": self.coupler.save_state(), "mesh_motion": self.motion.state(),
-                "observer": self.observer.state()}
+        state = {"fluid": self.fluid.save_state(), "solid": self.solid.save_state(),
+                 "coupler": self.coupler.save_state(), "mesh_motion": self.motion.state(),
+                 "observer": self.observer.state()}
+        if self.frame is not None:
+            state["frame"] = self.frame.state()
+        return state
 
     def restore_state(self, state: dict) -> None:
         self.fluid.restore_state(state["fluid"])
@@ -196,6 +245,9 @@ class CoupledSoftWetting:
         self.motion.m.x.array[:] = state["mesh_motion"]["m"]
         self.motion.m_old.x.array[:] = state["mesh_motion"]["m_old"]
         self.observer.restore(state["observer"])
+        if self.frame is not None:
+            self.frame.restore(state["frame"])
+            self.observer.frame_position = self.frame.position
 
     def open_writers(self, rundir) -> None:
         """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""
@@ -216,7 +268,8 @@ class CoupledSoftWetting:
         write_solid(self.writers[1], self.solid)
         s, H, d_t = self.wall_profile()
         z_cl = self.observables().get("z_cl", math.nan)
-        for z, h in zip(s + d_t, H, strict=True):  # current positions along the wall
+        # current lab positions along the wall
+        for z, h in zip(s + d_t + self.frame_position, H, strict=True):
             self._profiles.append({"t_over_tau": t, "z_over_ell": float(z),
                                    "z_minus_z_cl_over_ell": float(z - z_cl),
                                    "H_over_ell": float(h)})

@@ -114,8 +114,9 @@ class LineInterfaceTransfer:
 class SolidSeenFromFluid:
     """The solid with its interface expressed in the fluid's dofs, for the Dirichlet–Neumann loop.
 
-    `read` takes the fluid's nodal wall forces, `write` returns the interface velocity at the
-    fluid's wall dofs; everything else is the solid's own. The coupler's arrays are flat
+    `read` takes the fluid's nodal wall forces, `write` returns the solid's `wall_velocity()` (the
+    fluid's no-slip datum: the material velocity in the lab frame, minus V_f e_z in a translating
+    one) at the fluid's wall dofs; everything else is the solid's own. The coupler's arrays are flat
     (dof-major, `components` values per dof), as both modules hand them over.
     """
 
@@ -132,7 +133,7 @@ class SolidSeenFromFluid:
         self.solid.solve()
 
     def write(self) -> np.ndarray:
-        values = np.reshape(self.solid.write(), (-1, self.components))
+        values = np.reshape(self.solid.wall_velocity(), (-1, self.components))
         return self.transfer.values_to_fluid(values).ravel()
 
     def save_state(self):

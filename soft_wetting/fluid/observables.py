@@ -351,6 +351,9 @@ class Observer:
         self.size0 = None
         self.cl_history: list[tuple[float, float]] = []  # (t, z_cl) of the last few states
         self.outflow = 0.0  # ∫ boundary flux dt of the accepted steps
+        # X_f of a translating frame (the coupled run sets it): mesh ζ = lab z − X_f; z_cl and
+        # v_cl are reported in the lab, the angles are measured in the mesh
+        self.frame_position = 0.0
 
     def state(self) -> dict:
         """What the observables carry from step to step (checkpointed)."""
@@ -384,9 +387,10 @@ class Observer:
             pts = contact_points(s)
             z_cl = pts[0][1] if pts else float("nan")
             r_cl = pts[0][0] if pts else float("nan")
-            row["z_cl"] = z_cl
+            row["z_cl"] = z_cl + self.frame_position
             if not self.cl_history or s.t > self.cl_history[-1][0]:
-                self.cl_history = [*self.cl_history, (s.t, z_cl)][-CL_SPEED_STATES:]
+                self.cl_history = [*self.cl_history,
+                                   (s.t, row["z_cl"])][-CL_SPEED_STATES:]
             row["v_cl"] = contact_line_speed(self.cl_history)
             row["apex"] = axis_crossing(s)
             iso = isoline_points(s)
@@ -394,8 +398,10 @@ class Observer:
             row["phi_iso_deg"] = math.degrees(isoline_angle(iso, (r_cl, z_cl), window))
             row["phi_force_deg"] = math.degrees(
                 force_angle(s, (r_cl, z_cl), case.force_window_over_eps * eps))
+            shift = s.frame_velocity
             row["max_speed_minus_poiseuille"] = max_speed(
-                s, lambda x: np.vstack([0.0 * x[0], inflow * (1.0 - (x[0] / self.p.radius) ** 2)]))
+                s, lambda x: np.vstack([0.0 * x[0],
+                                        inflow * (1.0 - (x[0] / self.p.radius) ** 2) - shift]))
         else:
             row["mass_drift"] = row["mass"] - self.mass0
             phase = 1 if case.setup == "drop" else -1

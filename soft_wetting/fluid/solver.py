@@ -126,6 +126,7 @@ class FluidSolver:
         if self.newton.mode not in ("newton", "linearised"):
             raise ValueError(f"newton.mode={self.newton.mode!r}; allowed: newton, linearised")
         self.inflow_speed = float(inflow_speed)
+        self.frame_velocity = 0.0
         self.prefix = options_prefix
         self.t = 0.0
         self.step_count = 0
@@ -436,13 +437,17 @@ class FluidSolver:
 
     # ------------------------------------------------------------------ boundary data
 
-    def set_inflow_speed(self, mean_speed: float) -> None:
+    def set_inflow_speed(self, mean_speed: float, frame_velocity: float = 0.0) -> None:
         """Poiseuille inflow along +x[1] with mean speed v̄ (axisymmetric 2v̄(1-r²/R²), planar
-        half-channel 1.5v̄(1-x²/R²))."""
+        half-channel 1.5v̄(1-x²/R²)), seen from a frame moving at V_f along +x[1] (the lab
+        profile minus V_f: MODEL §4 "Frame choice")."""
         self.inflow_speed = float(mean_speed)
+        self.frame_velocity = float(frame_velocity)
         R = self.boundaries.radius
         peak = (2.0 if self.coeffs.axisymmetric else 1.5) * self.inflow_speed
-        self.inflow.interpolate(lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2)]))
+        shift = self.frame_velocity
+        self.inflow.interpolate(
+            lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2) - shift]))
 
     def set_wall_velocity(self, values: np.ndarray) -> None:
         """Set the wall velocity on the owned wall dofs (layout of `interface_coordinates`)."""

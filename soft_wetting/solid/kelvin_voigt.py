@@ -301,6 +301,11 @@ class KelvinVoigtLayer(InterfaceLoadReader):
         """Interface velocity ḋ of the last solve (accepted velocity before any solve)."""
         return self.v_new.x.array[self._iface].copy()
 
+    def wall_velocity(self) -> np.ndarray:
+        """The fluid's no-slip datum on the interface: in the lab frame the material velocity ḋ
+        itself (`TranslatingLayer.wall_velocity` subtracts the frame's velocity)."""
+        return self.write()
+
     def interface_displacement(self) -> np.ndarray:
         return self.d_new.x.array[self._iface].copy()
 

@@ -123,6 +123,16 @@ STABLE = {
     "eps_equals_h": ([f"fluid.interface_width={0.25 * ELL!r}",
                       "mesh.contact_line_size_over_ell=0.25", "mesh.interface_size_over_ell=0.25",
                       "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.15"], 3, 4e-4, 1e-4),
+    # The translating frame (coupling.frame): the wall streams through the mesh at −V_f.
+    # V̄ = 30 with V_f = V̄. Measured: |c| − 1 ≤ 9.8e-4, drift ≤ 3.3e-6, ≤ 3 iterations.
+    "fast_v30_translating": (["frame.kind=translating", "forcing.speed_ratio=30.0",
+                              "time.dt_over_tau=0.001", "time.dt_max_over_tau=0.001",
+                              "time.end_time_over_tau=0.006"], 6, 2.5e-3, 8e-6),
+    # The elastic wall under a frame that follows the contact line (V_f changes every step, so
+    # the solid refactorises every step). Measured: 2.8e-5, 2.6e-4, ≤ 6 iterations, mesh 0.70.
+    "elastic_following": (["frame.kind=translating", "frame.velocity=contact_line",
+                           "solid.model=elastic", "forcing.speed_ratio=0.3",
+                           "time.end_time_over_tau=0.15"], 3, 1e-4, 7e-4),
 }
 
 
@@ -133,12 +143,12 @@ def test_hard_case_stays_stable(mpi_tmp_path, comm, case):
     assert_stable(summary, metrics, steps, c_excess, drift)
     z = [6.0] + [r["z_cl"] for r in metrics]
     assert z[-1] > z[0]  # pushed at V̄ > 0: the contact line advances
-    if case == "fast_v30":
+    if case.startswith("fast_v30"):
         # the step was chosen so: ≤ a quarter cell per step (measured ≤ 0.028ℓ = 0.23 cell)
         assert max(np.diff(z)) <= 0.25 * CELL
     if case == "alpha_s_1":
         assert summary["alpha_s"] == pytest.approx(1.0)
-    if case == "elastic":
+    if case.startswith("elastic"):
         # the elastic wall takes its ridge at once: measured 0.24ℓ after one step, against
         # 0.022ℓ for the Kelvin–Voigt wall
         assert metrics[0]["ridge_height_over_ell"] > 0.15

@@ -55,8 +55,14 @@ print("BUILT", ",".join(mods))
                              "soft_wetting.coupling.mesh_motion"}
 
 
-def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm):
-    scene = tiny("forcing.speed_ratio=0.3", "time.end_time_over_tau=0.2")
+# the lab frame, and a translating frame that follows the contact line (its smoothed speed and
+# the frame's position are part of the checkpoint)
+FRAMES = {"lab": [], "following": ["frame.kind=translating", "frame.velocity=contact_line"]}
+
+
+@pytest.mark.parametrize("frame", sorted(FRAMES))
+def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
+    scene = tiny("forcing.speed_ratio=0.3", "time.end_time_over_tau=0.2", *FRAMES[frame])
     full = run_scene(scene, out=mpi_tmp_path / "full", comm=comm)
     # the same run, stopped by a STOP file after its first step, then restarted
     part_dir = mpi_tmp_path / "part" / full["run_directory"].split("/")[-1]
@@ -77,15 +83,18 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm):
     assert [r["step"] for r in a] == [r["step"] for r in b]
     # same arrays restored, same factorisations: equal far below the coupling tolerance 1e-6
     for ra, rb in zip(a, b, strict=True):
-        for key in ("z_cl", "v_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg"):
+        keys = ("z_cl", "v_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg",
+                *(("frame_velocity", "frame_position") if frame != "lab" else ()))
+        for key in keys:
             # v_cl: fitted over the last few states, which the checkpoint carries
             assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9, nan_ok=True), key
 
 
 @pytest.mark.serial
-def test_one_and_two_ranks_give_the_same_trajectory(tmp_path):
+@pytest.mark.parametrize("frame", sorted(FRAMES))
+def test_one_and_two_ranks_give_the_same_trajectory(tmp_path, frame):
     scene_args = [*TINY, "forcing.speed_ratio=0.3", "time.end_time_over_tau=0.15",
-                  'name="ranks"']
+                  'name="ranks"', *FRAMES[frame]]
     serial = run_scene(load_scene(overrides=scene_args), out=tmp_path / "one")
     mpiexec = str(Path(sys.executable).with_name("mpiexec"))
     cmd = [mpiexec, "-n", "2", sys.executable, "-m", "soft_wetting", "run", "--out",

@@ -80,7 +80,7 @@ def test_solid_seen_from_fluid_wraps_flat_arrays(comm):
         def solve(self):
             self.v = 0.5 * self.f
 
-        def write(self):
+        def wall_velocity(self):
             return self.v
 
     solid = LinearSolid()

@@ -111,6 +111,14 @@ BAD = [
     (['output.run_id=".."'], ["output.run_id", "'..'", "not '.' or '..'"]),
     (['output.run_id="a\\\\b"'], ["output.run_id", "a\\\\b", "plain folder name"]),
     (['name="../up"'], ["name", "'../up'", "without '/'"]),
+    # the translating frame is the coupled meniscus run's
+    ([*SOLID_ONLY, "frame.kind=translating"], ["frame.kind = 'translating'", "coupled",
+                                               "fluid.model = 'none'", "allowed here: 'lab'"]),
+    (["solid.model=rigid", "frame.kind=translating"], ["frame.kind", "solid.model = 'rigid'"]),
+    (["frame.kind=translating", "frame.velocity=contact_line", "fluid.inertia=true"],
+     ["frame.velocity = 'contact_line'", "fluid.inertia = true", "allowed: 'mean'"]),
+    (["frame.kind=moving"], ["frame.kind", "moving", "lab", "translating"]),
+    (["frame.follow_time_over_tau=0"], ["frame.follow_time_over_tau", "= 0", "(0, inf)"]),
 ]
 
 
