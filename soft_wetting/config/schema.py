@@ -179,6 +179,27 @@ class Coupling:
 
 
 @dataclass(frozen=True, slots=True)
+class Solver:
+    # Opt-in: "reuse" pays where the fluid's matrix changes slowly from step to step (a meniscus
+    # that stays put in the mesh); docs/fluid.md, "Reusing the factorisation across steps".
+    fluid_factorisation: str = choice(
+        "fresh", ("fresh", "reuse"),
+        doc="fresh: factorise the fluid Jacobian every step (direct solve); reuse: an older "
+            "step's LU preconditions FGMRES on the new step's matrix until it ages")
+    fluid_refactor_krylov: int = integer(
+        20, 1, 1000, doc="reuse: a solve that needs more FGMRES iterations than this "
+                         "refactorises the next matrix (3× this: the solve itself is redone "
+                         "with fresh factors)")
+    fluid_refactor_dt_ratio: float = num(
+        2.0, 1.0, doc="reuse: refactorise when Δt differs from the factorised step's by more "
+                      "than this factor")
+    fluid_krylov_rtol: float = num(
+        1e-10, 0.0, 1.0, lo_open=True, hi_open=True,
+        doc="reuse: FGMRES relative residual; the answer's difference to the direct solve is "
+            "about 10-100× this (an ill-conditioned system)")
+
+
+@dataclass(frozen=True, slots=True)
 class Output:
     directory: str = text("results", doc="parent folder of the run directory")
     run_id: str = text("", doc="run directory name; default: a hash of the resolved scene")
@@ -198,11 +219,13 @@ class Scene:
     mesh: Mesh = field(default_factory=Mesh)
     time: Time = field(default_factory=Time)
     coupling: Coupling = field(default_factory=Coupling)
+    solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
     # PETSc options per sub-problem, e.g. petsc.solid = {ksp_type = "preonly", pc_type = "lu"}.
     # Keys are checked against the known sub-problems; the options themselves are PETSc's.
     petsc: dict = field(default_factory=dict, metadata=dict(kind="petsc"))
 
 
-SECTIONS = ("geometry", "fluid", "solid", "forcing", "mesh", "time", "coupling", "output")
+SECTIONS = ("geometry", "fluid", "solid", "forcing", "mesh", "time", "coupling", "solver",
+            "output")
 PETSC_SUBPROBLEMS = ("fluid", "solid", "mesh")  # CH and Stokes are one monolithic solve

@@ -104,6 +104,7 @@ class CoupledSoftWetting:
     # ------------------------------------------------------------------ the step
     def try_step(self, t: float, dt: float) -> StepResult:
         t0 = time.perf_counter()
+        factorisations, krylov = self.fluid.factorisations, self.fluid.krylov_iterations_total
         self.fluid.dt.value = dt
         self.solid.set_time_step(dt)
         report = self.coupler.step(dt, accept=False)
@@ -132,7 +133,9 @@ class CoupledSoftWetting:
         difficulty = max(report.iterations / target, dc / PHASE_CHANGE.target)
         return StepResult({"coupling_iterations": report.iterations,
                            "coupling_residual": report.final_residual,
-                           "mesh_quality": quality, "max_phase_change": dc},
+                           "mesh_quality": quality, "max_phase_change": dc,
+                           "fluid_factorisations": self.fluid.factorisations - factorisations,
+                           "fluid_krylov_its": self.fluid.krylov_iterations_total - krylov},
                           difficulty=difficulty)
 
     def accept(self) -> None:

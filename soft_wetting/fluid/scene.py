@@ -20,6 +20,7 @@ from soft_wetting.config.loader import fluid_setup
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
 from soft_wetting.fluid import forms
+from soft_wetting.fluid.factor_reuse import FactorisationSettings
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG
@@ -55,6 +56,13 @@ class FluidCase:
 def case_from_scene(scene: Scene) -> FluidCase:
     """The run's set-up (`soft_wetting.config.loader.fluid_setup`) with the default settings."""
     return FluidCase(setup=fluid_setup(scene))
+
+
+def factorisation_from_scene(scene: Scene) -> FactorisationSettings:
+    """The scene's [solver] fluid_* keys: fresh factors every step, or reused ones."""
+    s = scene.solver
+    return FactorisationSettings(mode=s.fluid_factorisation, max_krylov=s.fluid_refactor_krylov,
+                                 dt_ratio=s.fluid_refactor_dt_ratio, rtol=s.fluid_krylov_rtol)
 
 
 def coefficients_from_scene(scene: Scene, capillary_form: str = "potential"
@@ -152,6 +160,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
     t = scene.time
     newton = NewtonSettings(mode=case.newton_mode)
     petsc_opts = scene.petsc.get("fluid", {})
+    factorisation = factorisation_from_scene(scene)
     if case.setup == "meniscus":
         if mesh_and_tags is None:
             from soft_wetting.mesh import tube_from_scene
@@ -162,7 +171,8 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
         bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
                          inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
-                             petsc_options=petsc_opts, inflow_speed=groups.speed_ratio)
+                             petsc_options=petsc_opts,
+                             factorisation=factorisation, inflow_speed=groups.speed_ratio)
         z_m = scene.geometry.meniscus_position * L
         _warn_if_cap_leaves_band(scene, R, coeffs.contact_angle_deg)
         solver.set_initial(meniscus_profile(R, z_m, coeffs.contact_angle_deg, eps))
@@ -190,7 +200,8 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
             bnd = Boundaries(ft, axis=(FacetTag.LEFT,), free_slip={int(FacetTag.RIGHT): 0},
                              no_slip=(FacetTag.BOTTOM, FacetTag.TOP), radius=R)
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
-                             petsc_options=petsc_opts)
+                             petsc_options=petsc_opts,
+                             factorisation=factorisation)
         solver.set_initial(lambda x: phase * np.tanh(
             (radius - np.hypot(x[0], x[1] - centre)) / (math.sqrt(2.0) * eps)))
     return Problem(solver=solver, case=case, coeffs=coeffs, radius=R, length=L)

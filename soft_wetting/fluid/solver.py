@@ -9,7 +9,12 @@ Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable onl
   with new wall data only, the step's right-hand side is kept too and only the lifting of the
   changed wall values is assembled, over the cells holding a wall dof: `step_cache`).
 
-PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU), below the
+Across steps each new matrix is factorised afresh (``factorisation.mode = "fresh"``), or, with
+``"reuse"``, an older step's LU preconditions FGMRES on the new matrix until it ages
+(`factor_reuse`); the counters `factorisations` and `krylov_iterations*` say what was done.
+
+PETSc options live under the prefix ``sw_fluid_`` (defaults: ``preonly`` + MUMPS LU, or FGMRES
+over it with reuse: `FactorisationSettings.petsc_defaults`), below the
 scene's and the command line's (:func:`soft_wetting._petsc.make_ksp`). Every KSP reason is
 checked and a failure raises :class:`soft_wetting.errors.SolverError` on all ranks.
 
@@ -40,15 +45,11 @@ from petsc4py import PETSc
 from soft_wetting.errors import SolverError
 from soft_wetting.fem_spaces import collapse
 from soft_wetting.fluid import forms
+from soft_wetting.fluid.factor_reuse import FactorisationSettings, FactorReuse
 from soft_wetting.fluid.step_cache import LinearisedStepCache
 from soft_wetting.reporting import LOG
 
 OPTIONS_PREFIX = "sw_fluid_"
-DEFAULT_PETSC_OPTIONS = {
-    "ksp_type": "preonly",
-    "pc_type": "lu",
-    "pc_factor_mat_solver_type": "mumps",
-}
 FIELDS = ("c", "mu", "u", "p")
 
 
@@ -112,12 +113,14 @@ class FluidSolver:
         newton: Newton / linearised settings.
         petsc_options: extra options under the prefix (the user's database entries win).
         inflow_speed: the mean inflow speed v̄ (scaled).
+        factorisation: fresh factors every step (default) or an older LU reused across steps.
     """
 
     def __init__(self, mesh, coeffs: forms.FluidCoefficients, boundaries: Boundaries, dt: float,
                  degree_u: int = 2, newton: NewtonSettings | None = None,
                  petsc_options: dict | None = None, inflow_speed: float = 0.0,
-                 options_prefix: str = OPTIONS_PREFIX):
+                 options_prefix: str = OPTIONS_PREFIX,
+                 factorisation: FactorisationSettings | None = None):
         self.mesh = mesh
         self.comm = mesh.comm
         self.coeffs = coeffs
@@ -131,6 +134,7 @@ class FluidSolver:
         self.step_count = 0
         self.report = StepReport()
         self._cache = LinearisedStepCache(self.comm)
+        self._factors = FactorReuse(factorisation)
 
         cell = mesh.basix_cell()
         gdim = mesh.geometry.dim
@@ -182,8 +186,12 @@ class FluidSolver:
         self._b = dolfinx.fem.petsc.create_vector(self.W)
         self._dx_vec = dolfinx.fem.petsc.create_vector(self.W)
         self._b_old = dolfinx.fem.petsc.create_vector(self.W)  # ∫_{Ω^n} c^n ϑ on the old mesh
-        self._ksp = make_ksp(self.comm, self.prefix, DEFAULT_PETSC_OPTIONS, petsc_options,
-                             operator=self._A)
+        self._ksp = make_ksp(self.comm, self.prefix, self._factors.settings.petsc_defaults(),
+                             petsc_options, operator=self._A)
+        if self._factors.reusing:
+            # a repeated solve of one step (the coupler's new wall data) starts from the last
+            # answer; the test stays relative to |b| (PETSc's default for a nonzero guess)
+            self._ksp.setInitialGuessNonzero(True)
 
         self._wall_dofs_collapsed, self._wall_dofs_mixed = self._interface_dofs()
         # the reaction forms over the cells that hold a wall velocity dof, the only ones adding
@@ -268,6 +276,26 @@ class FluidSolver:
     def step_cache(self) -> LinearisedStepCache:
         """What the linearised mode reuses between solves of one step."""
         return self._cache
+
+    @property
+    def factorisation(self) -> FactorisationSettings:
+        """Fresh factors every step, or an older LU reused across steps."""
+        return self._factors.settings
+
+    @property
+    def factorisations(self) -> int:
+        """LU factorisations of the fluid Jacobian since the solver was built."""
+        return self._factors.factorisations
+
+    @property
+    def krylov_iterations(self) -> int:
+        """Krylov iterations of the last linear solve (1 for a direct ``preonly`` solve)."""
+        return self._factors.last_krylov
+
+    @property
+    def krylov_iterations_total(self) -> int:
+        """Krylov iterations of all linear solves since the solver was built."""
+        return self._factors.total_krylov
 
     @property
     def wall_dofs(self) -> np.ndarray:
@@ -397,6 +425,7 @@ class FluidSolver:
     def set_initial(self, c_expr, u_expr=None) -> None:
         """Set c (a callable of x) and optionally u, then μ by L2 projection of its definition."""
         self._cache.invalidate()
+        self._factors.invalidate()
         c_fun = fem.Function(self.V_c)
         c_fun.interpolate(c_expr)
         self._assign(self.x, 0, c_fun)
@@ -501,6 +530,11 @@ class FluidSolver:
                 else:
                     self._assemble(matrix=not reuse, keep_rhs_for=key
                                    if settings.mode == "linearised" else None)
+            if not reuse:  # a new matrix: its own factors, or an older step's
+                self._ksp.getPC().setReusePreconditioner(
+                    not self._factors.refactor_for(float(self.dt.value)))
+                if self._factors.reusing:  # the guess of a new matrix's first solve: zero
+                    self._dx_vec.zeroEntries()
             self._cache.set_factorised(key if settings.mode == "linearised" else None)
             report.assemble_time += MPI.Wtime() - ta
             norm = self._b.norm()
@@ -571,14 +605,25 @@ class FluidSolver:
         dolfinx.fem.petsc.set_bc(self._b, self._bcs, self.x.x.petsc_vec, -1.0)
 
     def _linear_solve(self) -> None:
+        """Solve A dx = b; a failure with an older step's factors is retried once with fresh
+        factors of A (a failure with A's own factors raises)."""
+        reason = self._try_linear_solve()
+        if reason < 0 and not self._factors.factors_current:
+            LOG.info("fluid: KSP reason %d with reused factors; refactorising", reason)
+            self._ksp.getPC().setReusePreconditioner(False)
+            self._factors.refactored(float(self.dt.value))
+            reason = self._try_linear_solve()
+        if reason < 0:
+            raise SolverError(f"fluid: KSP diverged, reason {reason}")
+        self._dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+    def _try_linear_solve(self) -> int:
         try:
             self._ksp.solve(self._b, self._dx_vec)
         except PETSc.Error as exc:
             raise SolverError(f"fluid: the linear solver failed ({exc})") from exc
-        reason = self._ksp.getConvergedReason()
-        if reason < 0:
-            raise SolverError(f"fluid: KSP diverged, reason {reason}")
-        self._dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        self._factors.solved(self._ksp.getIterationNumber())
+        return self._ksp.getConvergedReason()
 
     def advance(self) -> None:
         """Accept the solved step as the new state."""
@@ -630,6 +675,7 @@ class FluidSolver:
 
     def restore_state(self, state: dict) -> None:
         self._cache.invalidate()
+        self._factors.invalidate()  # a restart: the factors belong to another trajectory
         self.x_old.x.array[:] = state["x_old"]
         self.x.x.array[:] = state["x_old"]
         self.t = state["t"]

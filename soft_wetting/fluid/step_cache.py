@@ -47,11 +47,12 @@ class LinearisedStepCache:
 
     @property
     def factorised_for(self):
-        """The key of the step whose Jacobian the KSP holds factorised (None: no reuse)."""
+        """The key of the step whose Jacobian the KSP holds, factorised or preconditioned by
+        an older step's factors (`factor_reuse`); None: no reuse."""
         return self._factorised_for
 
     def set_factorised(self, key) -> None:
-        """Record that the KSP now holds the factorised Jacobian of step `key` (None: of none)."""
+        """Record that the KSP now holds the Jacobian of step `key` (None: of none)."""
         self._factorised_for = key
 
     def keep_rhs(self, b: PETSc.Vec, wall_velocity: np.ndarray, velocity_dofs: np.ndarray,

@@ -20,6 +20,7 @@ import numpy as np
 from mpi4py import MPI
 
 from soft_wetting.fluid import forms
+from soft_wetting.fluid.factor_reuse import FactorisationSettings
 from soft_wetting.fluid.observables import max_phase_change
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
 from soft_wetting.fluid.timestep import StepController
@@ -79,8 +80,8 @@ def relax_adaptively(solver: FluidSolver, t_end: float, dt: float = 0.01) -> int
 
 
 def meniscus_in_tube(comm: MPI.Comm, radius: float, length: float, z_m: float, n_x: int,
-                     n_y: int, eps: float, viscosity: float, mode: str, dt: float
-                     ) -> FluidSolver:
+                     n_y: int, eps: float, viscosity: float, mode: str, dt: float,
+                     factorisation: FactorisationSettings | None = None) -> FluidSolver:
     """The flat meniscus at z_m in a rigid axisymmetric tube, inflow speed 1 (module docstring);
     the mesh is graded toward z_m (band 0.1 L, 0.6 of the cells)."""
     msh, ft = tube_rectangle(comm, radius, length, n_x, n_y, diagonal="right",
@@ -91,6 +92,6 @@ def meniscus_in_tube(comm: MPI.Comm, radius: float, length: float, z_m: float, n
     bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
                      inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=radius)
     solver = FluidSolver(msh, coeffs, bnd, dt=dt, inflow_speed=1.0,
-                         newton=NewtonSettings(mode=mode))
+                         newton=NewtonSettings(mode=mode), factorisation=factorisation)
     solver.set_initial(lambda x: np.tanh((z_m - x[1]) / (math.sqrt(2.0) * eps)))
     return solver
