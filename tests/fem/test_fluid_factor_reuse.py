@@ -52,7 +52,7 @@ def test_a_solve_past_the_krylov_bound_refactorises_the_next_step(comm):
     its own fresh factors converges in one FGMRES iteration."""
     solver = meniscus(comm, mode="reuse", max_krylov=10)
     history = [step(solver) for _ in range(8)]
-    for (_, its_before), (made, its) in zip(history, history[1:]):
+    for (_, its_before), (made, its) in zip(history, history[1:], strict=False):
         assert made == int(its_before > 10)
         assert (its == 1) == bool(made)
     assert sum(made for made, _ in history) >= 3

@@ -62,6 +62,12 @@ BAD = [
     (["output.fields_every=-1"], ["output.fields_every", "= -1", "[0, 2147483648]"]),
     (["coupling.reuse_steps=1001"], ["coupling.reuse_steps", "= 1001", "[0, 1000]"]),
     (["time.wall_time_limit=0"], ["time.wall_time_limit", "= 0", "(0, inf] s"]),
+    (["solver.fluid_krylov_rtol=1"], ["solver.fluid_krylov_rtol", "= 1", "(0, 1)"]),
+    (["solver.fluid_refactor_dt_ratio=0.5"], ["solver.fluid_refactor_dt_ratio", "= 0.5",
+                                              "[1, inf)"]),
+    (["solver.fluid_refactor_krylov=0"], ["solver.fluid_refactor_krylov", "= 0", "[1, 1000]"]),
+    (["solver.fluid_factorisation=reused"], ["solver.fluid_factorisation", "'reused'",
+                                             "fresh, reuse"]),
     (["forcing.speed_ratio=-1"], ["forcing.speed_ratio", "= -1", "[0, inf)"]),
     # wrong types
     (['time.adaptive="yes"'], ["time.adaptive", "'yes'", "true or false"]),
