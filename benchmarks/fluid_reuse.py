@@ -11,10 +11,12 @@ the final fluid state of reuse to that of fresh (the same trajectory to the line
 
     .venv/bin/python benchmarks/fluid_reuse.py --speeds 0.1 1 --steps 20
     .venv/bin/python benchmarks/fluid_reuse.py --h-cl 0.12 --speeds 1 --steps 6   # quick
+    .venv/bin/python benchmarks/fluid_reuse.py --speeds 0.1 --steps 12 \
+        --set solver.fluid_refactor_krylov=8 --tag _bound8
 
-Prints the summary table (rank 0) and writes ``benchmarks/results/fluid_reuse_steps.csv`` (every
-step) and ``fluid_reuse.csv`` (the summary). Wall times come from a shared 2-core machine: the
-ratios of one invocation are what to compare.
+Prints the summary table (rank 0) and writes ``benchmarks/results/fluid_reuse_steps<tag>.csv``
+(every step) and ``fluid_reuse<tag>.csv`` (the summary). Wall times come from a shared 2-core
+machine: the ratios of one invocation are what to compare.
 """
 
 from __future__ import annotations
@@ -86,6 +88,7 @@ def main() -> None:
     parser.add_argument("--startup", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="more scene overrides (e.g. solver.fluid_refactor_krylov=30)")
+    parser.add_argument("--tag", default="", help="suffix of the CSV file names")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
     step_rows, table = [], []
@@ -105,7 +108,8 @@ def main() -> None:
     if comm.rank != 0:
         return
     RESULTS.mkdir(parents=True, exist_ok=True)
-    for name, data in (("fluid_reuse_steps.csv", step_rows), ("fluid_reuse.csv", table)):
+    for name, data in ((f"fluid_reuse_steps{args.tag}.csv", step_rows),
+                       (f"fluid_reuse{args.tag}.csv", table)):
         keys = list(dict.fromkeys(k for r in data for k in r))
         with open(RESULTS / name, "w", newline="") as fh:
             writer = csv.DictWriter(fh, keys)
