@@ -475,7 +475,9 @@ def scene_warnings(scene: Scene) -> list[str]:
     out = []
     g = derived_groups(scene)
     m = scene.mesh
-    if scene.fluid.model == "two_phase" and g.speed_ratio > 0:
+    # in a translating frame the meniscus stays in its band (up to its stick-slip excursions)
+    lab = scene.frame.kind == "lab"
+    if scene.fluid.model == "two_phase" and g.speed_ratio > 0 and lab:
         travel = g.speed_ratio * scene.time.end_time_over_tau
         covered = m.refine_travel_over_ell + m.refine_radius_over_ell
         if travel > covered:
@@ -484,7 +486,7 @@ def scene_warnings(scene: Scene) -> list[str]:
                        "(mesh.refine_travel_over_ell + mesh.refine_radius_over_ell): set "
                        f"mesh.refine_travel_over_ell ≥ {travel:.3g} or the contact line will "
                        "leave its fine cells")
-    if meniscus_in_tube(scene) and g.speed_ratio > 0:
+    if meniscus_in_tube(scene) and g.speed_ratio > 0 and lab:
         z_end = (scene.geometry.meniscus_position * g.length_over_ell
                  + g.speed_ratio * scene.time.end_time_over_tau)
         room = g.length_over_ell - MENISCUS_CLEARANCE_EPS * g.eps_over_ell

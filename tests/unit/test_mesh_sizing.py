@@ -39,6 +39,10 @@ def test_scene_travel_is_a_key_and_a_short_one_is_warned_about():
                                     "mesh.refine_travel_over_ell=6", small_steps, long_tube])
     assert sizes_from_scene(covered).travel == 6.0
     assert scene_warnings(covered) == []
+    # in a translating frame the meniscus stays in its band: nothing to cover, no warning
+    translating = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
+                                        "frame.kind=translating", small_steps, long_tube])
+    assert scene_warnings(translating) == []
 
 
 def test_a_time_step_that_moves_the_contact_line_far_is_warned_about():
