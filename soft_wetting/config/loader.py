@@ -501,8 +501,11 @@ def scene_warnings(scene: Scene) -> list[str]:
         out.append(f"forcing.load_start_time_over_tau = {fo.load_start_time_over_tau:g} is not "
                    f"before time.end_time_over_tau = {scene.time.end_time_over_tau:g}: the load "
                    "is never switched on")
+    # lab frame only: there the contact line crosses cells and wall material at V̄ every step;
+    # in a translating frame a steady state is a fixed point of the step (docs/coupled.md,
+    # "The translating frame": the rotations at Δt = 0.05τ and 0.0125τ agree to 0.2 % at V̄ = 1)
     if (scene.fluid.model == "two_phase" and scene.solid.model != "rigid"
-            and g.speed_ratio > 0):
+            and g.speed_ratio > 0 and lab):
         t = scene.time
         dt = t.dt_max_over_tau if t.adaptive else t.dt_over_tau
         per_step = g.speed_ratio * dt

@@ -58,3 +58,7 @@ def test_a_time_step_that_moves_the_contact_line_far_is_warned_about():
     assert scene_warnings(load_scene(overrides=[*base, "time.dt_max_over_tau=0.015"])) == []
     rigid = load_scene(overrides=[*base, "time.dt_max_over_tau=0.05", "solid.model=rigid"])
     assert scene_warnings(rigid) == []  # no ridge to rotate against
+    # the translating frame: a steady state is a fixed point of the step, whatever Δt
+    translating = load_scene(overrides=[*base, "time.dt_max_over_tau=0.05",
+                                        "frame.kind=translating"])
+    assert scene_warnings(translating) == []

@@ -1,0 +1,213 @@
+"""Long coupled runs: what a simulated τ costs in the lab frame and in the translating frame.
+
+    mpiexec -n 2 .venv/bin/python benchmarks/long_run.py run --frame translating --speed 1 --end 30
+    mpiexec -n 2 .venv/bin/python benchmarks/long_run.py run --frame lab --speed 1 --end 4
+    .venv/bin/python benchmarks/long_run.py analyse [--window 1]
+
+`run` drives one coupled run (`soft_wetting.run.run_scene`) of the long-run tube
+(`soft_wetting.testing.cases.long_tube`: R = 10ℓ, h_s = 5ℓ, 0.1ℓ cells within 3ℓ of the contact
+line, the tube as long as `validate`'s domain check asks in each frame) into
+``results/long_run/`` (untracked). Steps: in the lab frame fixed at min(0.02, 0.005/V̄) τ, the
+contact line moving ≤ 0.005ℓ per step (the rule of docs/coupled.md for rotations within ~10 %);
+in the translating frame adaptive up to `--dt-max`, with the contact-line rule
+`time.contact_line_step` (`--cl-step`). `--reuse` turns on the fluid factorisation reuse.
+
+`analyse` reads every run there and prints, per run: dofs, steps, wall time, the cost per τ over
+the first and the last `--cost-window` τ (their ratio: is the cost independent of the distance
+travelled?), the steps per τ, and the late means of the rotations over the last `--window` τ;
+it writes ``benchmarks/results/long_run.csv`` and draws z_cl(t), v_cl(t) and φ(t) of the runs
+of each speed on one figure (``docs/figures/long_run_v<V̄>.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "results" / "long_run"
+CSV_OUT = ROOT / "benchmarks" / "results" / "long_run.csv"
+FIGURES = ROOT / "docs" / "figures"
+ROTATIONS = ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell",
+             "v_cl")
+
+
+def run_name(args: argparse.Namespace) -> str:
+    return (f"{args.frame}_v{args.speed:g}_T{args.end:g}"
+            + ("_reuse" if args.reuse else "") + args.tag)
+
+
+def overrides(args: argparse.Namespace) -> list[str]:
+    from soft_wetting.testing.cases import long_tube
+
+    out = ['name="long_run"', f'output.run_id="{run_name(args)}"',
+           *long_tube(args.frame, args.speed, args.end, radius=args.radius,
+                      thickness=args.thickness, h_cl=args.h_cl),
+           "output.fields_every=0", "output.checkpoint_every=100", "output.figures=false",
+           f"time.wall_time_limit={args.wall!r}"]
+    if args.frame == "lab":
+        dt = args.dt if args.dt else min(0.02, 0.005 / args.speed)
+        out += ["time.adaptive=false", f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}"]
+    else:
+        out += ["time.adaptive=true", f"time.dt_over_tau={min(0.01, args.dt_max)!r}",
+                f"time.dt_max_over_tau={args.dt_max!r}"]
+        if args.cl_step > 0:
+            out += [f"time.contact_line_step={args.cl_step!r}"]
+        if args.follow:
+            out += ["frame.velocity=contact_line"]
+    if args.reuse:
+        out += ["solver.fluid_factorisation=reuse"]
+    return [*out, *args.extra]
+
+
+def cmd_run(args: argparse.Namespace) -> None:
+    import logging
+
+    from mpi4py import MPI
+
+    from soft_wetting.config import load_scene
+    from soft_wetting.run import run_scene
+
+    logging.basicConfig(level=logging.INFO if MPI.COMM_WORLD.rank == 0 else logging.WARNING,
+                        format="%(asctime)s %(message)s")
+    scene = load_scene(overrides=overrides(args))
+    summary = run_scene(scene, out=RUNS, restart=args.restart, comm=MPI.COMM_WORLD)
+    if MPI.COMM_WORLD.rank == 0:
+        print(json.dumps({k: summary.get(k) for k in ("status", "steps", "t_over_tau",
+                                                       "fluid_dofs", "solid_dofs",
+                                                       "loop_wall_time_s")}))
+
+
+def analyse_run(run: Path, window: float, cost_window: float) -> dict | None:
+    from soft_wetting.analysis.run_cost import cost_per_tau, steps_per_tau
+    from soft_wetting.analysis.steady_window import finite_stats, late_window, read_metrics
+
+    if not (run / "metrics.csv").is_file() or not (run / "scene.toml").is_file():
+        return None
+    rows = [r for r in read_metrics(run / "metrics.csv") if r["step"] > 0]
+    if len(rows) < 3:
+        return None
+    summary = json.loads((run / "summary.json").read_text()) if (run / "summary.json").is_file() \
+        else {}
+    t = np.array([r["t_over_tau"] for r in rows])
+    wall = np.array([r["wall_time_s"] for r in rows])
+    # the cost windows start after the first step (its JIT compilation and first assemblies)
+    t0, t_end = t[0], t[-1]
+    first = cost_per_tau(t, wall, t0, t0 + cost_window)
+    last = cost_per_tau(t, wall, t_end - cost_window, t_end)
+    from soft_wetting.config import load_scene
+
+    scene = load_scene(run / "scene.toml")
+    out = {"run": run.name, "frame": scene.frame.kind, "V_bar": scene.forcing.speed_ratio,
+           "reuse": scene.solver.fluid_factorisation == "reuse",
+           "fluid_dofs": summary.get("fluid_dofs", math.nan),
+           "solid_dofs": summary.get("solid_dofs", math.nan), "ranks": summary.get("ranks"),
+           "status": summary.get("status", "running"), "t_end_over_tau": t_end,
+           "steps": len(rows), "wall_time_s": wall[-1],
+           "cost_per_tau_first_s": first, "cost_per_tau_last_s": last,
+           "cost_last_over_first": last / first if first > 0 else math.nan,
+           "steps_per_tau_first": steps_per_tau(t, t0, t0 + cost_window),
+           "steps_per_tau_last": steps_per_tau(t, t_end - cost_window, t_end)}
+    late = late_window(rows, window)
+    for key in ROTATIONS:
+        mean, lo, hi = finite_stats([r.get(key, math.nan) for r in late])
+        out[f"{key}_mean"], out[f"{key}_min"], out[f"{key}_max"] = mean, lo, hi
+    return out
+
+
+def cmd_analyse(args: argparse.Namespace) -> None:
+    results = [r for r in (analyse_run(p, args.window, args.cost_window)
+                           for p in sorted(RUNS.glob("*")) if p.is_dir()) if r]
+    if not results:
+        sys.exit(f"no runs in {RUNS}")
+    cols = ("run", "fluid_dofs", "ranks", "t_end_over_tau", "steps", "wall_time_s",
+            "cost_per_tau_first_s", "cost_per_tau_last_s", "cost_last_over_first",
+            "steps_per_tau_last", "phi_iso_deg_mean", "phi_ridge_tip_deg_mean",
+            "ridge_height_over_ell_mean", "v_cl_mean")
+    print(" | ".join(cols))
+    for r in results:
+        print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+    CSV_OUT.parent.mkdir(parents=True, exist_ok=True)
+    with open(CSV_OUT, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(results[0]))
+        w.writeheader()
+        w.writerows(results)
+    print(f"wrote {CSV_OUT.relative_to(ROOT)}")
+    if args.plot:
+        draw(results)
+
+
+def draw(results: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from soft_wetting.analysis.steady_window import read_metrics
+
+    for speed in sorted({r["V_bar"] for r in results}):
+        runs = [r for r in results if r["V_bar"] == speed]
+        fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+        for r in runs:
+            rows = [x for x in read_metrics(RUNS / r["run"] / "metrics.csv") if x["step"] > 0]
+            t = [x["t_over_tau"] for x in rows]
+            z0 = rows[0]["z_cl"] - speed * t[0]
+            axes[0].plot(t, [x["z_cl"] - z0 - speed * x["t_over_tau"] for x in rows],
+                         label=r["run"])
+            axes[1].plot(t, [x["v_cl"] for x in rows], lw=0.8)
+            axes[2].plot(t, [x["phi_iso_deg"] for x in rows], lw=0.8, label=f"{r['run']} φ_iso")
+            axes[2].plot(t, [x["phi_ridge_tip_deg"] for x in rows], lw=0.8, ls="--",
+                         label=f"{r['run']} tip")
+        axes[0].set_ylabel("z_cl − z_cl(0) − V̄t [ℓ]  (lab)")
+        axes[1].set_ylabel("v_cl [v_ℓ]  (lab)")
+        axes[2].set_ylabel("rotation [deg]")
+        axes[2].set_xlabel("t [τ]")
+        axes[0].legend(fontsize=7)
+        axes[2].legend(fontsize=6, ncol=2)
+        axes[0].set_title(f"long runs at V̄ = {speed:g}: lab frame against translating frame")
+        fig.tight_layout()
+        path = FIGURES / f"long_run_v{speed:g}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        print(f"wrote {path.relative_to(ROOT)}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="one long coupled run")
+    run.add_argument("--frame", choices=("lab", "translating"), required=True)
+    run.add_argument("--speed", type=float, required=True, help="V̄")
+    run.add_argument("--end", type=float, default=30.0, help="simulated time [τ]")
+    run.add_argument("--radius", type=float, default=10.0, help="R [ℓ]")
+    run.add_argument("--thickness", type=float, default=5.0, help="h_s [ℓ]")
+    run.add_argument("--h-cl", type=float, default=0.1, help="cell size at the contact line [ℓ]")
+    run.add_argument("--dt", type=float, default=0.0,
+                     help="lab frame: the fixed step [τ] (default min(0.02, 0.005/V̄))")
+    run.add_argument("--dt-max", type=float, default=0.05,
+                     help="translating frame: the largest adaptive step [τ]")
+    run.add_argument("--cl-step", type=float, default=0.0,
+                     help="translating frame: time.contact_line_step (0: the rule off)")
+    run.add_argument("--follow", action="store_true",
+                     help="translating frame: V_f follows the contact line")
+    run.add_argument("--reuse", action="store_true", help="fluid factorisation reuse")
+    run.add_argument("--wall", type=float, default=float("inf"), help="wall-time limit [s]")
+    run.add_argument("--tag", default="", help="appended to the run directory name")
+    run.add_argument("--restart", action="store_true", help="continue from the checkpoint")
+    run.add_argument("--set", dest="extra", action="append", default=[], metavar="KEY=VALUE")
+    ana = sub.add_parser("analyse", help="table, CSV and figures of every run")
+    ana.add_argument("--window", type=float, default=1.0, help="late-mean window [τ]")
+    ana.add_argument("--cost-window", type=float, default=5.0, help="cost window [τ]")
+    ana.add_argument("--no-plot", dest="plot", action="store_false")
+    args = parser.parse_args(argv)
+    {"run": cmd_run, "analyse": cmd_analyse}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,32 @@
+"""What a run's simulated time cost: wall seconds per τ over windows of its metrics.
+
+The question of issue 13 is whether the cost of a simulated τ depends on the distance travelled
+(the lab frame's refined path and its small steps) or not (the translating frame). The answer is
+read from `metrics.csv` alone: its `wall_time_s` column is the loop's wall clock after each step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def cost_per_tau(t: np.ndarray, wall: np.ndarray, start: float, end: float) -> float:
+    """Wall seconds per simulated τ between the accepted states nearest to `start` and `end`
+    (NaN when the window holds fewer than two states). ``t`` increasing, ``wall`` its clock."""
+    t, wall = np.asarray(t, dtype=float), np.asarray(wall, dtype=float)
+    inside = np.flatnonzero((t >= start - 1e-12) & (t <= end + 1e-12))
+    if inside.size < 2:
+        return math.nan
+    i, j = inside[0], inside[-1]
+    return float((wall[j] - wall[i]) / (t[j] - t[i]))
+
+
+def steps_per_tau(t: np.ndarray, start: float, end: float) -> float:
+    """Accepted steps per τ in the window (NaN when it holds fewer than two states)."""
+    t = np.asarray(t, dtype=float)
+    inside = np.flatnonzero((t >= start - 1e-12) & (t <= end + 1e-12))
+    if inside.size < 2:
+        return math.nan
+    return float((inside.size - 1) / (t[inside[-1]] - t[inside[0]]))
