@@ -154,6 +154,9 @@ class Time:
     dt_max_over_tau: float = num(0.05, 0.0, lo_open=True, doc="largest adaptive step")
     adaptive: bool = flag(True, doc="adapt the step to the iteration count / error estimate")
     scheme: str = choice("backward_euler", ("backward_euler", "bdf2"), doc="time integrator")
+    contact_line_step: float = num(0.0, 0.0, 1.0,
+                                   doc="adaptive: c1 of |v_cl| Δt ≤ c1·min(ε, "
+                                       "mesh.contact_line_size_over_ell) (0: off)")
     wall_time_limit: float = num(INF, 0.0, lo_open=True, allow_inf=True, unit="s",
                                  doc="end cleanly with a checkpoint after this wall time "
                                      "(inf: no limit)")

@@ -31,8 +31,8 @@ from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.scene import CoupledParts, build_parts
 from soft_wetting.coupling.transfer import SolidSeenFromFluid
 from soft_wetting.errors import SolverError
-from soft_wetting.fluid.observables import max_phase_change
-from soft_wetting.fluid.timestep import PHASE_CHANGE
+from soft_wetting.fluid.observables import contact_line_speed, max_phase_change
+from soft_wetting.fluid.timestep import PHASE_CHANGE, contact_line_step_limit
 from soft_wetting.io.timeloop import StepResult
 
 
@@ -130,10 +130,19 @@ class CoupledSoftWetting:
         self._dt = dt
         target = max(1, self.scene.coupling.max_iterations // 3)
         difficulty = max(report.iterations / target, dc / PHASE_CHANGE.target)
-        return StepResult({"coupling_iterations": report.iterations,
-                           "coupling_residual": report.final_residual,
-                           "mesh_quality": quality, "max_phase_change": dc},
-                          difficulty=difficulty)
+        metrics = {"coupling_iterations": report.iterations,
+                   "coupling_residual": report.final_residual,
+                   "mesh_quality": quality, "max_phase_change": dc}
+        # MODEL §13: the next step from the accepted states' v_cl (lab frame), through the mesh
+        # (v_cl − V_f) and through the wall material (v_cl)
+        c1 = self.scene.time.contact_line_step
+        v_cl = contact_line_speed(self.observer.cl_history)
+        dt_limit = contact_line_step_limit(v_cl - getattr(self, "frame_velocity", 0.0), v_cl,
+                                           self.eps, self.scene.mesh.contact_line_size_over_ell,
+                                           c1)
+        if c1 > 0.0:
+            metrics["contact_line_dt_limit"] = dt_limit
+        return StepResult(metrics, difficulty=difficulty, dt_limit=dt_limit)
 
     def accept(self) -> None:
         self.observer.accepted(self._dt)

@@ -21,10 +21,14 @@ from mpi4py import MPI
 
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SolverError
-from soft_wetting.fluid.observables import Observer, max_phase_change
+from soft_wetting.fluid.observables import Observer, contact_line_speed, max_phase_change
 from soft_wetting.fluid.output import draw_figures, field_writers, gather_phase, write_fields
 from soft_wetting.fluid.scene import FluidCase, Problem, build_problem
-from soft_wetting.fluid.timestep import NEWTON_ITERATIONS_TARGET, PHASE_CHANGE
+from soft_wetting.fluid.timestep import (
+    NEWTON_ITERATIONS_TARGET,
+    PHASE_CHANGE,
+    contact_line_step_limit,
+)
 from soft_wetting.io.summary import run_summary
 from soft_wetting.io.timeloop import StepResult, run_time_loop
 from soft_wetting.reporting import LOG
@@ -51,11 +55,15 @@ class RigidWallFluid:
     step whose phase field changed by more than ``PHASE_CHANGE.reject`` anywhere raises a
     `SolverError`, which the loop retries at Δt/2; an accepted step's difficulty is
     |Δc|/``PHASE_CHANGE.target`` (or iterations/``NEWTON_ITERATIONS_TARGET`` when Newton needed
-    more than that), so Δt grows while |Δc| ≤ target/2 and shrinks above the target.
+    more than that), so Δt grows while |Δc| ≤ target/2 and shrinks above the target. With
+    `contact_line_step` = c1 > 0 the next step also obeys |v_cl| Δt ≤ c1·min(ε, `h_cl`)
+    (`contact_line_step_limit`; the wall is at rest, so both speeds are v_cl).
     """
 
-    def __init__(self, problem: Problem, adaptive: bool, writers=None):
+    def __init__(self, problem: Problem, adaptive: bool, writers=None,
+                 contact_line_step: float = 0.0, h_cl: float = math.inf):
         self.problem = problem
+        self.contact_line_step, self.h_cl = contact_line_step, h_cl
         self.solver = problem.solver
         self.observer = Observer(problem)
         self.adaptive = adaptive
@@ -90,9 +98,14 @@ class RigidWallFluid:
         difficulty = dc / PHASE_CHANGE.target
         if report.iterations > NEWTON_ITERATIONS_TARGET:
             difficulty = max(difficulty, report.iterations / NEWTON_ITERATIONS_TARGET)
-        return StepResult({"rejected": self._failed, "max_phase_change": dc,
-                           "wall_time": time.perf_counter() - self._step_started},
-                          difficulty=difficulty)
+        metrics = {"rejected": self._failed, "max_phase_change": dc,
+                   "wall_time": time.perf_counter() - self._step_started}
+        v_cl = contact_line_speed(self.observer.cl_history)
+        dt_limit = contact_line_step_limit(v_cl, v_cl, self.problem.coeffs.width, self.h_cl,
+                                           self.contact_line_step)
+        if self.contact_line_step > 0.0:
+            metrics["contact_line_dt_limit"] = dt_limit
+        return StepResult(metrics, difficulty=difficulty, dt_limit=dt_limit)
 
     def accept(self) -> None:
         self.observer.accepted(self._dt)  # the boundary flux of the solved step
@@ -155,7 +168,8 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
     problem = build_problem(scene, comm, case, mesh_and_tags)
     solver = problem.solver
     stepper = RigidWallFluid(problem, scene.time.adaptive,
-                             field_writers(solver, rundir, scene.output.fields_every > 0))
+                             field_writers(solver, rundir, scene.output.fields_every > 0),
+                             scene.time.contact_line_step, scene.mesh.contact_line_size_over_ell)
     loop, failure = None, None
     try:
         loop = run_time_loop(stepper, scene, rundir, comm, restart=restart,

@@ -10,6 +10,7 @@ retried at half the step; below ``dt_min`` the run stops with a SolverError nami
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -26,6 +27,27 @@ class PhaseChangeRule:
 
 
 PHASE_CHANGE = PhaseChangeRule()
+
+# Below this contact-line speed (ℓ/τ) the rule sets no bound: a contact line at rest would
+# otherwise ask for an infinite step, and a speed near zero is z_cl's hopping noise.
+CONTACT_LINE_SPEED_FLOOR = 1e-6
+
+
+def contact_line_step_limit(v_mesh: float, v_material: float, eps: float, h_cl: float,
+                            c1: float) -> float:
+    """The largest Δt with |v| Δt ≤ c1 · min(ε, h_cl) (MODEL §13); inf when there is no bound.
+
+    The contact line must cross a fraction of the interface width and of a cell per step on two
+    counts: the phase field it drags through the mesh (`v_mesh`) and the ridge it drags through
+    the wall material (`v_material`, the speed relative to the wall). In the lab frame both are
+    v_cl; in a frame moving at V_f, v_cl − V_f and v_cl. A speed that is not a number (no
+    history yet), below `CONTACT_LINE_SPEED_FLOOR`, or c1 = 0 (the rule off) sets no bound.
+    """
+    speeds = [abs(v) for v in (v_mesh, v_material) if math.isfinite(v)]
+    v = max(speeds, default=0.0)
+    if c1 <= 0.0 or v < CONTACT_LINE_SPEED_FLOOR:
+        return math.inf
+    return c1 * min(eps, h_cl) / v
 NEWTON_ITERATIONS_TARGET = 6  # Newton iterations above which a step counts as hard
 
 

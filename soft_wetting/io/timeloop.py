@@ -6,7 +6,8 @@ on a cluster needs and what no physics module should re-implement:
 - a step that fails (a `SolverError`, a coupling that diverges or stalls) is retried with half the
   step; below `time.dt_min_over_tau` the run stops with a checkpoint and a message naming the cause;
 - with `time.adaptive`, easy steps (difficulty ≤ 0.5) let the step grow by 1.5×, hard ones
-  (difficulty > 1) shrink it, up to `time.dt_max_over_tau`;
+  (difficulty > 1) shrink it, up to `time.dt_max_over_tau` and up to the stepper's own bound
+  `StepResult.dt_limit` (the contact-line rule, MODEL §13), to which the step drops at once;
 - SIGTERM (Slurm's time limit, `scancel`) ends the run after the current step like a STOP file;
 - `metrics.csv` gets one row per accepted step, flushed at once; a checkpoint every
   `output.checkpoint_every` steps, and at every clean stop (end time, steady state, wall-time limit,
@@ -35,10 +36,12 @@ from soft_wetting.reporting import LOG
 
 @dataclass
 class StepResult:
-    """What a trial step reports: extra metrics, and how hard it was (1 = at the limit)."""
+    """What a trial step reports: extra metrics, how hard it was (1 = at the limit), and the
+    largest next step the stepper allows (inf: no bound of its own; only with `time.adaptive`)."""
 
     metrics: dict[str, float] = field(default_factory=dict)
     difficulty: float = 0.0
+    dt_limit: float = math.inf
 
 
 class Stepper(Protocol):
@@ -172,6 +175,8 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                     loop.dt = max(tc.dt_min_over_tau, dt / growth)
                 else:
                     loop.dt = max(dt, min(loop.dt, tc.dt_max_over_tau))
+                if loop.dt > result.dt_limit:  # a bound, not a difficulty: no gradual approach
+                    loop.dt = max(tc.dt_min_over_tau, result.dt_limit)
             if oc.fields_every and loop.step % oc.fields_every == 0:
                 stepper.write_fields(loop.t)
             if oc.checkpoint_every and loop.step % oc.checkpoint_every == 0:
