@@ -16,6 +16,7 @@ import numpy as np
 from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
+from soft_wetting.fluid.timestep import contact_line_step_limit
 from soft_wetting.io.timeloop import StepResult
 
 
@@ -179,3 +180,26 @@ class CreepStepper:
 
     def write_fields(self, t):
         self.fields.append(t)
+
+
+class StickSlipStepper(CreepStepper):
+    """The creep toy with a contact line that sticks and slips: v_cl(t) alternates between
+    `slow` and `fast` every `period` τ, and each trial step bounds the next by the contact-line
+    rule at the accepted state's speed (`contact_line_step_limit`, lab frame) — as the coupled
+    stepper does — so the loop's step control can be tested without dolfinx."""
+
+    def __init__(self, c1: float, eps: float = 0.125, h_cl: float = 0.1, slow: float = 0.01,
+                 fast: float = 2.0, period: float = 0.5):
+        super().__init__()
+        self.c1, self.eps, self.h_cl = c1, eps, h_cl
+        self.slow, self.fast, self.period = slow, fast, period
+
+    def speed(self, t: float) -> float:
+        return self.fast if int(t / self.period + 1e-9) % 2 else self.slow
+
+    def try_step(self, t, dt):
+        result = super().try_step(t, dt)
+        v = self.speed(t)
+        result.dt_limit = contact_line_step_limit(v, v, self.eps, self.h_cl, self.c1)
+        result.metrics.update(v_cl=v, contact_line_dt_limit=result.dt_limit)
+        return result
