@@ -170,11 +170,14 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
     stepper = RigidWallFluid(problem, scene.time.adaptive,
                              field_writers(solver, rundir, scene.output.fields_every > 0),
                              scene.time.contact_line_step, scene.mesh.contact_line_size_over_ell)
+    initial_metrics = dict(STEP_METRICS_BEFORE_ANY_STEP)
+    if scene.time.contact_line_step > 0.0:  # the column the rule adds to every step's row
+        initial_metrics["contact_line_dt_limit"] = math.inf
     loop, failure = None, None
     try:
         loop = run_time_loop(stepper, scene, rundir, comm, restart=restart,
                              steady_keys=STEADY_KEYS[problem.case.setup], log_keys=LOG_KEYS,
-                             initial_metrics=STEP_METRICS_BEFORE_ANY_STEP)
+                             initial_metrics=initial_metrics)
     except SolverError as exc:
         failure = exc
         LOG.error("fluid run failed: %s", exc)

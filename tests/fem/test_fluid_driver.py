@@ -292,3 +292,22 @@ def test_a_step_that_moves_the_interface_too_far_is_retried_at_half(repo_root, m
     assert sum(int(r["rejected"]) for r in rows) == summary["rejected_steps"]
     assert all(float(r["max_phase_change"]) <= 0.5 for r in rows)
     assert float(rows[1]["dt_over_tau"]) < float(rows[0]["dt_over_tau"])
+
+
+def test_the_contact_line_rule_caps_the_rigid_wall_step(repo_root, mpi_tmp_path):
+    """time.contact_line_step = 0.05 at V̄ = 1, h = 0.1ℓ: the next step is at most
+    0.05·0.1/|v_cl| ≈ 0.005τ, below where the |Δc| rule holds it, so the bound binds."""
+    scene = load_scene(repo_root / SCENE, overrides=SMALL[:-2] + [
+        f'output.directory="{mpi_tmp_path}"', "output.fields_every=0", "output.figures=false",
+        "time.contact_line_step=0.05", "time.end_time_over_tau=0.04"])
+    rundir = RunDirectory.create(scene, MPI.COMM_WORLD)
+    summary = driver.run(scene, rundir, MPI.COMM_WORLD)
+    rundir.close()
+    rows = _read_rows(rundir.path)[1:]
+    assert summary["status"] == "end_time"
+    dt = [float(r["dt_over_tau"]) for r in rows]
+    limit = [float(r["contact_line_dt_limit"]) for r in rows]
+    for k in range(1, len(rows)):  # the bound from the v_cl of the states before step k
+        assert limit[k] == pytest.approx(0.05 * 0.1 / abs(float(rows[k - 1]["v_cl"])), rel=1e-9)
+    assert all(dt[k + 1] <= limit[k] * (1 + 1e-12) for k in range(len(rows) - 1))
+    assert any(dt[k + 1] == pytest.approx(limit[k], rel=1e-12) for k in range(len(rows) - 2))
