@@ -11,6 +11,8 @@ run (trapezoid in t, so runs with different steps compare).
     .venv/bin/python benchmarks/contact_line_step.py run --end 1 --fixed 0.0015  # reference
     .venv/bin/python benchmarks/contact_line_step.py run --end 1 --fixed 0.003 \
         --c1 0.4 0.2 0.1 0.05 0
+    .venv/bin/python benchmarks/contact_line_step.py run --end 1 --fixed 0.003 \
+        --set time.scheme=bdf2 --tag _bdf2       # BDF2 in the solid (the fluid has only BE)
     .venv/bin/python benchmarks/contact_line_step.py table
 
 `run` writes its run directories into ``results/contact_line_step/`` (untracked); `table` reads
@@ -61,7 +63,7 @@ def cmd_run(args) -> None:
                                     f"time.dt_max_over_tau={args.dt_max!r}",
                                     f"time.contact_line_step={c1!r}"]))
     for run_id, extra in runs:
-        scene = load_scene(overrides=[*overrides(args, run_id), *extra])
+        scene = load_scene(overrides=[*overrides(args, run_id + args.tag), *extra, *args.set])
         run_scene(scene, out=RUNS)
 
 
@@ -83,7 +85,7 @@ def time_average(t: np.ndarray, y: np.ndarray) -> float:
 
 
 def cmd_table(args) -> None:
-    fixed = sorted(RUNS.glob("fixed_dt*"), key=lambda p: float(p.name[8:]))
+    fixed = sorted(RUNS.glob("fixed_dt*"), key=lambda p: (float(p.name[8:].split("_")[0]), p.name))
     if not fixed:
         raise SystemExit(f"no fixed-step run in {RUNS}: run `run --fixed DT` first")
     ref = read_run(fixed[0])  # the smallest fixed step is the reference
@@ -91,7 +93,8 @@ def cmd_table(args) -> None:
     ref_avg = {k: time_average(ref["t"][ref["t"] >= t0], v[ref["t"] >= t0])
                for k, v in ref["series"].items()}
     out = []
-    for path in [*fixed, *sorted(RUNS.glob("c1_*"), key=lambda p: -float(p.name[3:]))]:
+    adaptive = sorted(RUNS.glob("c1_*"), key=lambda p: (-float(p.name[3:].split("_")[0]), p.name))
+    for path in [*fixed, *adaptive]:
         run = read_run(path)
         late = run["t"] >= t0
         row = {"run": path.name, "steps": run["summary"]["steps"],
@@ -135,6 +138,9 @@ def main() -> None:
     run.add_argument("--h-cl", type=float, default=0.12, help="cell at the contact line [ℓ]")
     run.add_argument("--dt0", type=float, default=0.005, help="adaptive: first Δt [τ]")
     run.add_argument("--dt-max", type=float, default=0.05, help="adaptive: dt_max_over_tau")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="a further scene override (e.g. time.scheme=bdf2), with --tag")
+    run.add_argument("--tag", default="", help="appended to the run directories' names")
     run.set_defaults(func=cmd_run)
     table = sub.add_parser("table", help="the table of the runs in results/contact_line_step")
     table.add_argument("--average-from", type=float, default=0.0,
