@@ -74,7 +74,8 @@ def read_run(path: Path) -> dict:
     t = np.array([float(r["t_over_tau"]) for r in rows])
     dt = np.array([float(r["dt_over_tau"]) for r in rows])
     series = {k: np.array([float(r[k]) for r in rows]) for k in ROTATIONS}
-    return {"t": t, "dt": dt, "series": series, "summary": summary,
+    v_cl = np.array([float(r["v_cl"]) for r in rows])
+    return {"t": t, "dt": dt, "series": series, "summary": summary, "v_cl": v_cl,
             "wall_s": float(rows[-1]["wall_time_s"])}
 
 
@@ -95,11 +96,17 @@ def cmd_table(args) -> None:
     out = []
     adaptive = sorted(RUNS.glob("c1_*"), key=lambda p: (-float(p.name[3:].split("_")[0]), p.name))
     for path in [*fixed, *adaptive]:
+        if not (path / "summary.json").exists():
+            print(f"{path.name}: not finished, left out")
+            continue
         run = read_run(path)
         late = run["t"] >= t0
         row = {"run": path.name, "steps": run["summary"]["steps"],
                "retries": run["summary"].get("retries"), "wall_s": round(run["wall_s"], 1),
-               "dt_min": float(run["dt"].min()), "dt_max": float(run["dt"].max())}
+               "dt_min": float(run["dt"].min()), "dt_max": float(run["dt"].max()),
+               # the contact line's travel per step in units of min(ε, h_cl): the c1 it kept
+               "travel_over_h_median": float(np.nanmedian(np.abs(run["v_cl"][1:])
+                                                          * run["dt"][1:]) / args.h_min)}
         for k, v in run["series"].items():
             end, ref_end = v[-1], ref["series"][k][-1]
             avg = time_average(run["t"][late], v[late])
@@ -145,6 +152,8 @@ def main() -> None:
     table = sub.add_parser("table", help="the table of the runs in results/contact_line_step")
     table.add_argument("--average-from", type=float, default=0.0,
                        help="time averages over [this, end] τ")
+    table.add_argument("--h-min", type=float, default=0.12,
+                       help="min(ε, h_cl) of the runs [ℓ] (the travel column's unit)")
     table.set_defaults(func=cmd_table)
     args = parser.parse_args()
     args.func(args)
