@@ -39,8 +39,12 @@ from soft_wetting.coupling.frame import FrameMotion
 from soft_wetting.coupling.scene import CoupledParts, build_parts
 from soft_wetting.coupling.transfer import SolidSeenFromFluid
 from soft_wetting.errors import SolverError
-from soft_wetting.fluid.observables import contact_points, max_phase_change
-from soft_wetting.fluid.timestep import PHASE_CHANGE
+from soft_wetting.fluid.observables import (
+    contact_line_speed,
+    contact_points,
+    max_phase_change,
+)
+from soft_wetting.fluid.timestep import PHASE_CHANGE, contact_line_step_limit
 from soft_wetting.io.timeloop import StepResult
 
 
@@ -171,12 +175,25 @@ class CoupledSoftWetting:
         self._dt = dt
         target = max(1, self.scene.coupling.max_iterations // 3)
         difficulty = max(report.iterations / target, dc / PHASE_CHANGE.target)
-        return StepResult({"coupling_iterations": report.iterations,
-                           "coupling_residual": report.final_residual,
-                           "mesh_quality": quality, "max_phase_change": dc,
-                           "fluid_factorisations": self.fluid.factorisations - factorisations,
-                           "fluid_krylov_its": self.fluid.krylov_iterations_total - krylov},
-                          difficulty=difficulty)
+        metrics = {"coupling_iterations": report.iterations,
+                   "coupling_residual": report.final_residual,
+                   "mesh_quality": quality, "max_phase_change": dc,
+                   "fluid_factorisations": self.fluid.factorisations - factorisations,
+                   "fluid_krylov_its": self.fluid.krylov_iterations_total - krylov}
+        # MODEL §13: the next step from the accepted states' v_cl (lab). The contact line drags
+        # the phase field through the fluid mesh at v_cl − V_f, and its load through the mesh on
+        # which the solid takes its time derivative: the wall material in the lab (v_cl), the
+        # translating mesh in a translating frame (v_cl − V_f; a steady state there is a fixed
+        # point of the step, whatever Δt)
+        c1 = self.scene.time.contact_line_step
+        v_cl = contact_line_speed(self.observer.cl_history)
+        v_mesh = v_cl - self.frame_velocity
+        dt_limit = contact_line_step_limit(v_mesh, v_cl if self.frame is None else v_mesh,
+                                           self.eps, self.scene.mesh.contact_line_size_over_ell,
+                                           c1)
+        if c1 > 0.0:
+            metrics["contact_line_dt_limit"] = dt_limit
+        return StepResult(metrics, difficulty=difficulty, dt_limit=dt_limit)
 
     def accept(self) -> None:
         self.observer.accepted(self._dt)
