@@ -1,0 +1,157 @@
+"""The regime classifier on synthetic records: steady, decaying, limit cycle, noise, cell wiggle."""
+
+import math
+
+import numpy as np
+import pytest
+
+from soft_wetting.analysis.regime import Rule, classify
+
+
+def record(t, v, **signals):
+    """Metrics rows: t, v_cl, the lab-frame z_cl (∫ v dt) and the given signals at each t."""
+    t = np.asarray(t, float)
+    v = np.asarray(v, float)
+    z = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+    rows = []
+    for i in range(t.size):
+        row = {"t_over_tau": t[i], "v_cl": v[i], "z_cl": z[i]}
+        row.update({k: float(np.asarray(s)[i]) for k, s in signals.items()})
+        rows.append(row)
+    return rows
+
+
+def uneven_times(end, rng, small=0.005, large=0.05):
+    """Adaptive-like steps: random between `small` and `large`."""
+    return np.concatenate(([0.0], np.cumsum(rng.uniform(small, large, int(2 * end / small)))))
+
+
+def test_plateau_after_an_approach_is_steady_and_the_transient_ends_where_it_enters_the_band():
+    rng = np.random.default_rng(1)
+    t = uneven_times(6.0, rng)
+    t = t[t <= 6.0]
+    phi = 8.0 - 4.0 * np.exp(-t / 0.5)
+    out = classify(record(t, 1.0 - 0.5 * np.exp(-t / 0.5), phi_iso_deg=phi), 0.1, 1.0)
+    assert out["regime"] == "steady"
+    # the band is ±5 % of 8°: 4 e^(−t/0.5) < 0.4 from t = 1.15τ; the trailing mean over
+    # T_cell = 0.1τ lags by up to 0.1τ
+    assert 1.1 < out["transient_end_over_tau"] < 1.3
+    a = out["window_start_over_tau"]  # the time mean of φ over [a, 6]
+    exact = 8.0 - 2.0 * (math.exp(-2 * a) - math.exp(-12.0)) / (6.0 - a)
+    assert out["phi_iso_deg_mean"] == pytest.approx(exact, rel=1e-4)
+    assert out["v_cl_max"] == pytest.approx(1.0, rel=1e-3)
+    assert math.isnan(out["period_over_tau"]) and out["cycles"] == 0
+
+
+def decaying(end):
+    t = np.arange(0.0, end, 0.02)
+    envelope = np.exp(-t / 2.0)
+    return record(t, 1.0 + 0.5 * envelope * np.cos(2 * np.pi * t / 1.5),
+                  phi_iso_deg=8.0 + 3.0 * envelope * np.sin(2 * np.pi * t / 1.5))
+
+
+def test_a_decaying_oscillation_is_steady_once_decayed_and_unsettled_while_decaying():
+    out = classify(decaying(12.0), 0.1, 1.0)
+    assert out["regime"] == "steady"
+    # the swing enters the ±5 % band when 0.5 e^(−t/2) < 0.05 (v_cl, the later one): t = 4.6τ
+    assert 3.5 < out["transient_end_over_tau"] < 4.8
+    early = classify(decaying(4.5), 0.1, 1.0)
+    assert early["regime"] == "unsettled"
+    assert early["cycles"] < 3  # each cycle is e^(−0.75) = 0.47 of the one before
+
+
+P, T_STICK, V_STICK, V_BAR = 2.3, 2.0, 0.2, 1.0
+T_SLIP = P - T_STICK
+# slip: v = V_STICK + (peak − V_STICK) sin²(π s/T_SLIP), so the cycle's mean speed is V̄
+V_PEAK = V_STICK + 2 * (V_BAR * P - V_STICK * P) / T_SLIP
+
+
+def relaxation_oscillator(cycles_transient=2, cycles_settled=6, tail=0.7):
+    """Stick: φ ramps 4° → 12°, v_cl = 0.2; slip: φ drops back, v_cl spikes. Steps of 0.05τ in
+    stick, 0.005τ in slip; the first cycles swing 1.5× wider (a transient)."""
+    t_list, t = [0.0], 0.0
+    end = (cycles_transient + cycles_settled + tail) * P
+    while t < end:
+        t += 0.005 if (t % P) > T_STICK - 0.05 else 0.05
+        t_list.append(t)
+    t = np.array(t_list)
+    s = t % P
+    stick = s < T_STICK
+    phi = np.where(stick, 4.0 + 8.0 * s / T_STICK, 12.0 - 8.0 * (s - T_STICK) / T_SLIP)
+    v = np.where(stick, V_STICK,
+                 V_STICK + (V_PEAK - V_STICK) * np.sin(np.pi * (s - T_STICK) / T_SLIP) ** 2)
+    wide = np.where(t < cycles_transient * P, 1.5, 1.0)
+    phi = 8.0 + (phi - 8.0) * wide
+    v = V_BAR + (v - V_BAR) * wide
+    return record(t, v, phi_iso_deg=phi, phi_ridge_tip_deg=phi + 2.0)
+
+
+def test_a_limit_cycle_is_stick_slip_with_its_period_travel_and_cycle_count():
+    out = classify(relaxation_oscillator(), 0.1, V_BAR)
+    assert out["regime"] == "stick_slip"
+    assert out["period_over_tau"] == pytest.approx(P, rel=0.02)
+    assert out["period_travel_over_ell"] == pytest.approx(V_BAR * P, rel=0.02)
+    # v_cl (the widest swing) rises through its mean early in each slip: 8 such crossings in
+    # 8.7 periods, 7 cycles between them; the two that hold a 1.5× slip are not repeatable
+    assert out["cycles"] == 5
+    assert 2 * P - 0.1 < out["transient_end_over_tau"] < 2 * P + T_STICK + 0.1
+    assert out["phi_iso_deg_min"] == pytest.approx(4.0, abs=0.05)
+    assert out["phi_iso_deg_max"] == pytest.approx(12.0, abs=0.05)
+    assert out["phi_iso_deg_mean"] == pytest.approx(8.0, rel=0.01)
+    assert out["v_cl_max"] == pytest.approx(V_PEAK, rel=0.01)
+    assert out["v_cl_min"] == pytest.approx(V_STICK, rel=1e-9)
+    # slipping (v_cl above its mean 1) is part of the slip phase only
+    assert 0.0 < out["slip_fraction"] < T_SLIP / P
+    assert out["repeatability"] < 0.01
+
+
+def test_too_few_cycles_are_unsettled_and_the_required_count_is_a_parameter():
+    rows = relaxation_oscillator(cycles_transient=0, cycles_settled=3, tail=0.1)
+    assert classify(rows, 0.1, V_BAR)["regime"] == "unsettled"  # 2 complete cycles
+    assert classify(rows, 0.1, V_BAR, rule=Rule(cycles=2))["regime"] == "stick_slip"
+
+
+def test_a_noisy_plateau_is_steady():
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 5.0, 0.02)
+    out = classify(record(t, 1.0 + 0.01 * rng.normal(size=t.size),
+                          phi_iso_deg=8.0 + 0.08 * rng.normal(size=t.size)), 0.1, 1.0)
+    assert out["regime"] == "steady"
+    assert out["transient_end_over_tau"] < 0.5
+
+
+def test_the_contact_line_crossing_cells_is_steady_not_stick_slip():
+    """V̄ = 2, h_cl = 0.12ℓ: a sawtooth wiggle of period h/V̄ = 0.06τ, ±0.3° in the ridge-tip
+    slope and ±0.27 in v_cl (the lab-frame validation runs' numbers)."""
+    h, v_bar = 0.12, 2.0
+    t = np.arange(0.0, 4.0, 0.004)
+    saw = 2 * ((t * v_bar / h) % 1.0) - 1.0
+    rows = record(t, v_bar + 0.27 * saw, phi_ridge_tip_deg=10.1 + 0.3 * saw,
+                  phi_iso_deg=8.0 + 0.25 * np.sin(2 * np.pi * t * v_bar / h))
+    out = classify(rows, h, v_bar)
+    assert out["regime"] == "steady"
+    assert out["cell_period_over_tau"] == pytest.approx(0.06)
+    # the reported extremes are the raw wiggle's, ±0.3° sampled 15 times a period
+    swing = out["phi_ridge_tip_deg_max"] - out["phi_ridge_tip_deg_min"]
+    assert 0.6 * 14 / 15 - 1e-9 <= swing <= 0.6
+    # without the cell period the ±13.5 % v_cl wiggle is outside the band: not steady
+    assert classify(rows, 0.0, v_bar)["regime"] != "steady"
+
+
+def test_a_too_short_record_is_unsettled():
+    t = np.arange(0.0, 0.6, 0.02)
+    out = classify(record(t, np.ones_like(t), phi_iso_deg=np.full_like(t, 8.0)), 0.1, 1.0)
+    assert out["regime"] == "unsettled" and "record" in out["reason"]
+    assert classify(record([0.0], [1.0]), 0.1, 1.0)["regime"] == "unsettled"
+
+
+def test_uneven_steps_give_time_weighted_means():
+    """Dense steps in one half of the record must not weigh it more: the mean of a step in φ
+    sampled 10× denser after t = 3 is still the time average."""
+    t = np.concatenate((np.arange(0.0, 3.0, 0.05), np.arange(3.0, 6.0 + 1e-9, 0.005)))
+    phi = 8.0 + 0.2 * (t >= 3.0)  # within the band: steady from the start
+    out = classify(record(t, np.ones_like(t), phi_iso_deg=phi), 0.1, 1.0)
+    assert out["regime"] == "steady"
+    start = out["window_start_over_tau"]
+    expected = 8.0 + 0.2 * (6.0 - 3.0) / (6.0 - start)
+    assert out["phi_iso_deg_mean"] == pytest.approx(expected, abs=0.01)
