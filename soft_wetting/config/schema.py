@@ -145,8 +145,13 @@ class Mesh:
 @dataclass(frozen=True, slots=True)
 class Time:
     end_time_over_tau: float = num(10.0, 0.0, lo_open=True, doc="simulated time")
-    stop_rule: str = choice("end_time", ("end_time", "steady"),
-                            doc="stop at the end time, or earlier once the observables are steady")
+    stop_rule: str = choice("end_time", ("end_time", "steady", "settled"),
+                            doc="stop at the end time, or earlier: steady = the observables "
+                                "change less than steady_tolerance per τ; settled = the regime "
+                                "classifier (docs/regimes.md) finds steady motion or "
+                                "settled_cycles repeatable stick-slip cycles")
+    settled_cycles: int = integer(3, 2, 1000,
+                                  doc="settled: repeatable cycles that make a limit cycle")
     steady_tolerance: float = num(1e-4, 0.0, lo_open=True,
                                   doc="steady: relative change of the observables per τ")
     dt_over_tau: float = num(0.01, 0.0, lo_open=True, doc="initial (or fixed) time step")

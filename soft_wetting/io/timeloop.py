@@ -3,6 +3,10 @@
 A driver wraps its physics in a `Stepper` and calls `run_time_loop`. The loop owns what a long run
 on a cluster needs and what no physics module should re-implement:
 
+- `time.stop_rule = "settled"` ends the run once the regime classifier
+  (`analysis.regime.classify`, pure numpy) finds steady motion or `time.settled_cycles`
+  repeatable stick-slip cycles in the rows written so far, checked every `SETTLED_CHECK_EVERY` τ
+  of simulated time (a classification reads the whole record: not every step);
 - a step that fails (a `SolverError`, a coupling that diverges or stalls) is retried with half the
   step; below `time.dt_min_over_tau` the run stops with a checkpoint and a message naming the cause;
 - with `time.adaptive`, easy steps (difficulty ≤ 0.5) let the step grow by 1.5×, hard ones
@@ -61,6 +65,8 @@ class Stepper(Protocol):
     def write_fields(self, t: float) -> None:
         """Write VTX/XDMF fields of the accepted state at time t."""
 
+
+SETTLED_CHECK_EVERY = 0.5  # τ of simulated time between two looks of the "settled" rule
 
 # Failures worth a retry with a smaller step; coupling errors subclass SolverError.
 RETRYABLE: tuple[type[BaseException], ...] = (SolverError,)
@@ -121,13 +127,16 @@ def _truncate_rows(path, step: int) -> None:
 def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                   restart: bool = False, steady_keys: tuple[str, ...] = (),
                   growth: float = 1.5, log_keys: tuple[str, ...] | None = None,
-                  initial_metrics: dict[str, float] | None = None) -> dict[str, Any]:
+                  initial_metrics: dict[str, float] | None = None,
+                  settled_keys: tuple[str, ...] | None = None) -> dict[str, Any]:
     """Advance `stepper` to the end time (or steady state); return the run's summary.
 
     `steady_keys` are the observables the "steady" stop rule watches; `log_keys` those shown in
     the one-line progress log of each step (None: all; metrics.csv always has all). With
     `initial_metrics` (the step metrics' values before any step) a fresh run also writes a
-    step-0 row of the initial state, so time series start at t = 0.
+    step-0 row of the initial state, so time series start at t = 0. `settled_keys` are the
+    signals the "settled" rule classifies (None: `steady_keys`, or if empty the classifier's
+    default, v_cl and the rotations).
     """
     tc, oc = scene.time, scene.output
     checkpointer = Checkpointer(rundir.checkpoint_dir, comm)
@@ -139,6 +148,9 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
         _truncate_metrics(rundir, loop.step, comm)
         LOG.info("restart from step %d, t = %.6g τ", loop.step, loop.t)
     metrics = rundir.metrics(resume=restart)
+    settled = tc.stop_rule == "settled"
+    history = _earlier_rows(rundir, comm) if settled and restart else []
+    next_check = loop.t + SETTLED_CHECK_EVERY
     started = wallclock.perf_counter()
     previous = stepper.observables()
     status = "end_time"
@@ -150,8 +162,10 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     if not restart:
         stepper.write_fields(loop.t)
         if initial_metrics is not None:
-            metrics.append({"step": 0, "t_over_tau": loop.t, "dt_over_tau": 0.0,
-                            **initial_metrics, **previous, "wall_time_s": 0.0})
+            first = {"step": 0, "t_over_tau": loop.t, "dt_over_tau": 0.0, **initial_metrics,
+                     **previous, "wall_time_s": 0.0}
+            metrics.append(first)
+            history.append(first)
     terminated = TerminationFlag()  # SIGTERM (Slurm's time limit, scancel) ends like STOP
     try:
         while loop.t < tc.end_time_over_tau * (1 - 1e-12):
@@ -164,6 +178,8 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
             row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
                    **obs, "wall_time_s": wallclock.perf_counter() - started}
             metrics.append(row)
+            if settled:
+                history.append(row)
             shown = {k: v for k, v in {**result.metrics, **obs}.items()
                      if isinstance(v, (int, float)) and (log_keys is None or k in log_keys)}
             LOG.info("step %5d  t = %.5g τ  dt = %.3g τ  %s", loop.step, loop.t, dt,
@@ -186,6 +202,11 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                 status = "steady"
                 break
             previous = obs
+            if settled and loop.t >= next_check:
+                next_check = loop.t + SETTLED_CHECK_EVERY
+                if _is_settled(history, scene, settled_keys or steady_keys or None, comm):
+                    status = "settled"
+                    break
             if loop.t >= tc.end_time_over_tau * (1 - 1e-12):
                 break  # done: a stop request now would only cost a restart
             elapsed = wallclock.perf_counter() - started
@@ -256,6 +277,32 @@ def _lor():
     from mpi4py import MPI
 
     return MPI.LOR
+
+
+def _earlier_rows(rundir: RunDirectory, comm) -> list[dict[str, float]]:
+    """The metrics rows a restart keeps (rank 0 only: the others never classify)."""
+    from soft_wetting.analysis.steady_window import read_metrics
+
+    path = rundir.path / "metrics.csv"
+    with collective(comm, f"reading {path} for the settled rule"):
+        return read_metrics(path) if comm.rank == 0 and path.exists() else []
+
+
+def _is_settled(rows: list[dict], scene: Scene, keys, comm) -> bool:
+    """The regime classifier on rank 0's rows (docs/regimes.md), the verdict on every rank."""
+    from soft_wetting.analysis.regime import Rule, classify
+    from soft_wetting.config.scales import derived_groups
+
+    verdict = None
+    with collective(comm, "classifying the regime for time.stop_rule = 'settled'"):
+        if comm.rank == 0:
+            out = classify(rows, scene.mesh.contact_line_size_over_ell,
+                           derived_groups(scene).speed_ratio, keys,
+                           Rule(cycles=scene.time.settled_cycles))
+            verdict = out["regime"] != "unsettled"
+            if verdict:
+                LOG.info("settled: %s (%s)", out["regime"], out["reason"])
+    return bool(comm.bcast(verdict, root=0))
 
 
 def _is_steady(prev: dict, now: dict, keys: tuple[str, ...], dt: float, tol: float) -> bool:
