@@ -1,4 +1,4 @@
-"""`soft-wetting` command line: run, validate, mesh, analytic, sweep, info.
+"""`soft-wetting` command line: run, validate, mesh, analyse, analytic, sweep, info.
 
 dolfinx and PETSc are imported lazily, so `--help`, `validate` and `analytic` work without them.
 Flags the parser does not know (`-ksp_view`, `-sw_solid_pc_factor_mat_solver_type mumps` ...) are
@@ -117,6 +117,28 @@ def cmd_mesh(args) -> int:
     return 0
 
 
+def cmd_analyse(args) -> int:
+    import json
+
+    from soft_wetting.analysis.regime import analyse_run
+    from soft_wetting.errors import SceneError
+
+    run = Path(args.run_dir)
+    for name in ("metrics.csv", "scene.toml"):
+        if not (run / name).is_file():
+            raise SceneError(f"analyse: {run / name} does not exist (RUN_DIR must be a run "
+                             "directory with metrics.csv and scene.toml)")
+    out = analyse_run(run)
+    if args.json:
+        print(json.dumps(out, indent=1))
+        return 0
+    lines = [f"{run}: {out['regime']} ({out['reason']})"]
+    lines += [f"  {k}: {v:.6g}" if isinstance(v, float) else f"  {k}: {v}"
+              for k, v in out.items() if k not in ("regime", "reason")]
+    print("\n".join(lines))
+    return 0
+
+
 def cmd_info(args) -> int:
     from soft_wetting.io.rundir import library_versions
 
@@ -173,6 +195,12 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
                         "file suffix meshio writes; repeatable); a scene reads it back with "
                         "mesh.file")
     p.set_defaults(func=cmd_mesh)
+
+    p = sub.add_parser("analyse", help="regime of a run directory: steady, stick-slip or "
+                                       "unsettled, with φ and v_cl statistics (docs/regimes.md)")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (metrics.csv, scene.toml)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=cmd_analyse)
 
     if "analytic" in (argv or ()):
         from soft_wetting.analytic.cli import register as register_analytic

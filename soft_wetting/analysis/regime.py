@@ -245,19 +245,21 @@ def _window_stats(out, raw, grid, g, a: float, b: float, v_bar: float, rule: Rul
         out["slip_fraction"] = float(np.mean(v > threshold))
 
 
-def scene_inputs(run: Path) -> tuple[float, float, Rule]:
-    """h_cl, V̄ and the rule (with time.settled_cycles) from a run directory's scene.toml."""
-    from soft_wetting.config import load_scene
+def classify_for_scene(rows: list[dict[str, float]], scene,
+                       keys: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """`classify` with the scene's h_cl (mesh.contact_line_size_over_ell), V̄ and
+    time.settled_cycles: what the stop rule, the summary and `soft-wetting analyse` use."""
     from soft_wetting.config.scales import derived_groups
 
-    scene = load_scene(Path(run) / "scene.toml")
-    return (scene.mesh.contact_line_size_over_ell, derived_groups(scene).speed_ratio,
-            Rule(cycles=scene.time.settled_cycles))
+    return classify(rows, scene.mesh.contact_line_size_over_ell,
+                    derived_groups(scene).speed_ratio, keys,
+                    Rule(cycles=scene.time.settled_cycles))
 
 
 def analyse_run(run: Path) -> dict[str, Any]:
-    """`classify` on a run directory's metrics.csv with its scene's h_cl, V̄ and rule."""
+    """`classify_for_scene` on a run directory's metrics.csv and scene.toml."""
     from soft_wetting.analysis.steady_window import read_metrics
+    from soft_wetting.config import load_scene
 
-    h_cl, v_bar, rule = scene_inputs(run)
-    return classify(read_metrics(Path(run) / "metrics.csv"), h_cl, v_bar, rule=rule)
+    run = Path(run)
+    return classify_for_scene(read_metrics(run / "metrics.csv"), load_scene(run / "scene.toml"))

@@ -2,13 +2,16 @@
 
 Builds `CoupledSoftWetting`, hands it to the shared time loop (retries, adaptive Δt, checkpoints,
 restart, STOP file, wall-time limit), then draws φ(t), z_cl(t) and the v–φ phase portrait and
-writes the summary with the analytical rotations at the run's own V̄, α_s and ε/ℓ.
+writes the summary with the analytical rotations at the run's own V̄, α_s and ε/ℓ and the
+regime of the run (`analysis.regime`: steady, stick-slip or unsettled, with its statistics).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from soft_wetting.analysis import regime
+from soft_wetting.analysis.steady_window import read_metrics
 from soft_wetting.analytic.reference import coupled_rotations
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
@@ -16,6 +19,7 @@ from soft_wetting.coupling.output import draw_figures
 from soft_wetting.coupling.system import CoupledSoftWetting
 from soft_wetting.io.summary import run_summary
 from soft_wetting.io.timeloop import run_time_loop
+from soft_wetting.parallel import collective
 from soft_wetting.reporting import LOG
 
 STEADY_KEYS = ("v_cl", "phi_iso_deg", "ridge_height_over_ell")
@@ -46,11 +50,16 @@ def run(scene: Scene, rundir, comm, restart: bool = False,
         system.open_writers(rundir)
     try:
         loop = run_time_loop(system, scene, rundir, comm, restart=restart,
-                             steady_keys=STEADY_KEYS, log_keys=LOG_KEYS)
+                             steady_keys=STEADY_KEYS, log_keys=LOG_KEYS,
+                             settled_keys=regime.SIGNALS)
     finally:
         system.close()
     summary = {**run_summary(scene, "coupled", comm, loop), **system.dofs()}
     summary.update(analytic_reference(scene))
+    with collective(comm, "classifying the run's regime"):  # docs/regimes.md
+        if rundir.is_root:
+            summary["regime"] = regime.classify_for_scene(
+                read_metrics(rundir.path / "metrics.csv"), scene)
     if scene.output.figures:
         figures = rundir.draw(draw_figures, rundir, summary)
         if figures:

@@ -290,15 +290,12 @@ def _earlier_rows(rundir: RunDirectory, comm) -> list[dict[str, float]]:
 
 def _is_settled(rows: list[dict], scene: Scene, keys, comm) -> bool:
     """The regime classifier on rank 0's rows (docs/regimes.md), the verdict on every rank."""
-    from soft_wetting.analysis.regime import Rule, classify
-    from soft_wetting.config.scales import derived_groups
+    from soft_wetting.analysis.regime import classify_for_scene
 
     verdict = None
     with collective(comm, "classifying the regime for time.stop_rule = 'settled'"):
         if comm.rank == 0:
-            out = classify(rows, scene.mesh.contact_line_size_over_ell,
-                           derived_groups(scene).speed_ratio, keys,
-                           Rule(cycles=scene.time.settled_cycles))
+            out = classify_for_scene(rows, scene, keys)
             verdict = out["regime"] != "unsettled"
             if verdict:
                 LOG.info("settled: %s (%s)", out["regime"], out["reason"])

@@ -29,7 +29,7 @@ def test_every_command_in_the_help_works_and_no_other_is_advertised(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     listed = capsys.readouterr().out
-    for command in ("run", "validate", "mesh", "analytic", "sweep", "info"):
+    for command in ("run", "validate", "mesh", "analyse", "analytic", "sweep", "info"):
         assert command in listed
     assert "post" not in listed
     with pytest.raises(SystemExit) as exit_:

@@ -155,3 +155,40 @@ def test_uneven_steps_give_time_weighted_means():
     start = out["window_start_over_tau"]
     expected = 8.0 + 0.2 * (6.0 - 3.0) / (6.0 - start)
     assert out["phi_iso_deg_mean"] == pytest.approx(expected, abs=0.01)
+
+
+def write_run(path, rows, *overrides):
+    """A run directory as `soft-wetting run` leaves it: scene.toml and metrics.csv."""
+    import csv
+
+    from soft_wetting.config import load_scene, scene_to_toml
+
+    path.mkdir()
+    scene = load_scene(overrides=["forcing.speed_ratio=1", *overrides])
+    (path / "scene.toml").write_text(scene_to_toml(scene))
+    with open(path / "metrics.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+@pytest.mark.serial
+def test_analyse_prints_the_regime_of_a_run_directory(tmp_path, capsys):
+    import json
+
+    from soft_wetting.cli import main
+
+    write_run(tmp_path / "cycle", relaxation_oscillator(), "mesh.contact_line_size_over_ell=0.1")
+    assert main(["analyse", str(tmp_path / "cycle"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["regime"] == "stick_slip" and out["cycles"] == 5
+    assert out["period_over_tau"] == pytest.approx(P, rel=0.02)
+    # settled_cycles comes from the run's scene: 6 repeatable cycles are asked for, 5 are there
+    write_run(tmp_path / "strict", relaxation_oscillator(), "time.settled_cycles=6")
+    assert main(["analyse", str(tmp_path / "strict")]) == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[0].startswith(f"{tmp_path / 'strict'}: unsettled")
+    assert "phi_iso_deg_mean: " in text
+    # not a run directory: a scene error (status 2) naming the missing file
+    assert main(["analyse", str(tmp_path)]) == 2
+    assert "metrics.csv does not exist" in capsys.readouterr().err
