@@ -145,6 +145,7 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
                    f"{g[-1] - t_settle:.3g} τ (≥ {span_min:.3g} τ)")
         _window_stats(out, raw, grid, g, t_settle, g[-1], v_bar, rule)
         out.update(transient_end_over_tau=float(t_settle), cycles=0, period_over_tau=math.nan,
+                   slip_fraction=math.nan,  # steady motion has no slip phase
                    period_travel_over_ell=math.nan, repeatability=math.nan)
         return out
 
