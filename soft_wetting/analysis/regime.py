@@ -131,6 +131,10 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
     g, smooth = g[valid], {k: y[valid] for k, y in smooth.items()}
     grid = {k: y[valid] for k, y in grid.items()}
     span_min = max(rule.steady_span, 3 * period_cell)
+    if g.size < 2:
+        out["reason"] = (f"record {t1 - t0:.3g} τ, shorter than the cell period "
+                         f"{period_cell:.3g} τ")
+        return out
 
     tail = g >= g[-1] - rule.tail * (g[-1] - g[0])
     scale = {k: _scale(k, float(np.mean(y[tail])), v_bar, rule) for k, y in smooth.items()}

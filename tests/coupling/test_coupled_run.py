@@ -78,6 +78,8 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     comm.barrier()
     second = run_scene(scene, out=mpi_tmp_path / "part", restart=True, comm=comm)
     assert second["steps"] == full["steps"] == 4
+    if comm.rank == 0:  # a 0.2τ record is too short to tell (docs/regimes.md)
+        assert full["regime"]["regime"] == "unsettled" and "record" in full["regime"]["reason"]
     a = [numeric(r) for r in rows(mpi_tmp_path / "full" / part_dir.name)]
     b = [numeric(r) for r in rows(part_dir)]
     assert [r["step"] for r in a] == [r["step"] for r in b]

@@ -143,6 +143,9 @@ def test_a_too_short_record_is_unsettled():
     out = classify(record(t, np.ones_like(t), phi_iso_deg=np.full_like(t, 8.0)), 0.1, 1.0)
     assert out["regime"] == "unsettled" and "record" in out["reason"]
     assert classify(record([0.0], [1.0]), 0.1, 1.0)["regime"] == "unsettled"
+    # shorter than one cell period (0.1τ here): nothing left after the smoothing
+    short = classify(record([0.0, 0.02, 0.04], [1.0] * 3), 0.1, 1.0)
+    assert short["regime"] == "unsettled" and "record" in short["reason"]
 
 
 def test_uneven_steps_give_time_weighted_means():
