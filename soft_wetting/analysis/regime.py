@@ -261,6 +261,12 @@ def classify_for_scene(rows: list[dict[str, float]], scene,
                     Rule(cycles=scene.time.settled_cycles))
 
 
+def classifier(scene, keys: tuple[str, ...] | None = None):
+    """The "settled" stop rule's classifier for `io.timeloop.run_time_loop`: rows → the result
+    of `classify_for_scene` (the loop itself knows no physics)."""
+    return lambda rows: classify_for_scene(rows, scene, keys)
+
+
 def analyse_run(run: Path) -> dict[str, Any]:
     """`classify_for_scene` on a run directory's metrics.csv and scene.toml."""
     from soft_wetting.analysis.steady_window import read_metrics

@@ -7,31 +7,17 @@ the meniscus has left its refined band (MODEL §12 resolution) and the numbers m
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from soft_wetting.io.rundir import read_metrics
+
 OBSERVABLES = ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "ridge_height_over_ell",
                "ridge_lag_over_ell", "coupling_iterations", "wall_dz_at_cl_over_ell",
                "phi_ridge_tip_material_deg", "ridge_lag_material_over_ell", "v_cl")
-
-
-def read_metrics(path: Path) -> list[dict[str, float]]:
-    """The rows of a metrics CSV as floats (NaN where a cell is empty or not a number)."""
-    with open(path) as fh:
-        out = []
-        for r in csv.DictReader(fh):
-            row = {}
-            for k, v in r.items():
-                try:
-                    row[k] = float(v)
-                except (TypeError, ValueError):
-                    row[k] = math.nan
-            out.append(row)
-        return out
 
 
 def finite_stats(values: list[float]) -> tuple[float, float, float]:

@@ -259,6 +259,7 @@ def check_consistency(scene: Scene) -> None:
                          f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "
                          f"[{m.interface_size_over_ell:g}, inf)")
     _check_frame(scene)
+    _check_stop_rule(scene)
     _check_mesh_sizes(scene, ell)
     _check_tube_lengths(scene, ell)
     _check_time(scene, ell)
@@ -403,6 +404,19 @@ def _check_frame(scene: Scene) -> None:
         raise SceneError("frame.velocity = 'contact_line' accelerates the frame, and the "
                          "Navier-Stokes step has no −ρ dV_f/dt term: with fluid.inertia = true "
                          "use frame.velocity = 'mean' (allowed: 'mean')")
+
+
+def _check_stop_rule(scene: Scene) -> None:
+    """"settled" classifies the regime of a coupled run (docs/regimes.md); other drivers have
+    no regime to classify."""
+    f, s, fo = scene.fluid, scene.solid, scene.forcing
+    coupled = (f.model != "none" and s.model in ("elastic", "kelvin_voigt")
+               and fo.load == "fluid")
+    if scene.time.stop_rule == "settled" and not coupled:
+        raise SceneError("time.stop_rule = 'settled' classifies the regime of a coupled run "
+                         f"(a fluid-loaded deformable wall); got fluid.model = '{f.model}', "
+                         f"solid.model = '{s.model}', forcing.load = '{fo.load}' (allowed here: "
+                         "'end_time', 'steady')")
 
 
 def _check_output(scene: Scene) -> None:

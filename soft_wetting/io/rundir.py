@@ -63,6 +63,21 @@ def atomic_write_json(path: str | Path, data: Any) -> None:
     atomic_write_text(path, json.dumps(_finite(data), indent=2, default=_json_default) + "\n")
 
 
+def read_metrics(path: Path) -> list[dict[str, float]]:
+    """The rows of a metrics CSV as floats (NaN where a cell is empty or not a number)."""
+    with open(path) as fh:
+        out = []
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                try:
+                    row[k] = float(v)
+                except (TypeError, ValueError):
+                    row[k] = math.nan
+            out.append(row)
+        return out
+
+
 def run_id_for(scene: Scene) -> str:
     """A short hash of the resolved scene (without the output section): same physics, same id."""
     physics = {k: v for k, v in scene_to_dict(scene).items() if k != "output"}

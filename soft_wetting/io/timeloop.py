@@ -27,13 +27,14 @@ import math
 import signal
 import threading
 import time as wallclock
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from soft_wetting.config.schema import Scene
-from soft_wetting.errors import SolverError
+from soft_wetting.errors import SceneError, SolverError
 from soft_wetting.io.checkpoint import Checkpointer
-from soft_wetting.io.rundir import RunDirectory
+from soft_wetting.io.rundir import RunDirectory, read_metrics
 from soft_wetting.parallel import collective
 from soft_wetting.reporting import LOG
 
@@ -128,15 +129,15 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                   restart: bool = False, steady_keys: tuple[str, ...] = (),
                   growth: float = 1.5, log_keys: tuple[str, ...] | None = None,
                   initial_metrics: dict[str, float] | None = None,
-                  settled_keys: tuple[str, ...] | None = None) -> dict[str, Any]:
+                  settled: Callable[[list[dict]], dict] | None = None) -> dict[str, Any]:
     """Advance `stepper` to the end time (or steady state); return the run's summary.
 
     `steady_keys` are the observables the "steady" stop rule watches; `log_keys` those shown in
     the one-line progress log of each step (None: all; metrics.csv always has all). With
     `initial_metrics` (the step metrics' values before any step) a fresh run also writes a
-    step-0 row of the initial state, so time series start at t = 0. `settled_keys` are the
-    signals the "settled" rule classifies (None: `steady_keys`, or if empty the classifier's
-    default, v_cl and the rotations).
+    step-0 row of the initial state, so time series start at t = 0. `settled` is the regime
+    classifier of the "settled" rule (rows so far → a dict with "regime" and "reason"; the
+    driver passes `analysis.regime.classifier(scene, keys)`, so that this loop knows no physics).
     """
     tc, oc = scene.time, scene.output
     checkpointer = Checkpointer(rundir.checkpoint_dir, comm)
@@ -148,7 +149,9 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
         _truncate_metrics(rundir, loop.step, comm)
         LOG.info("restart from step %d, t = %.6g τ", loop.step, loop.t)
     metrics = rundir.metrics(resume=restart)
-    settled = tc.stop_rule == "settled"
+    if tc.stop_rule == "settled" and settled is None:
+        raise SceneError("time.stop_rule = 'settled' needs a regime classifier, which this "
+                         "driver does not have: use 'steady' or 'end_time' (allowed here)")
     history = _earlier_rows(rundir, comm) if settled and restart else []
     next_check = loop.t + SETTLED_CHECK_EVERY
     started = wallclock.perf_counter()
@@ -204,7 +207,7 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
             previous = obs
             if settled and loop.t >= next_check:
                 next_check = loop.t + SETTLED_CHECK_EVERY
-                if _is_settled(history, scene, settled_keys or steady_keys or None, comm):
+                if _is_settled(history, settled, comm):
                     status = "settled"
                     break
             if loop.t >= tc.end_time_over_tau * (1 - 1e-12):
@@ -281,21 +284,17 @@ def _lor():
 
 def _earlier_rows(rundir: RunDirectory, comm) -> list[dict[str, float]]:
     """The metrics rows a restart keeps (rank 0 only: the others never classify)."""
-    from soft_wetting.analysis.steady_window import read_metrics
-
     path = rundir.path / "metrics.csv"
     with collective(comm, f"reading {path} for the settled rule"):
         return read_metrics(path) if comm.rank == 0 and path.exists() else []
 
 
-def _is_settled(rows: list[dict], scene: Scene, keys, comm) -> bool:
+def _is_settled(rows: list[dict], classify: Callable[[list[dict]], dict], comm) -> bool:
     """The regime classifier on rank 0's rows (docs/regimes.md), the verdict on every rank."""
-    from soft_wetting.analysis.regime import classify_for_scene
-
     verdict = None
     with collective(comm, "classifying the regime for time.stop_rule = 'settled'"):
         if comm.rank == 0:
-            out = classify_for_scene(rows, scene, keys)
+            out = classify(rows)
             verdict = out["regime"] != "unsettled"
             if verdict:
                 LOG.info("settled: %s (%s)", out["regime"], out["reason"])

@@ -126,6 +126,9 @@ BAD = [
     (["frame.kind=translating", "frame.velocity=contact_line", "fluid.inertia=true"],
      ["frame.velocity = 'contact_line'", "fluid.inertia = true", "allowed: 'mean'"]),
     (["frame.kind=moving"], ["frame.kind", "moving", "lab", "translating"]),
+    (["solid.model=rigid", "time.stop_rule=settled"], ["time.stop_rule = 'settled'",
+                                                       "solid.model = 'rigid'",
+                                                       "allowed here: 'end_time', 'steady'"]),
     (["frame.follow_time_over_tau=0"], ["frame.follow_time_over_tau", "= 0", "(0, inf)"]),
 ]
 

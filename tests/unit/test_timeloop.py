@@ -124,14 +124,15 @@ def test_sigterm_ends_the_run_cleanly_with_a_checkpoint(mpi_tmp_path, comm):
 def test_settled_rule_stops_a_stick_slip_toy_after_its_cycles(mpi_tmp_path, comm):
     """v_cl switches 0.01 → 2 at t = 0.5, 1.5, 2.5, …: the third complete cycle ends at 3.5τ,
     and the rule looks every 0.5τ, so the run ends at 3.5τ or 4τ, long before 20τ."""
-    from soft_wetting.analysis.regime import classify
+    from soft_wetting.analysis.regime import classifier, classify
     from soft_wetting.analysis.steady_window import read_metrics
     from soft_wetting.testing.fakes import StickSlipStepper
 
     sc = scene("time.stop_rule=settled", "time.end_time_over_tau=20", "time.adaptive=false",
                "time.dt_over_tau=0.01")
     rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
-    summary = run_time_loop(StickSlipStepper(c1=0.0), sc, rd, comm, settled_keys=("v_cl",))
+    summary = run_time_loop(StickSlipStepper(c1=0.0), sc, rd, comm,
+                            settled=classifier(sc, ("v_cl",)))
     rd.close()
     assert summary["status"] == "settled"
     assert 3.5 <= summary["t_over_tau"] <= 4.0 + 1e-9
@@ -143,10 +144,12 @@ def test_settled_rule_stops_a_stick_slip_toy_after_its_cycles(mpi_tmp_path, comm
 def test_settled_rule_stops_a_creeping_toy_once_steady(mpi_tmp_path, comm):
     """x = 1 − e^(−t) stays within ±5 % of its late mean from t ≈ 2.3τ; the steady span of 1τ
     is there by 3.5τ."""
+    from soft_wetting.analysis.regime import classifier
+
     sc = scene("time.stop_rule=settled", "time.end_time_over_tau=20")
     rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
     toy = Creep()
-    summary = run_time_loop(toy, sc, rd, comm, steady_keys=("x",))
+    summary = run_time_loop(toy, sc, rd, comm, settled=classifier(sc, ("x",)))
     rd.close()
     assert summary["status"] == "settled"
     assert 3.0 <= summary["t_over_tau"] <= 4.5
