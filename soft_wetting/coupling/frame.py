@@ -48,6 +48,7 @@ class FrameMotion:
         self.follow_time = float(follow_time)
         self.home = float(home)
         self._velocity = self.mean_speed
+        self._last_velocity = math.nan  # the V_f of the last accepted step
         self._position = 0.0
         self._smoothed = self.mean_speed  # ṽ
         self._last: tuple[float, float] | None = None  # (t, lab z_cl) of the last accepted state
@@ -56,6 +57,12 @@ class FrameMotion:
     def velocity(self) -> float:
         """V_f of the next step."""
         return self._velocity
+
+    @property
+    def last_velocity(self) -> float:
+        """V_f of the last accepted step (NaN before the first): what moved the frame from the
+        previous state to this one, as a metrics row reports it."""
+        return self._last_velocity
 
     @property
     def position(self) -> float:
@@ -76,6 +83,7 @@ class FrameMotion:
         """Book an accepted step of Δt at the V_f it used; `z_cl_mesh` is the contact line's
         mesh coordinate at the new state t (NaN: not found, V_f is kept)."""
         self._position += self._velocity * dt
+        self._last_velocity = self._velocity
         if self.mode != "contact_line":
             return
         if not math.isfinite(z_cl_mesh):
@@ -91,12 +99,14 @@ class FrameMotion:
             raise SolverError(f"the frame velocity became {self._velocity} at t = {t:g} τ")
 
     def state(self) -> dict:
-        return {"velocity": self._velocity, "position": self._position,
+        return {"velocity": self._velocity, "last_velocity": self._last_velocity,
+                "position": self._position,
                 "smoothed": self._smoothed, "home": self.home,
                 "last": [math.nan, math.nan] if self._last is None else list(self._last)}
 
     def restore(self, state: dict) -> None:
         self._velocity = float(state["velocity"])
+        self._last_velocity = float(state["last_velocity"])
         self._position = float(state["position"])
         self._smoothed = float(state["smoothed"])
         self.home = float(state["home"])

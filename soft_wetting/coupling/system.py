@@ -223,8 +223,9 @@ class CoupledSoftWetting:
         s, H, d_t = self.wall_profile()
         z_cl = row.get("z_cl", math.nan) - self.frame_position  # in the mesh, as s is
         if self.frame is not None:
+            # the V_f that carried the frame to this state (the next step's is frame.velocity)
             out.update(z_cl_mesh=z_cl, frame_position=self.frame.position,
-                       frame_velocity=self.frame.velocity)
+                       frame_velocity=self.frame.last_velocity)
         step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
         z_top, h_top = ridge_maximum(s, H)
         out.update(phi_ridge_tip_deg=math.nan, ridge_lag_over_ell=math.nan,

@@ -167,14 +167,16 @@ def test_a_checkpointed_frame_continues_the_same_way():
     b.restore(a.state())
     for frame in (a, b):
         frame.accepted(5.01, 0.01, 6.2)
-    assert (b.velocity, b.position, b.smoothed_speed) == (a.velocity, a.position,
-                                                           a.smoothed_speed)
+    assert (b.velocity, b.last_velocity, b.position, b.smoothed_speed) == (
+        a.velocity, a.last_velocity, a.position, a.smoothed_speed)
 
 
 def test_a_lost_contact_line_keeps_the_frame_velocity():
     frame = FrameMotion("contact_line", 1.0, home=6.0)
     frame.start(0.0, 6.0)
+    assert math.isnan(frame.last_velocity)
     frame.accepted(0.1, 0.1, math.nan)
-    assert frame.velocity == 1.0 and frame.position == pytest.approx(0.1)
+    assert frame.velocity == frame.last_velocity == 1.0
+    assert frame.position == pytest.approx(0.1)
     with pytest.raises(ValueError, match="frame velocity"):
         FrameMotion("wobbly", 1.0, home=0.0)
