@@ -51,7 +51,7 @@ def run(scene: Scene, rundir, comm, restart: bool = False,
     try:
         loop = run_time_loop(system, scene, rundir, comm, restart=restart,
                              steady_keys=STEADY_KEYS, log_keys=LOG_KEYS,
-                             settled=regime.classifier(scene, regime.SIGNALS))
+                             classify=regime.classifier(scene, regime.SIGNALS))
     finally:
         system.close()
     summary = {**run_summary(scene, "coupled", comm, loop), **system.dofs()}

@@ -129,13 +129,13 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                   restart: bool = False, steady_keys: tuple[str, ...] = (),
                   growth: float = 1.5, log_keys: tuple[str, ...] | None = None,
                   initial_metrics: dict[str, float] | None = None,
-                  settled: Callable[[list[dict]], dict] | None = None) -> dict[str, Any]:
+                  classify: Callable[[list[dict]], dict] | None = None) -> dict[str, Any]:
     """Advance `stepper` to the end time (or steady state); return the run's summary.
 
     `steady_keys` are the observables the "steady" stop rule watches; `log_keys` those shown in
     the one-line progress log of each step (None: all; metrics.csv always has all). With
     `initial_metrics` (the step metrics' values before any step) a fresh run also writes a
-    step-0 row of the initial state, so time series start at t = 0. `settled` is the regime
+    step-0 row of the initial state, so time series start at t = 0. `classify` is the regime
     classifier of the "settled" rule (rows so far → a dict with "regime" and "reason"; the
     driver passes `analysis.regime.classifier(scene, keys)`, so that this loop knows no physics).
     """
@@ -149,7 +149,8 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
         _truncate_metrics(rundir, loop.step, comm)
         LOG.info("restart from step %d, t = %.6g τ", loop.step, loop.t)
     metrics = rundir.metrics(resume=restart)
-    if tc.stop_rule == "settled" and settled is None:
+    settled = tc.stop_rule == "settled"
+    if settled and classify is None:
         raise SceneError("time.stop_rule = 'settled' needs a regime classifier, which this "
                          "driver does not have: use 'steady' or 'end_time' (allowed here)")
     history = _earlier_rows(rundir, comm) if settled and restart else []
@@ -207,7 +208,7 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
             previous = obs
             if settled and loop.t >= next_check:
                 next_check = loop.t + SETTLED_CHECK_EVERY
-                if _is_settled(history, settled, comm):
+                if _is_settled(history, classify, comm):
                     status = "settled"
                     break
             if loop.t >= tc.end_time_over_tau * (1 - 1e-12):

@@ -132,7 +132,7 @@ def test_settled_rule_stops_a_stick_slip_toy_after_its_cycles(mpi_tmp_path, comm
                "time.dt_over_tau=0.01")
     rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
     summary = run_time_loop(StickSlipStepper(c1=0.0), sc, rd, comm,
-                            settled=classifier(sc, ("v_cl",)))
+                            classify=classifier(sc, ("v_cl",)))
     rd.close()
     assert summary["status"] == "settled"
     assert 3.5 <= summary["t_over_tau"] <= 4.0 + 1e-9
@@ -149,9 +149,15 @@ def test_settled_rule_stops_a_creeping_toy_once_steady(mpi_tmp_path, comm):
     sc = scene("time.stop_rule=settled", "time.end_time_over_tau=20")
     rd = RunDirectory.create(sc, comm, root=mpi_tmp_path)
     toy = Creep()
-    summary = run_time_loop(toy, sc, rd, comm, settled=classifier(sc, ("x",)))
+    summary = run_time_loop(toy, sc, rd, comm, classify=classifier(sc, ("x",)))
     rd.close()
     assert summary["status"] == "settled"
     assert 3.0 <= summary["t_over_tau"] <= 4.5
     assert 1 - toy.x < 0.05
+    # the coupled driver always hands the classifier over: without the rule the run goes on
+    sc = scene("time.stop_rule=end_time", "time.end_time_over_tau=6")
+    rd = RunDirectory.create(sc, comm, root=mpi_tmp_path / "end_time")
+    summary = run_time_loop(Creep(), sc, rd, comm, classify=classifier(sc, ("x",)))
+    rd.close()
+    assert summary["status"] == "end_time" and summary["t_over_tau"] == pytest.approx(6.0)
 
