@@ -76,6 +76,11 @@ class SurfaceProfile:
         local = self.normal_sign * d.x.array[self.blocks * self.bs + self.normal_component]
         return np.concatenate(self.comm.allgather(local))[self.order]
 
+    def tangential_values(self, d: fem.Function) -> np.ndarray:
+        """The displacement along the wall (+s) at the sorted surface points (every rank)."""
+        local = d.x.array[self.blocks * self.bs + (1 - self.normal_component)]
+        return np.concatenate(self.comm.allgather(local))[self.order]
+
     def observables(self, d: fem.Function, centre: float,
                     slope_step: float | None = None) -> RidgeObservables:
         """Observables at load centre ``centre``; ``slope_step`` δ (None: pointwise slope)."""
@@ -147,3 +152,23 @@ def ridge_maximum(s: np.ndarray, H: np.ndarray) -> tuple[float, float]:
                 if h > best[1]:
                     best = (float(x), h)
     return best
+
+
+def current_slopes(s: np.ndarray, H: np.ndarray, U: np.ndarray,
+                   samples: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Slope dH/dx of the *deformed* surface x = s + U(s), y = H(s), sampled inside every edge.
+
+    Returns (current position x, slope H′/(1 + U′)) at ``samples`` points per edge (the ends
+    included, one-sided), from the edge quadratics of the P2 fields. In the linear setting the
+    slope is H′ itself; with finite displacements the along-wall stretch 1 + U′ enters.
+    """
+    n_edges = (s.size - 1) // 2
+    xs, slopes = [], []
+    for k in range(n_edges):
+        cH, mid = _edge_quadratic(s, H, k)
+        cU, _ = _edge_quadratic(s, U, k)
+        local = np.linspace(s[2 * k], s[2 * k + 2], samples) - mid
+        xs.append(local + mid + np.polyval(cU, local))
+        slopes.append(np.polyval(np.polyder(cH), local)
+                      / (1.0 + np.polyval(np.polyder(cU), local)))
+    return np.concatenate(xs), np.concatenate(slopes)
