@@ -11,7 +11,9 @@ Newton: the Jacobian is the exact (UFL) derivative of the residual, assembled an
 has converged when the residual's 2-norm falls below ``NEWTON_ATOL`` (in G0 ℓ per unit width: the
 round-off floor of the assembled residual is orders of magnitude lower) or below ``NEWTON_RTOL``
 times its value at the first iterate; ``NEWTON_MAX_IT`` iterations without that raise a
-`SolverError` on every rank (the norms are global).
+`SolverError` on every rank (the norms are global). Each Newton step is damped by halving until
+the residual decreases (at most ``LINE_SEARCH_HALVINGS`` times): from rest, the first Newton
+iterate is the linear answer, which under a concentrated load inverts cells at the tip.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
 NEWTON_ATOL = 1e-10
 NEWTON_RTOL = 1e-10
 NEWTON_MAX_IT = 25
+LINE_SEARCH_HALVINGS = 10
 
 
 class FiniteStrainLayer(KelvinVoigtLayer):
@@ -48,11 +51,13 @@ class FiniteStrainLayer(KelvinVoigtLayer):
     def __init__(self, *args, **kwargs) -> None:
         self.newton_iterations = 0
         self.newton_total = 0
+        self.load_scale = None  # set in _build_forms (the mesh is known there)
         super().__init__(*args, **kwargs)
         self._dw = fem_petsc.create_vector(self.W)
 
     def _build_forms(self) -> None:
         msh, kin, lp = self.mesh, self.kin, self.load
+        self.load_scale = fem.Constant(msh, PETSc.ScalarType(1.0))
         meta = {"quadrature_degree": finite_forms.QUADRATURE_DEGREE}
         dx = ufl.Measure("dx", domain=msh, metadata=meta)
         ds = ufl.Measure("ds", domain=msh, subdomain_data=self.facet_tags, metadata=meta)
@@ -62,7 +67,7 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         T = forms.traction_profile(lp.kind, kin.wall_coordinate - centre,
                                    eps_over_ell=lp.eps_over_ell, gamma_ratio=lp.gamma_ratio,
                                    width=lp.width, pressure=lp.pressure)
-        dead_load = self.load_on * T * kin.toward_fluid
+        dead_load = self.load_scale * self.load_on * T * kin.toward_fluid
         current = self.traction_ext if self.interface_load == "traction" else None
         d, p = ufl.split(self.w)
         psi, q = ufl.TestFunctions(self.W)
@@ -97,6 +102,23 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         self._A.assemble()
         self.solver.set_matrix(self._A)
 
+    def _line_search(self, norm: float, t_new: float) -> float:
+        """w ← w − α δw with the first α = 1, ½, ¼, … that makes the residual finite and smaller
+        (a full step at a strong load can invert cells, J ≤ 0, where ln J is undefined)."""
+        start = self.w.x.array.copy()
+        alpha = 1.0
+        for _ in range(LINE_SEARCH_HALVINGS + 1):
+            self.w.x.array[:] = start
+            self.w.x.petsc_vec.axpy(-alpha, self._dw)
+            self.w.x.scatter_forward()
+            trial = self._assemble_residual()
+            if math.isfinite(trial) and (trial < norm or trial <= NEWTON_ATOL):
+                return trial
+            alpha *= 0.5
+        raise SolverError(f"solid Newton: no decrease of the residual {norm:.3e} along the "
+                          f"Newton direction down to step {2 * alpha:g} at t = {t_new:g} τ; "
+                          "reduce the load or the time step")
+
     def solve(self) -> None:
         """Newton for the step t → t + Δt from the accepted state (nothing is committed)."""
         if self._dt is None:
@@ -109,15 +131,11 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         self.load_on.value = 1.0 if t_new >= self.load.start_time - 1e-12 else 0.0
         self.w.x.array[self.v0_to_w] = self.d_n.x.array  # initial iterate: the accepted state
         self.w.x.scatter_forward()
-        first = None
-        for it in range(NEWTON_MAX_IT + 1):
-            norm = self._assemble_residual()
-            if not math.isfinite(norm):
-                raise SolverError(f"solid Newton: residual is {norm} at iteration {it}, "
-                                  f"t = {t_new:g} τ (Δt = {dt:g} τ)")
-            first = norm if first is None else first
-            if norm <= NEWTON_ATOL or norm <= NEWTON_RTOL * first:
-                break
+        norm = self._assemble_residual()
+        if not math.isfinite(norm):
+            raise SolverError(f"solid Newton: the initial residual is {norm} at t = {t_new:g} τ")
+        first, it = norm, 0
+        while not (norm <= NEWTON_ATOL or norm <= NEWTON_RTOL * first):
             if it == NEWTON_MAX_IT:
                 raise SolverError(
                     f"solid Newton did not converge in {NEWTON_MAX_IT} iterations at "
@@ -126,14 +144,29 @@ class FiniteStrainLayer(KelvinVoigtLayer):
                     "or the time step")
             self._assemble_jacobian()
             self.solver.solve(self._b, self._dw)
-            self.w.x.petsc_vec.axpy(-1.0, self._dw)
-            self.w.x.scatter_forward()
+            norm = self._line_search(norm, t_new)
+            it += 1
         self.newton_iterations = it
         self.newton_total += it
         LOG.debug("solid Newton: %d iterations, residual %.3e (first %.3e)", it, norm, first)
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
         self.v_new.x.array[:] = (c0 * self.d_new.x.array + c1 * self.d_n.x.array
                                  + c2 * self.d_nm1.x.array)
+
+    def solve_static(self, increments: int = 1) -> None:
+        """The elastic layer's equilibrium under the prescribed load, by load continuation.
+
+        The prescribed traction is scaled by k/``increments``, k = 1 … increments, each Newton
+        solve starting from the previous equilibrium (a concentrated load applied at once makes
+        the first Newton iterate, the linear answer, invert cells at the tip). Accepts the result.
+        """
+        if self.params.viscosity != 0.0:
+            raise ValueError("solve_static is the elastic layer's (viscosity 0): a Kelvin–Voigt "
+                             "layer reaches its equilibrium by time stepping")
+        for k in range(1, increments + 1):
+            self.load_scale.value = k / increments
+            self.step(1.0)
+        self.load_scale.value = 1.0
 
     def destroy(self) -> None:
         self._dw.destroy()

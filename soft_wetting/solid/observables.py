@@ -154,21 +154,10 @@ def ridge_maximum(s: np.ndarray, H: np.ndarray) -> tuple[float, float]:
     return best
 
 
-def current_slopes(s: np.ndarray, H: np.ndarray, U: np.ndarray,
-                   samples: int = 5) -> tuple[np.ndarray, np.ndarray]:
-    """Slope dH/dx of the *deformed* surface x = s + U(s), y = H(s), sampled inside every edge.
 
-    Returns (current position x, slope H′/(1 + U′)) at ``samples`` points per edge (the ends
-    included, one-sided), from the edge quadratics of the P2 fields. In the linear setting the
-    slope is H′ itself; with finite displacements the along-wall stretch 1 + U′ enters.
-    """
-    n_edges = (s.size - 1) // 2
-    xs, slopes = [], []
-    for k in range(n_edges):
-        cH, mid = _edge_quadratic(s, H, k)
-        cU, _ = _edge_quadratic(s, U, k)
-        local = np.linspace(s[2 * k], s[2 * k + 2], samples) - mid
-        xs.append(local + mid + np.polyval(cU, local))
-        slopes.append(np.polyval(np.polyder(cH), local)
-                      / (1.0 + np.polyval(np.polyder(cU), local)))
-    return np.concatenate(xs), np.concatenate(slopes)
+def current_slope(s: np.ndarray, H: np.ndarray, U: np.ndarray, point: float,
+                  step: float) -> float:
+    """Slope dy/dx of the *deformed* surface x = s + U(s), y = H(s) at the material point
+    ``point``: H′/(1 + U′), both with the fourth-order central difference of `central_slope`
+    (the pointwise P2 derivative jumps at vertices). With U = 0 it is the linear slope H′."""
+    return central_slope(s, H, point, step) / (1.0 + central_slope(s, U, point, step))
