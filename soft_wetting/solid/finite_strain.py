@@ -54,6 +54,7 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         self.load_scale = None  # set in _build_forms (the mesh is known there)
         super().__init__(*args, **kwargs)
         self._dw = fem_petsc.create_vector(self.W)
+        self._w_accepted = self.w.x.array.copy()  # (d^n, p^n): every Newton solve starts here
 
     def _build_forms(self) -> None:
         msh, kin, lp = self.mesh, self.kin, self.load
@@ -129,7 +130,9 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         t_new = self.t + dt
         self.time.value = t_new
         self.load_on.value = 1.0 if t_new >= self.load.start_time - 1e-12 else 0.0
-        self.w.x.array[self.v0_to_w] = self.d_n.x.array  # initial iterate: the accepted state
+        # Initial iterate: the accepted state (not the last trial of a coupling iteration), so
+        # that a solve depends on the accepted state alone (restart, repeated coupler solves).
+        self.w.x.array[:] = self._w_accepted
         self.w.x.scatter_forward()
         norm = self._assemble_residual()
         if not math.isfinite(norm):
@@ -152,6 +155,18 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
         self.v_new.x.array[:] = (c0 * self.d_new.x.array + c1 * self.d_n.x.array
                                  + c2 * self.d_nm1.x.array)
+
+    def advance(self) -> None:
+        super().advance()
+        self._w_accepted[:] = self.w.x.array
+
+    def save_state(self) -> dict:
+        return {**super().save_state(), "w": self._w_accepted.copy()}
+
+    def restore_state(self, state: dict) -> None:
+        super().restore_state(state)
+        self._w_accepted[:] = state["w"]
+        self.w.x.array[:] = state["w"]
 
     def solve_static(self, increments: int = 1) -> None:
         """The elastic layer's equilibrium under the prescribed load, by load continuation.

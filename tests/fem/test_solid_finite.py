@@ -23,6 +23,7 @@ from soft_wetting.solid.finite_strain import FiniteStrainLayer
 from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer, LoadSpec, SolidParameters, mixed_space
 from soft_wetting.solid.layer_mesh import LayerMeshSpec, build_layer_mesh
 from soft_wetting.solid.linear_solver import DirectSolver
+from soft_wetting.solid.observables import current_slope
 
 QDEG = finite_forms.QUADRATURE_DEGREE
 
@@ -296,3 +297,82 @@ def test_viscous_stress_vanishes_for_a_rigid_rotation_rate(comm):
 
     assert viscous_norm(spin) < 1e-24
     assert viscous_norm(stretch) > 1.0
+
+
+# ------------------------------------------------------------------------ 4. the static ridge
+ALPHA_S = 0.038
+
+
+def paper_layer(comm, h):
+    thickness = 1.0 / ALPHA_S
+    length = 8.0 * thickness
+    centre = 0.5 * length
+    spec = LayerMeshSpec(kind="planar", thickness=thickness, length=length, radius=thickness,
+                         fine_from=centre - 1.0, fine_to=centre + 1.0, h_fine=h, h_coarse=4.0,
+                         depth_fine=1.0, growth=1.2)
+    msh, tags = build_layer_mesh(spec, comm)
+    return msh, tags, centre
+
+
+def ridge_numbers(model, centre, eps=0.125, finite=True):
+    """H(0) and the largest slope of the deformed surface over 0 < ξ < 8ε (on the dry side)."""
+    s = model.surface.s
+    H = model.surface.values(model.d_n)
+    U = model.surface.tangential_values(model.d_n) if finite else 0.0 * H
+    xi = np.arange(0.02, 8.0, 0.02) * eps
+    slopes = [abs(current_slope(s, H, U, centre + x, 0.4 * eps)) for x in xi]
+    return model.observables().height_at_centre, max(slopes)
+
+
+def test_static_ridge_finite_against_linear(comm):
+    """Elastic layer, γ = γ_s, α_s = 0.038, ε/ℓ = 0.125 at h = 0.1ℓ (benchmarks/solid_finite.py).
+
+    Measured (docs/solid.md, "The finite-strain wall"): H(0) 0.5417 → 0.5504 ℓ (+1.6 %), the
+    largest slope 0.285 → 0.302 (+5.7 %), both within 0.2 % of their h = 0.05ℓ values. The
+    Neumann construction of a sharp tip (γ = γ_s) says the finite side slope tan 30° exceeds the
+    linear γ/2γ_s = 0.5 by 15.5 %; the diffuse load at ε/ℓ = 0.125 shows a part of that. Asserted:
+    the finite ridge is higher by 1.6 ± 0.3 % and steeper by 5.7 ± 1 % (a few times the mesh
+    dependence), below the sharp-tip ratio 1.155, in ≤ 8 Newton iterations.
+    """
+    msh, tags, centre = paper_layer(comm, 0.1)
+    params = SolidParameters(viscosity=0.0)
+    load = LoadSpec(kind="phase_field", start=centre)
+    linear = KelvinVoigtLayer(msh, tags, params, load)
+    linear.step(1.0)
+    finite = FiniteStrainLayer(msh, tags, params, load)
+    finite.solve_static()
+    h_lin, slope_lin = ridge_numbers(linear, centre, finite=False)
+    h_fin, slope_fin = ridge_numbers(finite, centre)
+    if comm.rank == 0:
+        print(f"\nH(0) {h_lin:.5f} → {h_fin:.5f}, max slope {slope_lin:.4f} → {slope_fin:.4f}, "
+              f"{finite.newton_iterations} Newton iterations")
+    assert h_fin / h_lin - 1.0 == pytest.approx(0.016, abs=0.003)
+    assert slope_fin / slope_lin - 1.0 == pytest.approx(0.057, abs=0.01)
+    assert slope_fin / slope_lin < np.tan(np.radians(30.0)) / 0.5
+    assert finite.newton_iterations <= 8
+    linear.destroy()
+    finite.destroy()
+
+
+# ------------------------------------------------------------------------------- 5. restart
+def test_restore_state_reproduces_the_step(comm):
+    """Kelvin–Voigt, BDF2, a moving load: step, save, two more steps; restore, the same two
+    steps again: identical displacement and velocity (the Newton path starts from the state)."""
+    msh, tags, centre = small_layer(comm, h=0.2)
+    model = FiniteStrainLayer(msh, tags, SolidParameters(),
+                              LoadSpec(kind="phase_field", start=centre, speed=0.5,
+                                       gamma_ratio=0.5),
+                              scheme="bdf2")
+    model.step(0.2)
+    state = model.save_state()
+    for _ in range(2):
+        model.step(0.2)
+    first = (model.d_n.x.array.copy(), model.v_n.x.array.copy(), model.t)
+    model.restore_state(state)
+    for _ in range(2):
+        model.step(0.2)
+    np.testing.assert_array_equal(model.d_n.x.array, first[0])
+    np.testing.assert_array_equal(model.v_n.x.array, first[1])
+    assert model.t == first[2]
+    assert np.abs(first[0]).max() > 1e-3
+    model.destroy()
