@@ -259,6 +259,7 @@ def check_consistency(scene: Scene) -> None:
                          f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "
                          f"[{m.interface_size_over_ell:g}, inf)")
     _check_frame(scene)
+    _check_kinematics(scene)
     _check_mesh_sizes(scene, ell)
     _check_tube_lengths(scene, ell)
     _check_time(scene, ell)
@@ -403,6 +404,21 @@ def _check_frame(scene: Scene) -> None:
         raise SceneError("frame.velocity = 'contact_line' accelerates the frame, and the "
                          "Navier-Stokes step has no −ρ dV_f/dt term: with fluid.inertia = true "
                          "use frame.velocity = 'mean' (allowed: 'mean')")
+
+
+def _check_kinematics(scene: Scene) -> None:
+    """The finite-strain wall exists for the solid-only run (a prescribed load) only."""
+    s, fo = scene.solid, scene.forcing
+    if s.kinematics != "finite":
+        return
+    if s.model == "rigid":
+        raise SceneError("solid.kinematics = 'finite' on solid.model = 'rigid': finite strain "
+                         "needs a deformable solid (allowed: 'elastic', 'kelvin_voigt')")
+    if fo.load == "fluid":
+        raise SceneError("solid.kinematics = 'finite' is not yet coupled to the fluid "
+                         "(forcing.load = 'fluid'): use it with a prescribed forcing.load "
+                         "(phase_field, gaussian, uniform, none) and fluid.model = 'none', or "
+                         "solid.kinematics = 'linear' (allowed with a fluid: 'linear')")
 
 
 def _check_output(scene: Scene) -> None:

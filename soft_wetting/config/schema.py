@@ -87,6 +87,12 @@ class Solid:
     viscosity: float = num(3.0, 0.0, lo_open=True, unit="Pa s",
                            doc="substrate viscosity η_s (also sets the scales for elastic)")
     surface_tension: float = num(0.038, 0.0, unit="N/m", doc="solid surface tension γ_s")
+    kinematics: str = choice(
+        "linear", ("linear", "finite"),
+        doc="the wall's strain measure: 'linear' (small strain on the reference wall, the "
+            "analytical model's) or 'finite' (incompressible neo-Hookean Kelvin-Voigt, viscous "
+            "stress on the rate of deformation, γ_s on the current surface; Newton per step); "
+            "'finite' needs a deformable solid.model and is not yet coupled to the fluid")
     interface_load: str = choice(
         "normal", ("normal", "vector"),
         doc="what of the fluid's wall force loads the solid: 'normal', its component along the "

@@ -12,6 +12,9 @@ What a run does, in scaled units (ℓ, τ, G0):
    per step, VTX fields every ``output.fields_every`` steps;
 4. draws the final and the co-moving profiles against the analytical plane-strain model.
 
+With ``solid.kinematics = "finite"`` the lab-frame layer is `finite_strain.FiniteStrainLayer`
+(Newton per step) and step 2 is skipped (the co-moving solve is the linear model's).
+
 The solid has no error estimator, so ``time.adaptive`` is not used here (logged).
 """
 
@@ -104,16 +107,25 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
                  scene.time.dt_over_tau)
     summary = {**run_summary(scene, "solid_only", comm), "scheme": scene.time.scheme}
     profile_steady = None
-    if load.kind in ("phase_field", "gaussian"):
+    finite = scene.solid.kinematics == "finite"
+    if load.kind in ("phase_field", "gaussian") and not finite:
         steady, profile_steady = _comoving(msh, tags, params, load, comm)
         summary.update(steady)
         LOG.info("co-moving steady ridge: φ = %.4f° H(0) = %.5f ℓ, lag %.4f ℓ",
                  steady["steady_phi_deg"], steady["steady_height_at_centre_over_ell"],
                  steady["steady_ridge_lag_over_ell"])
 
-    model = KelvinVoigtLayer(msh, tags, params, load, scheme=scene.time.scheme,
-                             petsc_options=dict(scene.petsc.get("solid", {})))
+    if finite:
+        from soft_wetting.solid.finite_strain import FiniteStrainLayer
+
+        LOG.info("finite-strain wall: no co-moving steady solve (it is the linear model's)")
+        layer_class = FiniteStrainLayer
+    else:
+        layer_class = KelvinVoigtLayer
+    model = layer_class(msh, tags, params, load, scheme=scene.time.scheme,
+                        petsc_options=dict(scene.petsc.get("solid", {})))
     summary["dofs"] = model.dofs_global()
+    summary["kinematics"] = scene.solid.kinematics
     stepper = LabFrameSolid(model, load, comm,
                             field_writers(model, rundir, comm)
                             if scene.output.fields_every > 0 else None)
@@ -129,6 +141,8 @@ def run(scene: Scene, rundir, comm, restart: bool = False) -> dict[str, Any]:
     summary.update({f"final_{k}": v for k, v in obs.as_metrics().items()})
     summary.update({"final_t_over_tau": model.t, "steps": model.steps, "status": status,
                     "factorisations": model.solver.factorisations})
+    if finite:
+        summary["newton_iterations"] = model.newton_total
     xi_lab = model.surface.s - load.centre(model.t)
     H_lab = model.surface.values(model.d_n)
     if spec.kind == "planar" or groups.radius_over_ell > 5 * groups.thickness_over_ell:

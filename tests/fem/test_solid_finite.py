@@ -107,7 +107,7 @@ def reference_divergence(kind, P, x):
 
 
 def newton(comm, R_form, J_form, w, bcs, prefix):
-    """A plain Newton loop (the layer's own, without its mesh tags); returns the iterations."""
+    """A plain Newton loop (the layer's, without its mesh tags and load) to 1e-11."""
     A = fem_petsc.create_matrix(J_form)
     b = fem_petsc.create_vector(w.function_space)
     dw = fem_petsc.create_vector(w.function_space)
@@ -115,7 +115,7 @@ def newton(comm, R_form, J_form, w, bcs, prefix):
     fem_petsc.set_bc(w.x.petsc_vec, bcs)  # the iterate carries the Dirichlet data
     w.x.scatter_forward()
     first = None
-    for it in range(30):
+    for _ in range(30):
         with b.localForm() as local:
             local.set(0.0)
         fem_petsc.assemble_vector(b, R_form)
@@ -138,7 +138,6 @@ def newton(comm, R_form, J_form, w, bcs, prefix):
     A.destroy()
     b.destroy()
     dw.destroy()
-    return it
 
 
 def solve_level(comm, kind, n):
@@ -376,3 +375,34 @@ def test_restore_state_reproduces_the_step(comm):
     assert model.t == first[2]
     assert np.abs(first[0]).max() > 1e-3
     model.destroy()
+
+
+# ------------------------------------------------------------------------------- 6. the driver
+def test_solid_only_run_with_finite_kinematics(comm, mpi_tmp_path):
+    """`solid.kinematics = "finite"` in a solid-only scene runs the finite layer (Newton counts
+    in the summary, no co-moving linear solve), and its ridge is close to the linear run's."""
+    from pathlib import Path
+
+    from soft_wetting.config import load_scene
+    from soft_wetting.io.rundir import RunDirectory
+    from soft_wetting.solid.driver import run
+
+    scene_file = (Path(__file__).resolve().parents[2] / "demos" / "scenes"
+                  / "solid_moving_traction.toml")
+    coarse = ("mesh.contact_line_size_over_ell=0.2", "mesh.bulk_size_over_ell=8.0",
+              "time.dt_over_tau=0.5", "time.end_time_over_tau=1.0", "output.fields_every=0",
+              "output.figures=false", "forcing.speed_ratio=2.0")
+    summaries = {}
+    for kinematics in ("linear", "finite"):
+        scene = load_scene(scene_file, overrides=(*coarse, f"solid.kinematics={kinematics}",
+                                                  f"output.run_id={kinematics}"))
+        rundir = RunDirectory.create(scene, comm, root=mpi_tmp_path)
+        summaries[kinematics] = run(scene, rundir, comm)
+        rundir.close()
+    fin, lin = summaries["finite"], summaries["linear"]
+    assert fin["kinematics"] == "finite" and "steady_phi_deg" not in fin
+    assert fin["steps"] == 2 and fin["newton_iterations"] >= 2
+    # A ridge of slope ≈ 0.2: finite and linear differ at O(slope²), a few per cent at most.
+    h_fin, h_lin = fin["final_ridge_height_over_ell"], lin["final_ridge_height_over_ell"]
+    assert h_fin != h_lin
+    assert h_fin == pytest.approx(h_lin, rel=0.05)
