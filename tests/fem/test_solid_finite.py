@@ -327,7 +327,7 @@ def test_static_ridge_finite_against_linear(comm):
     """Elastic layer, γ = γ_s, α_s = 0.038, ε/ℓ = 0.125 at h = 0.1ℓ (benchmarks/solid_finite.py).
 
     Measured (docs/solid.md, "The finite-strain wall"): H(0) 0.5417 → 0.5504 ℓ (+1.6 %), the
-    largest slope 0.285 → 0.302 (+5.7 %), both within 0.2 % of their h = 0.05ℓ values. The
+    largest slope 0.285 → 0.302 (+5.8 %), both within 0.2 % of their h = 0.05ℓ values. The
     Neumann construction of a sharp tip (γ = γ_s) says the finite side slope tan 30° exceeds the
     linear γ/2γ_s = 0.5 by 15.5 %; the diffuse load at ε/ℓ = 0.125 shows a part of that. Asserted:
     the finite ridge is higher by 1.6 ± 0.3 % and steeper by 5.7 ± 1 % (a few times the mesh
