@@ -9,13 +9,14 @@ ends), the phase-field traction of MODEL §5.1 at rest:
   construction (γ = γ_s: the finite side slope tan 30° = 0.577 against the linear γ/2γ_s = 0.5).
   Columns: H(0), the largest slope of the deformed surface over 0 < ξ < 8ε and the slope at
   ξ = ε (both with the fourth-order stencil of step 0.4ε; the linear slope is H′), Newton
-  iterations, wall time.
+  iterations, wall time. ``--kind axisymmetric``: the same in a tube of radius R = 10 h_s.
 * ``load``: γ/γ_s = 0.01 … 1 at h = 0.1ℓ: max|d_finite − d_linear| and its ratio to the previous
   load (4 for a doubled load if the difference is O(load²)).
 
 Prints the tables and writes benchmarks/results/solid_finite_{ridge,load}.csv.
 
     .venv/bin/python benchmarks/solid_finite.py [ridge|load|all] [--sizes 0.1 0.07 0.05] [--eps]
+        [--kind planar|axisymmetric]
 """
 
 from __future__ import annotations
@@ -42,17 +43,17 @@ CENTRE = 0.5 * LENGTH
 OUT = Path(__file__).resolve().parent / "results"
 
 
-def layer(comm, h, band):
-    spec = LayerMeshSpec(kind="planar", thickness=H_S, length=LENGTH, radius=H_S,
+def layer(comm, h, band, kind="planar"):
+    spec = LayerMeshSpec(kind=kind, thickness=H_S, length=LENGTH, radius=10.0 * H_S,
                          fine_from=CENTRE - band, fine_to=CENTRE + band, h_fine=h,
                          h_coarse=4.0, depth_fine=band, growth=1.2)
     return build_layer_mesh(spec, comm)
 
 
-def solve(comm, cls, msh, tags, load, increments=1):
+def solve(comm, cls, msh, tags, load, increments=1, kind="planar"):
     comm.barrier()
     t0 = time.perf_counter()
-    model = cls(msh, tags, SolidParameters(viscosity=0.0), load)
+    model = cls(msh, tags, SolidParameters(kind=kind, viscosity=0.0), load)
     if cls is FiniteStrainLayer:
         model.solve_static(increments)
     else:
@@ -71,18 +72,19 @@ def ridge_row(model, eps, finite):
             "slope_at_eps": abs(current_slope(s, H, U, CENTRE + eps, 0.4 * eps))}
 
 
-def ridge(comm, sizes, eps_sweep):
+def ridge(comm, sizes, eps_sweep, kind="planar"):
     cases = [(0.125, h) for h in sizes]
     if eps_sweep:
         cases += [(e, e / 2.5) for e in (0.0625, 0.03125)]
     rows = []
     for eps, h in cases:
-        msh, tags = layer(comm, h, max(1.0, 8.0 * eps) if eps >= 0.125 else 8.0 * eps)
+        msh, tags = layer(comm, h, max(1.0, 8.0 * eps) if eps >= 0.125 else 8.0 * eps, kind)
         load = LoadSpec(kind="phase_field", start=CENTRE, eps_over_ell=eps)
         for cls in (KelvinVoigtLayer, FiniteStrainLayer):
             finite = cls is FiniteStrainLayer
-            model, wall = solve(comm, cls, msh, tags, load, 4 if eps < 0.125 else 1)
-            row = {"kinematics": "finite" if finite else "linear", "eps_over_ell": eps,
+            model, wall = solve(comm, cls, msh, tags, load, 4 if eps < 0.125 else 1, kind)
+            row = {"kind": kind, "kinematics": "finite" if finite else "linear",
+                   "eps_over_ell": eps,
                    "h_over_ell": h, "dofs": model.dofs_global(), **ridge_row(model, eps, finite),
                    "newton_iterations": model.newton_total if finite else 0,
                    "wall_time_s": wall, "ranks": comm.size}
@@ -138,10 +140,14 @@ def main() -> None:
     parser.add_argument("what", nargs="?", default="all", choices=("ridge", "load", "all"))
     parser.add_argument("--sizes", type=float, nargs="+", default=[0.1, 0.07, 0.05])
     parser.add_argument("--eps", action="store_true", help="add the narrower loads")
+    parser.add_argument("--kind", default="planar", choices=("planar", "axisymmetric"),
+                        help="ridge: the layer (the tube has R = 10 h_s)")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
     if args.what in ("ridge", "all"):
-        write(ridge(comm, args.sizes, args.eps), "solid_finite_ridge.csv", comm)
+        name = "solid_finite_ridge.csv" if args.kind == "planar" else (
+            f"solid_finite_ridge_{args.kind}.csv")
+        write(ridge(comm, args.sizes, args.eps, args.kind), name, comm)
     if args.what in ("load", "all"):
         write(load_sweep(comm), "solid_finite_load.csv", comm)
 

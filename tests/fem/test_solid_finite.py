@@ -47,9 +47,11 @@ def test_linear_limit_difference_is_quadratic_in_the_load(comm, kind, tension):
     4.008 tube, docs/solid.md); asserted within 4 ± 0.1,
     and the difference must be small against the displacement (< 2 % of it at 0.02): a term that
     differed at first order (a wrong linearisation) gives a ratio of 2. The tube runs without γ_s:
-    its curved reference surface under tension is a load of its own (the Laplace pressure γ_s/R),
-    so d ≠ 0 at zero load there and the difference would be linear in the load through the cross
-    term; the tube's γ_s term is checked by the manufactured solution and the energy test.
+    there the tension of the curved reference surface prestresses the bonded incompressible wall
+    (p₀ = γ_s/R at zero load, d = 0), and the finite model's geometric stiffness of that
+    prestress, p₀ Grad dᵀ, is first order in the load (measured ratio 2.03 with γ_s = 1), which the
+    linear model does not have; the tube's γ_s term is checked by the manufactured solution and
+    the energy test.
     """
     msh, tags, centre = small_layer(comm, kind)
     params = SolidParameters(kind=kind, viscosity=1.0, surface_tension=tension)
@@ -406,3 +408,20 @@ def test_solid_only_run_with_finite_kinematics(comm, mpi_tmp_path):
     h_fin, h_lin = fin["final_ridge_height_over_ell"], lin["final_ridge_height_over_ell"]
     assert h_fin != h_lin
     assert h_fin == pytest.approx(h_lin, rel=0.05)
+
+
+def test_newton_failure_is_a_solver_error_on_every_rank(comm):
+    """A load far beyond what the wall can carry in one step (γ/γ_s = 200 on a ε = 0.05ℓ band,
+    applied at once) ends in `SolverError` (collective: the residual norms are global), and the
+    layer's accepted state is untouched."""
+    from soft_wetting.errors import SolverError
+
+    msh, tags, centre = small_layer(comm, h=0.2)
+    model = FiniteStrainLayer(msh, tags, SolidParameters(viscosity=0.0),
+                              LoadSpec(kind="phase_field", start=centre, gamma_ratio=200.0,
+                                       eps_over_ell=0.05))
+    model.set_time_step(1.0)
+    with pytest.raises(SolverError, match="solid Newton"):
+        model.solve()
+    assert model.steps == 0 and not np.any(model.d_n.x.array)
+    model.destroy()
