@@ -407,18 +407,18 @@ def _check_frame(scene: Scene) -> None:
 
 
 def _check_kinematics(scene: Scene) -> None:
-    """The finite-strain wall exists for the solid-only run (a prescribed load) only."""
+    """The finite-strain wall: a deformable solid; with a fluid, in the lab frame only (there is no
+    finite-strain translating layer)."""
     s, fo = scene.solid, scene.forcing
     if s.kinematics != "finite":
         return
     if s.model == "rigid":
         raise SceneError("solid.kinematics = 'finite' on solid.model = 'rigid': finite strain "
                          "needs a deformable solid (allowed: 'elastic', 'kelvin_voigt')")
-    if fo.load == "fluid":
-        raise SceneError("solid.kinematics = 'finite' is not yet coupled to the fluid "
-                         "(forcing.load = 'fluid'): use it with a prescribed forcing.load "
-                         "(phase_field, gaussian, uniform, none) and fluid.model = 'none', or "
-                         "solid.kinematics = 'linear' (allowed with a fluid: 'linear')")
+    if fo.load == "fluid" and scene.frame.kind != "lab":
+        raise SceneError(f"solid.kinematics = 'finite' with frame.kind = '{scene.frame.kind}': "
+                         "the finite-strain wall is coupled in the lab frame only (allowed: "
+                         "frame.kind = 'lab', or solid.kinematics = 'linear')")
 
 
 def _check_output(scene: Scene) -> None:

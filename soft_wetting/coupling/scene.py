@@ -4,7 +4,7 @@ whose walls need not match (paired by their reference wall coordinate z)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -55,8 +55,11 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
         meshes = (tube.parts["fluid"], tube.parts["solid"])
     fluid_part, solid_part = meshes
     problem = build_problem(scene, comm, mesh_and_tags=(fluid_part.mesh, fluid_part.facet_tags))
+    params = solid_parameters(scene, wall=True)
+    if scene.solid.kinematics == "finite":  # the whole force, on the current wall (finite_forms)
+        params = replace(params, load_direction="vector")
     solid_options = dict(msh=solid_part.mesh, facet_tags=solid_part.facet_tags,
-                         params=solid_parameters(scene, wall=True), scheme=scene.time.scheme,
+                         params=params, scheme=scene.time.scheme,
                          interface_load="force",
                          petsc_options=dict(scene.petsc.get("solid", {})))
     if scene.frame.kind == "translating":
@@ -64,6 +67,10 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
         # contact line starts at rest, and the frame then learns its speed (coupling.frame)
         solid = TranslatingLayer(**solid_options,
                                  frame_velocity=problem.solver.inflow_speed)
+    elif scene.solid.kinematics == "finite":
+        from soft_wetting.solid.finite_strain import FiniteStrainLayer
+
+        solid = FiniteStrainLayer(**solid_options)
     else:
         solid = KelvinVoigtLayer(**solid_options)
     s_solid = _node_coordinate(solid.interface_coordinates(), 2)
