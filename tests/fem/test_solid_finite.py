@@ -5,7 +5,8 @@
    orders ≈ 3 (L2) and ≈ 2 (H1), planar and axisymmetric.
 3. The stresses are the derivatives of the energies they claim (neo-Hookean, γ_s|da|).
 4. The static ridge at the paper's α_s against the linear one (the numbers go to docs/solid.md).
-5. Restart: save_state/restore_state reproduce a step exactly.
+5. Restart: save_state/restore_state reproduce a step exactly; Newton failure is a SolverError.
+6. The solid-only driver with ``solid.kinematics = "finite"``.
 Runs serially and on 2 ranks (MUMPS is direct).
 """
 
