@@ -260,6 +260,7 @@ def check_consistency(scene: Scene) -> None:
                          f"[{m.interface_size_over_ell:g}, inf)")
     _check_frame(scene)
     _check_stop_rule(scene)
+    _check_kinematics(scene)
     _check_mesh_sizes(scene, ell)
     _check_tube_lengths(scene, ell)
     _check_time(scene, ell)
@@ -417,6 +418,21 @@ def _check_stop_rule(scene: Scene) -> None:
                          f"(a fluid-loaded deformable wall); got fluid.model = '{f.model}', "
                          f"solid.model = '{s.model}', forcing.load = '{fo.load}' (allowed here: "
                          "'end_time', 'steady')")
+
+
+def _check_kinematics(scene: Scene) -> None:
+    """The finite-strain wall: a deformable solid; with a fluid, in the lab frame only (there is no
+    finite-strain translating layer)."""
+    s, fo = scene.solid, scene.forcing
+    if s.kinematics != "finite":
+        return
+    if s.model == "rigid":
+        raise SceneError("solid.kinematics = 'finite' on solid.model = 'rigid': finite strain "
+                         "needs a deformable solid (allowed: 'elastic', 'kelvin_voigt')")
+    if fo.load == "fluid" and scene.frame.kind != "lab":
+        raise SceneError(f"solid.kinematics = 'finite' with frame.kind = '{scene.frame.kind}': "
+                         "the finite-strain wall is coupled in the lab frame only (allowed: "
+                         "frame.kind = 'lab', or solid.kinematics = 'linear')")
 
 
 def _check_output(scene: Scene) -> None:

@@ -76,6 +76,11 @@ class SurfaceProfile:
         local = self.normal_sign * d.x.array[self.blocks * self.bs + self.normal_component]
         return np.concatenate(self.comm.allgather(local))[self.order]
 
+    def tangential_values(self, d: fem.Function) -> np.ndarray:
+        """The displacement along the wall (+s) at the sorted surface points (every rank)."""
+        local = d.x.array[self.blocks * self.bs + (1 - self.normal_component)]
+        return np.concatenate(self.comm.allgather(local))[self.order]
+
     def observables(self, d: fem.Function, centre: float,
                     slope_step: float | None = None) -> RidgeObservables:
         """Observables at load centre ``centre``; ``slope_step`` δ (None: pointwise slope)."""
@@ -147,3 +152,12 @@ def ridge_maximum(s: np.ndarray, H: np.ndarray) -> tuple[float, float]:
                 if h > best[1]:
                     best = (float(x), h)
     return best
+
+
+
+def current_slope(s: np.ndarray, H: np.ndarray, U: np.ndarray, point: float,
+                  step: float) -> float:
+    """Slope dy/dx of the *deformed* surface x = s + U(s), y = H(s) at the material point
+    ``point``: H′/(1 + U′), both with the fourth-order central difference of `central_slope`
+    (the pointwise P2 derivative jumps at vertices). With U = 0 it is the linear slope H′."""
+    return central_slope(s, H, point, step) / (1.0 + central_slope(s, U, point, step))
