@@ -30,9 +30,19 @@ def main(root: str) -> int:
                      s["analytic_phi_tip_deg"], "−H′(0)"),
                     ("ridge height / ℓ", final.get("ridge_height_over_ell"),
                      s["analytic_static_height_over_ell"], "static H(0)")]
+            regime = s.get("regime", {})
+            if regime:
+                print(f"  motion: {regime.get('regime', '?')} ({regime.get('reason', '')})")
             for label, sim, ana, name in rows:
                 if sim is not None:
-                    print(f"  {label:30s} {sim:9.4f}   plane-strain model {name}: {ana:.4f}")
+                    print(f"  {label:30s} {sim:9.4f}   plane-strain model {name}: {ana:.4f}"
+                          f"   ({100 * (sim / ana - 1):+.0f} %)")
+            if path.parent.name.startswith("demo-"):  # the make-demo scene (its name)
+                print("  The model is the plane-strain limit (R ≫ h_s, a fine mesh, a long tube); "
+                      "the offsets above\n  are the demo tube's: R = h_s = 5ℓ, 0.12ℓ ≈ ε at the "
+                      "contact line, clamped ends 10ℓ from\n  the meniscus. The validation scene "
+                      "(R = 10ℓ, 0.1ℓ, 30ℓ tube) is within 6.2 % at V̄ = 0.3\n  "
+                      "(docs/coupled.md, 'Rung 1 with the reference-normal load').")
         figures = sorted((path.parent / "figures").glob("*.png"))
         for fig in figures:
             print(f"  figure: {fig}")
