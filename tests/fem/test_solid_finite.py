@@ -326,6 +326,7 @@ def ridge_numbers(model, centre, eps=0.125, finite=True):
     return model.observables().height_at_centre, max(slopes)
 
 
+@pytest.mark.slow  # a paper-size layer at 0.1ℓ: ~20 s alone, the number is the benchmark's
 def test_static_ridge_finite_against_linear(comm):
     """Elastic layer, γ = γ_s, α_s = 0.038, ε/ℓ = 0.125 at h = 0.1ℓ (benchmarks/solid_finite.py).
 
@@ -392,7 +393,9 @@ def test_solid_only_run_with_finite_kinematics(comm, mpi_tmp_path):
 
     scene_file = (Path(__file__).resolve().parents[2] / "demos" / "scenes"
                   / "solid_moving_traction.toml")
-    coarse = ("mesh.contact_line_size_over_ell=0.2", "mesh.bulk_size_over_ell=8.0",
+    # a thin short layer (h_s = 5ℓ, 40ℓ long): the driver's path, not the paper's ridge
+    coarse = ("geometry.wall_thickness=1.9e-4", "geometry.length=1.52e-3",
+              "mesh.contact_line_size_over_ell=0.2", "mesh.bulk_size_over_ell=2.0",
               "time.dt_over_tau=0.5", "time.end_time_over_tau=1.0", "output.fields_every=0",
               "output.figures=false", "forcing.speed_ratio=2.0")
     summaries = {}
