@@ -19,6 +19,8 @@ from soft_wetting.sweep.report import (
     collect_rows,
     expansion_rows,
     format_table,
+    plan_rows,
+    plan_summary,
     status_rows,
     write_csv,
 )
@@ -30,7 +32,9 @@ from soft_wetting.sweep.runner import (
     stop_children_on_signals,
     write_manifest,
 )
-from soft_wetting.sweep.slurm import submit, write_script
+from soft_wetting.sweep.slurm import array_ranges, submit, write_script
+from soft_wetting.plan_cost import this_machine
+from soft_wetting.sweep.plan import task_limits
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
 from soft_wetting.sweep.state import read_json
 
@@ -129,12 +133,50 @@ def cmd_submit(args) -> int:
     indices = _indices(args, sweep)
     script = write_script(sweep, indices)
     print(f"written {script} ({len(indices)} array tasks)")
+    groups = task_limits(sweep, indices)
+    if groups is None:
+        calls = [()]
+    else:  # one array per time limit, each with the limit of its points (docs/sweeps.md)
+        concurrent = f"%{sweep.slurm.max_concurrent}" if sweep.slurm.max_concurrent else ""
+        calls = [(f"--array={array_ranges(idx)}{concurrent}", f"--time={limit}")
+                 for limit, idx in sorted(groups.items())]
+        for options in calls:
+            print("sbatch " + " ".join(options) + f" {script.name}")
     if args.dry_run:
         return 0
-    job = submit(script)
-    with open(sweep.root / "slurm_jobs.txt", "a") as fh:
-        fh.write(f"{job} {time.strftime('%Y-%m-%d %H:%M:%S')} {len(indices)} tasks\n")
-    print(f"submitted job {job}")
+    for options in calls:
+        job = submit(script, options=options)
+        with open(sweep.root / "slurm_jobs.txt", "a") as fh:
+            fh.write(f"{job} {time.strftime('%Y-%m-%d %H:%M:%S')} {len(indices)} tasks "
+                     f"{' '.join(options)}\n".replace(" \n", "\n"))
+        print(f"submitted job {job}" + (f" ({' '.join(options)})" if options else ""))
+    return 0
+
+
+def cmd_plan(args) -> int:
+    for key, value in (("--nodes", args.nodes), ("--cores-per-node", args.cores_per_node),
+                       ("--memory-per-node", args.memory_per_node)):
+        if value is not None and not value > 0:
+            raise SceneError(f"sweep plan: {key} = {value}: allowed (0, inf)")
+    machine = this_machine()
+    memory = args.memory_per_node * 1e9 if args.memory_per_node else machine.memory_bytes
+    cores = args.cores_per_node or machine.cores
+    sweep = _load(args)
+    print(format_table(plan_rows(sweep, memory, cores)))
+    for line in plan_summary(sweep, args.nodes, cores, memory):
+        print(line)
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from soft_wetting.sweep.diagram import plot_sweep
+
+    sweep = _load(args)
+    out = Path(args.out) if args.out else sweep.root / "phase_diagram.png"
+    rows = collect_rows(sweep)
+    path = plot_sweep(sweep, rows, out)
+    print(f"written {path} ({sum(r['state'] == 'done' for r in rows)} of {len(rows)} points "
+          "done)")
     return 0
 
 
@@ -196,6 +238,22 @@ def add_sweep_commands(sub) -> None:
     p.add_argument("--only", default=None, metavar="I,J,K-L", help="only these points")
     p.add_argument("--dry-run", action="store_true", help="write the script, do not submit")
     p.set_defaults(func=cmd_submit)
+
+    p = sub.add_parser("plan", help="a-priori cost of every point: dofs, steps, hours, ranks; "
+                                    "the sum and the wall time on N nodes")
+    _common(p)
+    p.add_argument("--nodes", type=int, default=1, metavar="N", help="nodes (default 1)")
+    p.add_argument("--cores-per-node", type=int, default=None, metavar="C",
+                   help="cores per node (default: this machine's)")
+    p.add_argument("--memory-per-node", type=float, default=None, metavar="GB",
+                   help="memory per node in GB (default: this machine's)")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("plot", help="the phase diagram of the collected regimes (png/pdf)")
+    _common(p)
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="figure (default: <sweep folder>/phase_diagram.png)")
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("status", help="state of every point: pending/running/done/stopped/failed")
     _common(p)

@@ -6,6 +6,7 @@ import csv
 from pathlib import Path
 from typing import Any
 
+from soft_wetting.sweep import plan
 from soft_wetting.sweep.spec import Sweep, flatten, format_value
 from soft_wetting.sweep.state import point_state
 
@@ -45,8 +46,30 @@ def status_rows(sweep: Sweep) -> list[dict[str, Any]]:
     return rows
 
 
+# the regime columns of `collect` (summary.json["regime"] of a coupled run, analysis/regime.py):
+# the regime and its period, φ min/mean/max of each rotation measure, the contact-line speed
+REGIME_KEYS = ("regime", "reason", "period_over_tau", "cycles", "transient_end_over_tau",
+               "slip_fraction")
+REGIME_SIGNALS = ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "v_cl")
+
+
+def regime_columns(summary: dict[str, Any] | None) -> dict[str, Any]:
+    """regime, period, φ_min/mean/max per measure and the cost (steps, wall time) of a run."""
+    summary = summary or {}
+    reg = summary.get("regime") if isinstance(summary.get("regime"), dict) else {}
+    out: dict[str, Any] = {key: reg.get(key) for key in REGIME_KEYS}
+    for sig in REGIME_SIGNALS:
+        for stat in ("min", "mean", "max"):
+            out[f"{sig}_{stat}"] = reg.get(f"{sig}_{stat}")
+    out["steps"] = summary.get("steps")
+    out["t_over_tau"] = summary.get("t_over_tau")
+    out["wall_time_s"] = summary.get("wall_time_s")
+    return out
+
+
 def collect_rows(sweep: Sweep) -> list[dict[str, Any]]:
-    """One row per point: index, parameters, run_id, state, then every scalar of summary.json."""
+    """One row per point: index, parameters, run_id, state, the regime columns
+    (`regime_columns`), then every other scalar of summary.json."""
     rows = []
     for point in sweep.points:
         st = point_state(sweep, point)
@@ -54,11 +77,64 @@ def collect_rows(sweep: Sweep) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"index": point.index, **point.parameters, "run_id": point.run_id,
                                "state": st.state, "run_directory": str(sweep.run_dir(point)),
                                "task_exit_code": record.get("exit_code"),
-                               "task_wall_time_s": record.get("wall_time_s")}
+                               "task_wall_time_s": record.get("wall_time_s"),
+                               **regime_columns(st.summary)}
         for key, value in summary_scalars(st.summary).items():
             row.setdefault(key, value)
         rows.append(row)
     return rows
+
+
+def plan_rows(sweep: Sweep, memory_per_node: float, cores_per_node: int) -> list[dict[str, Any]]:
+    """`sweep plan`: one row per point (cost on the sweep's `[run] ranks`)."""
+    site = plan.slurm_seconds(sweep.slurm.time) if sweep.slurm.time else None
+    rows = []
+    for point, pp in zip(sweep.points, plan.plan_sweep(sweep), strict=True):
+        row: dict[str, Any] = {"index": point.index, **point.parameters}
+        if pp is None:
+            row["note"] = "no estimate (plan_cost needs a gmsh tube scene)"
+        else:
+            row.update(fluid_dofs=round(pp.fluid_dofs), solid_dofs=round(pp.solid_dofs),
+                       memory_gb=round(pp.memory_bytes / 1e9, 2), ranks=pp.ranks,
+                       ranks_recommended=plan.recommended_ranks(point.scene, memory_per_node,
+                                                                cores_per_node),
+                       steps=round(pp.steps), s_per_step=round(pp.seconds_per_step, 3),
+                       wall_h=round(pp.wall_s / 3600, 2), core_h=round(pp.core_hours, 2),
+                       slurm_time=plan.slurm_time(plan.task_limit_s(pp, point.scene, site)))
+        rows.append(row)
+    return rows
+
+
+def plan_summary(sweep: Sweep, nodes: int, cores_per_node: int,
+                 memory_per_node: float) -> list[str]:
+    """The sums under `sweep plan`'s table: core-hours, the wall time on `nodes` nodes."""
+    plans = [p for p in plan.plan_sweep(sweep) if p is not None]
+    if not plans:
+        return [f"sweep '{sweep.name}': no point has an estimate"]
+    total = sum(p.core_hours for p in plans)
+    wall = plan.sweep_wall_s(plans, nodes, cores_per_node, sweep.slurm.max_concurrent)
+    ranks = max(plan.recommended_ranks(p.scene, memory_per_node, cores_per_node)
+                for p in sweep.points)
+    lines = []
+    mem = plan.slurm_megabytes(sweep.slurm.mem) if sweep.slurm.mem else None
+    big = [p.index for p in plans if mem is not None and p.memory_bytes > mem * 1e6]
+    if big:
+        lines.append(f"warning: points {','.join(map(str, big))} need more than [slurm] mem = "
+                     f"{sweep.slurm.mem} (up to {max(p.memory_bytes for p in plans) / 1e9:.3g} "
+                     "GB): raise it or run them on more ranks")
+    return lines + [
+        f"sweep '{sweep.name}': {len(plans)} of {len(sweep.points)} points planned, "
+        f"{sum(p.steps for p in plans):,.0f} steps, {total:,.1f} core-hours on "
+        f"{sweep.run.ranks} rank(s) per point (steps to end_time: an upper bound with "
+        "stop_rule = settled)",
+        f"wall time on {nodes} node(s) × {cores_per_node} cores: {wall / 3600:,.1f} h "
+        f"(longest point {max(p.wall_s for p in plans) / 3600:,.1f} h)",
+        f"ranks per point recommended: {ranks} (1 unless a point's memory exceeds "
+        f"{plan.plan_cost.MEMORY_HEADROOM:.0%} of a core's share of "
+        f"{memory_per_node / 1e9:.3g} GB per node)",
+        f"model: steps ≈ {plan.STEPS_PER_DT_MAX:g}·end/dt_max (adaptive), s per step ≈ "
+        f"{plan.STEP_TIME_FACTOR:g} × plan_cost's (docs/sweeps.md \"Cost model\")",
+    ]
 
 
 def columns(rows: list[dict[str, Any]]) -> list[str]:

@@ -93,10 +93,12 @@ def write_script(sweep: Sweep, indices: list[int] | None = None) -> Path:
     return path
 
 
-def submit(script: Path, timeout: float = SBATCH_TIMEOUT_S) -> str:
-    """`sbatch --parsable SCRIPT`; returns the job id."""
+def submit(script: Path, timeout: float = SBATCH_TIMEOUT_S, options: tuple[str, ...] = ()) -> str:
+    """`sbatch --parsable [OPTIONS] SCRIPT`; returns the job id. Options on the command line
+    replace the script's #SBATCH lines (`sweep submit` gives each group of points its
+    `--array` and `--time`)."""
     try:
-        done = subprocess.run(["sbatch", "--parsable", str(script)], capture_output=True,
+        done = subprocess.run(["sbatch", "--parsable", *options, str(script)], capture_output=True,
                               text=True, timeout=timeout, stdin=subprocess.DEVNULL)
     except FileNotFoundError:
         raise SlurmError("sbatch is not on PATH: run on a Slurm login node, or start the local "

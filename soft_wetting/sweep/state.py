@@ -25,7 +25,7 @@ STATES = ("pending", "running", "done", "stopped", "failed")
 # means done, an unfinished one means the run ended early with a checkpoint (wall-time limit, STOP
 # file, SIGTERM from Slurm or a user) and continues from it; any other value ("failed", or one this
 # code does not know) counts as failed.
-FINAL_STATUSES = ("end_time", "steady")
+FINAL_STATUSES = ("end_time", "steady", "settled")
 UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "terminated", "stopped")
 TIME_KEYS = ("t_over_tau", "t_end_over_tau", "final_t_over_tau")
 LOCK_WAIT_S = 2.0  # how long a starting task waits for a point's lock before calling it busy

@@ -340,7 +340,8 @@ def test_linked_keys_take_their_values_together(tmp_path, scene):
 
 
 @pytest.mark.parametrize("name, count", [("tiny", 3), ("phase_diagram", 21),
-                                         ("phase_diagram_eta_s", 35)])
+                                         ("phase_diagram_eta_s", 30),
+                                         ("phase_diagram_gamma", 24)])
 def test_demo_sweeps_expand(repo_root, name, count):
     sweep = load_sweep(repo_root / "demos" / "sweeps" / f"{name}.toml")
     assert len(sweep.points) == count
@@ -358,7 +359,7 @@ def test_demo_sweeps_expand(repo_root, name, count):
 
 
 @pytest.mark.parametrize("status, state", [
-    ("end_time", "done"), ("steady", "done"),
+    ("end_time", "done"), ("steady", "done"), ("settled", "done"),
     ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("terminated", "stopped"),
     ("stopped", "stopped"),
     ("failed", "failed"), ("diverged", "failed")])  # an unknown status is not taken as done

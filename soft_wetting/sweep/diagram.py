@@ -1,0 +1,136 @@
+"""`sweep plot`: a phase diagram of the regimes of a sweep, drawn as the paper's Fig. 5.
+
+Horizontal axis V̄ (`forcing.speed_ratio`), vertical axis the sweep's other parameter (the first
+key of a linked group: γ for fluid.surface_tension = solid.surface_tension). Blue: steady; red:
+stick-slip; yellow: fast steady, i.e. steady at a V̄ above a stick-slip point of the same row (the
+return to continuous motion above the window). Points that did not settle, failed or have not
+run are drawn as such (open or crossed black markers), never in a regime's colour. The line is
+the analytical onset: the speed of the maximum of the ridge-tip rotation −H′(0) of each row's
+α_s, ε/ℓ and γ/γ_s (`analytic.ridge.maximum_rotation`; ≈ 0.86 for the paper's values).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from soft_wetting.sweep.spec import Sweep, linked_keys
+
+SPEED_KEY = "forcing.speed_ratio"
+# label → (face colour, edge colour, marker, legend text)
+STYLE = {
+    "steady": ("tab:blue", "tab:blue", "o", "steady"),
+    "stick_slip": ("tab:red", "tab:red", "o", "stick-slip"),
+    "fast_steady": ("gold", "gold", "o", "fast steady"),
+    "unsettled": ("none", "black", "o", "unsettled"),
+    "failed": ("black", "black", "x", "failed"),
+    "not_done": ("none", "grey", "s", "not done"),
+}
+
+
+def vertical_key(sweep: Sweep) -> str:
+    """The swept key other than the speed (the first of a linked group)."""
+    keys = [linked_keys(k)[0] for k in sweep.parameters if SPEED_KEY not in linked_keys(k)]
+    if SPEED_KEY not in [k for group in sweep.parameters for k in linked_keys(group)]:
+        raise ValueError(f"sweep '{sweep.name}' does not sweep {SPEED_KEY}")
+    if len(keys) != 1:
+        raise ValueError(f"sweep '{sweep.name}': a phase diagram needs one swept key besides "
+                         f"{SPEED_KEY}, got {keys}")
+    return keys[0]
+
+
+def _number(value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def classify_points(rows: list[dict[str, Any]], y_key: str,
+                    x_key: str = SPEED_KEY) -> list[str]:
+    """The label of every collected row (keys of `STYLE`).
+
+    A done run is labelled by its regime; a steady one is fast steady when its row (same vertical
+    value) has a stick-slip point at a lower speed. Not done: failed, or not_done (pending,
+    running, stopped). A done run without a regime (e.g. unclassified) is unsettled.
+    """
+    stick = {}
+    for r in rows:
+        if r.get("state") == "done" and r.get("regime") == "stick_slip":
+            y = _number(r.get(y_key))
+            stick[y] = min(stick.get(y, math.inf), _number(r.get(x_key)))
+    labels = []
+    for r in rows:
+        state, regime = r.get("state"), r.get("regime")
+        if state == "failed":
+            labels.append("failed")
+        elif state != "done":
+            labels.append("not_done")
+        elif regime == "stick_slip":
+            labels.append("stick_slip")
+        elif regime == "steady":
+            fast = _number(r.get(x_key)) > stick.get(_number(r.get(y_key)), math.inf)
+            labels.append("fast_steady" if fast else "steady")
+        else:
+            labels.append("unsettled")
+    return labels
+
+
+def onset_speeds(sweep: Sweep, y_key: str) -> dict[float, float]:
+    """Each row's analytical onset V̄: the maximum of −H′(0) at its α_s, ε/ℓ, γ/γ_s."""
+    from soft_wetting.analytic import ridge
+    from soft_wetting.config.scales import derived_groups
+
+    out: dict[float, float] = {}
+    for point in sweep.points:
+        y = _number(point.parameters.get(y_key))
+        if y in out:
+            continue
+        g = derived_groups(point.scene)
+        params = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell,
+                                       gamma_ratio=g.gamma_ratio)
+        out[y] = ridge.maximum_rotation(params, "tip")[0]
+    return out
+
+
+def draw(rows: list[dict[str, Any]], y_key: str, out: str | Path,
+         onset: dict[float, float] | None = None, title: str = "") -> Path:
+    """The diagram of collected rows to `out`; returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = classify_points(rows, y_key)
+    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    for label, (face, edge, marker, text) in STYLE.items():
+        pts = [(_number(r.get(SPEED_KEY)), _number(r.get(y_key)))
+               for r, lab in zip(rows, labels, strict=True) if lab == label]
+        if not pts:
+            continue
+        xs, ys = zip(*pts, strict=True)
+        kw = {"c": face} if marker == "x" else {"facecolors": face, "edgecolors": edge}
+        ax.scatter(xs, ys, s=70, marker=marker, label=text, zorder=3, **kw)
+    if onset:
+        ys = sorted(onset)
+        ax.plot([onset[y] for y in ys], ys, "k--", lw=1.2, label="onset (max of −H′(0))")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("V̄ = v̄ / v_ℓ")
+    ax.set_ylabel(y_key)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=150)
+    plt.close(fig)
+    return out
+
+
+def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path) -> Path:
+    """`sweep plot`: the collected rows of `sweep` with the analytical onset line."""
+    y_key = vertical_key(sweep)
+    return draw(rows, y_key, out, onset_speeds(sweep, y_key), sweep.description or sweep.name)
