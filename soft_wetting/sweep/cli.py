@@ -14,7 +14,9 @@ import time
 from pathlib import Path
 
 from soft_wetting.errors import SceneError
+from soft_wetting.plan_cost import this_machine
 from soft_wetting.reporting import LOG, call_reporting_errors, setup_logging
+from soft_wetting.sweep.plan import task_limits
 from soft_wetting.sweep.report import (
     collect_rows,
     expansion_rows,
@@ -33,8 +35,6 @@ from soft_wetting.sweep.runner import (
     write_manifest,
 )
 from soft_wetting.sweep.slurm import array_ranges, submit, write_script
-from soft_wetting.plan_cost import this_machine
-from soft_wetting.sweep.plan import task_limits
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
 from soft_wetting.sweep.state import read_json
 
