@@ -7,8 +7,10 @@ The rule, whose numbers `docs/regimes.md` argues (they are the fields of `Rule`)
    crossing cells makes a wiggle of that period; a running mean over one period removes it,
    while a stick-slip cycle, many times longer, passes almost unchanged.
 2. Steady: from some time t_s on, every smoothed signal stays within ±`band` (relative) of its
-   mean over the last `tail` of the record, for at least `steady_span` τ and 3 T_cell. t_s ends
-   the transient.
+   mean over the last `tail` of the record, for at least `steady_span` τ and 3 T_cell, and its
+   least-squares slope over the last such span is at most `drift` (relative) per τ: a signal
+   that still creeps towards its limit y∞ as e^(−t/T) has slope (y∞ − y)/T, so with relaxation
+   times T of a few τ the remaining offset is a few `drift`. t_s ends the transient.
 3. Stick-slip: the smoothed signal with the largest relative swing crosses its mean (with a
    hysteresis of `hysteresis`·band) once per cycle; the last `cycles` complete cycles agree with
    the last one within `repeat` in period and in the extrema of every signal, their swing
@@ -39,6 +41,7 @@ class Rule:
     repeat: float = 0.05
     cycles: int = 3
     steady_span: float = 1.0
+    drift: float = 0.01  # per τ: the steady span's fitted slope, relative, at most this
     tail: float = 0.25
     hysteresis: float = 0.5
     angle_floor_deg: float = 0.5
@@ -144,6 +147,16 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
         outside = np.flatnonzero(np.abs(y - np.mean(y[tail])) > rule.band * scale[k])
         if outside.size:
             t_settle = max(t_settle, g[min(outside[-1] + 1, g.size - 1)])
+    span = g >= g[-1] - span_min  # the current creep: the slope over the last span
+    creep = {k: abs(float(np.polyfit(g[span], y[span], 1)[0])) / scale[k]
+             if span.sum() > 2 and scale[k] > 0 else 0.0 for k, y in smooth.items()}
+    creeping = max(creep, key=creep.get) if creep else None
+    if g[-1] - t_settle >= span_min and creeping is not None \
+            and creep[creeping] > rule.drift:
+        out["reason"] = (f"within ±{rule.band:g} of the mean for {g[-1] - t_settle:.3g} τ but "
+                         f"{creeping} still drifts by {creep[creeping]:.2g} per τ "
+                         f"(> {rule.drift:g})")
+        return out
     if g[-1] - t_settle >= span_min:
         out.update(regime="steady", reason=f"within ±{rule.band:g} of the mean for "
                    f"{g[-1] - t_settle:.3g} τ (≥ {span_min:.3g} τ)")

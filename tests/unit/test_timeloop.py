@@ -142,8 +142,9 @@ def test_settled_rule_stops_a_stick_slip_toy_after_its_cycles(mpi_tmp_path, comm
 
 
 def test_settled_rule_stops_a_creeping_toy_once_steady(mpi_tmp_path, comm):
-    """x = 1 − e^(−t) stays within ±5 % of its late mean from t ≈ 2.3τ; the steady span of 1τ
-    is there by 3.5τ."""
+    """x = 1 − e^(−t) stays within ±5 % of its late mean from t ≈ 2.3τ, but it creeps at
+    e^(−t) per τ: the slope over the last 1τ falls below the rule's 1 %/τ at t ≈ 5.1τ; the rule
+    looks every 0.5τ from the first step on (measured: it stops at 6.0τ)."""
     from soft_wetting.analysis.regime import classifier
 
     sc = scene("time.stop_rule=settled", "time.end_time_over_tau=20")
@@ -152,8 +153,8 @@ def test_settled_rule_stops_a_creeping_toy_once_steady(mpi_tmp_path, comm):
     summary = run_time_loop(toy, sc, rd, comm, classify=classifier(sc, ("x",)))
     rd.close()
     assert summary["status"] == "settled"
-    assert 3.0 <= summary["t_over_tau"] <= 4.5
-    assert 1 - toy.x < 0.05
+    assert 5.0 <= summary["t_over_tau"] <= 6.6
+    assert 1 - toy.x < 0.01
     # the coupled driver always hands the classifier over: without the rule the run goes on
     sc = scene("time.stop_rule=end_time", "time.end_time_over_tau=6")
     rd = RunDirectory.create(sc, comm, root=mpi_tmp_path / "end_time")
