@@ -63,10 +63,8 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
                          interface_load="force",
                          petsc_options=dict(scene.petsc.get("solid", {})))
     if scene.frame.kind == "translating":
-        # the first step's V_f is the imposed mean speed whatever frame.velocity says: the
-        # contact line starts at rest, and the frame then learns its speed (coupling.frame)
-        solid = TranslatingLayer(**solid_options,
-                                 frame_velocity=problem.solver.inflow_speed)
+        # V_f of each step is set by the system's FrameMotion before the step
+        solid = TranslatingLayer(**solid_options, frame_velocity=problem.solver.inflow_speed)
     elif scene.solid.kinematics == "finite":
         from soft_wetting.solid.finite_strain import FiniteStrainLayer
 
