@@ -122,14 +122,7 @@ class FiniteStrainLayer(KelvinVoigtLayer):
 
     def solve(self) -> None:
         """Newton for the step t → t + Δt from the accepted state (nothing is committed)."""
-        if self._dt is None:
-            raise SolverError("solid: set_time_step(dt) before solve()")
-        dt = self._dt
-        c0, c1, c2 = self.rate_coefficients(dt)
-        self.c0.value, self.c1.value, self.c2.value = c0, c1, c2
-        t_new = self.t + dt
-        self.time.value = t_new
-        self.load_on.value = 1.0 if t_new >= self.load.start_time - 1e-12 else 0.0
+        dt, coefficients, t_new = self._start_step()
         # Initial iterate: the accepted state (not the last trial of a coupling iteration), so
         # that a solve depends on the accepted state alone (restart, repeated coupler solves).
         self.w.x.array[:] = self._w_accepted
@@ -153,8 +146,7 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         self.newton_total += it
         LOG.debug("solid Newton: %d iterations, residual %.3e (first %.3e)", it, norm, first)
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
-        self.v_new.x.array[:] = (c0 * self.d_new.x.array + c1 * self.d_n.x.array
-                                 + c2 * self.d_nm1.x.array)
+        self._set_velocity(coefficients)
 
     def advance(self) -> None:
         super().advance()

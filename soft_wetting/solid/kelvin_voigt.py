@@ -268,8 +268,9 @@ class KelvinVoigtLayer(InterfaceLoadReader):
             raise SolverError(f"solid time step must be positive and finite, got {dt}")
         self._dt = float(dt)
 
-    def solve(self) -> None:
-        """Solve the step t → t + Δt from the accepted state (nothing is committed)."""
+    def _start_step(self) -> tuple[float, tuple[float, float, float], float]:
+        """Δt, the time scheme's (c₀, c₁, c₂) and t + Δt of the step to solve, with the step's
+        constants set (the coefficients, the time, whether the prescribed load acts)."""
         if self._dt is None:
             raise SolverError("solid: set_time_step(dt) before solve()")
         dt = self._dt
@@ -278,7 +279,18 @@ class KelvinVoigtLayer(InterfaceLoadReader):
         t_new = self.t + dt
         self.time.value = t_new
         self.load_on.value = 1.0 if t_new >= self.load.start_time - 1e-12 else 0.0
-        self._ensure_matrix(c0)
+        return dt, (c0, c1, c2), t_new
+
+    def _set_velocity(self, coefficients: tuple[float, float, float]) -> None:
+        """v^{n+1} = c₀ d^{n+1} + c₁ d^n + c₂ d^{n−1}: the scheme's rate of the solved d."""
+        c0, c1, c2 = coefficients
+        self.v_new.x.array[:] = (c0 * self.d_new.x.array + c1 * self.d_n.x.array
+                                 + c2 * self.d_nm1.x.array)
+
+    def solve(self) -> None:
+        """Solve the step t → t + Δt from the accepted state (nothing is committed)."""
+        dt, coefficients, t_new = self._start_step()
+        self._ensure_matrix(coefficients[0])
         b = self._b
         with b.localForm() as local:
             local.set(0.0)
@@ -291,8 +303,7 @@ class KelvinVoigtLayer(InterfaceLoadReader):
         fem_petsc.set_bc(b, self.bcs)
         self.solver.solve(b, self.w.x.petsc_vec)
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
-        self.v_new.x.array[:] = (c0 * self.d_new.x.array + c1 * self.d_n.x.array
-                                 + c2 * self.d_nm1.x.array)
+        self._set_velocity(coefficients)
         finite = bool(np.all(np.isfinite(self.d_new.x.array)))
         if not self.comm.allreduce(finite, op=MPI.LAND):  # collective: every rank raises
             raise SolverError(f"solid solve produced NaN/inf at t = {t_new:g} τ (Δt = {dt:g} τ)")
