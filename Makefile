@@ -32,12 +32,14 @@ SW    := $(VENV)/bin/soft-wetting
 MPI   := $(VENV)/bin/mpiexec
 DEMO_SCENE := demos/scenes/demo.toml
 DEMO_OUT   := results/demo
+# the demo in a frame that travels with the meniscus, until its motion has settled (≈ 4τ, ≈ 1 min)
+DEMO_SET   := --set frame.kind=translating --set time.stop_rule=settled --set time.end_time_over_tau=10
 
 demo: setup
-	$(SW) validate $(DEMO_SCENE)
+	$(SW) validate $(DEMO_SCENE) $(DEMO_SET)
 	$(SW) analytic curve --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
 	$(SW) analytic profile --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
-	$(MPI) -n $(NP) $(SW) run $(DEMO_SCENE) --out $(DEMO_OUT)
+	$(MPI) -n $(NP) $(SW) run $(DEMO_SCENE) $(DEMO_SET) --out $(DEMO_OUT)
 	$(VENV)/bin/python demos/summarize.py $(DEMO_OUT)
 
 test: setup
