@@ -203,9 +203,6 @@ def cost_warnings(est: CostEstimate, machine: Machine) -> list[str]:
 # exp(−x/(V̄τ)): 3 V̄τ leave 5 % of it at the clamp.
 CLAMP_OVER_THICKNESS = 4.0
 WAKE_OVER_SPEED_TAU = 3.0
-def frame_of(scene) -> str:
-    """The scene's frame ("lab" | "translating", `frame.kind`)."""
-    return scene.frame.kind
 
 
 @dataclass(frozen=True, slots=True)
@@ -250,7 +247,7 @@ def domain_check(scene) -> DomainCheck | None:
             or scene.forcing.load != "fluid"):
         return None
     g = derived_groups(scene)
-    frame = frame_of(scene)
+    frame = scene.frame.kind
     speed, end = abs(g.speed_ratio), scene.time.end_time_over_tau
     return DomainCheck(frame=frame, length=g.length_over_ell,
                        meniscus_z=scene.geometry.meniscus_position * g.length_over_ell,

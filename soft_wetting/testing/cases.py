@@ -41,18 +41,15 @@ def tiny_scene(*extra: str):
     return load_scene(overrides=[*TINY, *extra])
 
 
-# MODEL "Frame choice": the solid clamped ≥ 4 h_s from the meniscus on both sides, plus the wake
-# (≈ V̄τ, 3 V̄τ leave 5 % of it) behind it; one ℓ of margin each side.
-CLAMP_OVER_THICKNESS = 4.0
-WAKE_OVER_SPEED_TAU = 3.0
-
-
 def long_tube(frame: str, speed: float, end: float, *, radius: float = 10.0,
               thickness: float = 5.0, h_cl: float = 0.1) -> list[str]:
     """The long-run tube of `benchmarks/long_run.py` (all lengths in ℓ): R × h_s, 0.1ℓ cells
     within 3ℓ of the contact line (and of its path in the lab frame), the wall graded away from
-    it, and a tube just long enough for `validate`'s domain check in either frame: in the lab
-    the meniscus travels V̄·end through the refined band; in the translating frame it stays."""
+    it, and a tube just long enough for `validate`'s domain check in either frame (its 4 h_s
+    and 3 V̄τ wake, `plan_cost`, plus 1ℓ of margin): in the lab the meniscus travels V̄·end
+    through the refined band; in the translating frame it stays."""
+    from soft_wetting.plan_cost import CLAMP_OVER_THICKNESS, WAKE_OVER_SPEED_TAU
+
     clamp = CLAMP_OVER_THICKNESS * thickness + 1.0
     wake = WAKE_OVER_SPEED_TAU * speed * min(end, 3.0)
     travel = speed * end if frame == "lab" else 0.0
