@@ -33,7 +33,7 @@ MPI   := $(VENV)/bin/mpiexec
 DEMO_SCENE := demos/scenes/demo.toml
 DEMO_OUT   := results/demo
 # the demo in a frame that travels with the meniscus, until its motion has settled (measured:
-# 5.9τ, 119 steps, 27 s of run time on 2 ranks)
+# 5.9τ, 119 steps, 27–55 s of run time on 2 ranks over two runs)
 DEMO_SET   := --set frame.kind=translating --set time.stop_rule=settled --set time.end_time_over_tau=10
 
 demo: setup
