@@ -9,10 +9,13 @@ Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
   the meshes of `docs/paper_scene.md`.
 - **Dofs.** A triangulation with T cells and B boundary edges has E = (3T + B)/2 edges and
   V = E − T + 1 vertices (one hole-free region; B ≈ ∮ ds/h). The fluid's P1 c, P1 μ, P2 vector u,
-  P1 p have 5V + 2E dofs, the solid's P2 vector + P1 pressure 3V + 2E.
+  P1 p have 5V + 2E dofs; the solid's n P2 vectors + P1 pressure (2n + 1)V + 2nE: n = 1 (d) in
+  the lab frame, n = 2 (d and its material rate ḋ) on the translating annulus.
 - **Memory and time.** Memory linear in the fluid dofs N_f, time a power of N_f (the fluid's LU
   factorisation each step dominates both), fitted to coupled runs on this machine (2 ranks,
-  `docs/paper_scene.md`, which also states the error on cases the fit did not see).
+  `docs/paper_scene.md`, which also states the error on cases the fit did not see). The time has
+  one law per frame: a lab step re-couples a meniscus that crosses wall material every step
+  (several coupling iterations), a settled translating step converges in one.
 """
 
 from __future__ import annotations
@@ -35,6 +38,11 @@ MEM_PER_RANK = 0.24e9
 MEM_PER_DOF = 6.65e3
 STEP_COEF = 5.6e-4
 STEP_EXP = 0.88
+# the translating frame (fresh factorisation, 2 ranks, a quiet machine): the long-run tube's 30τ
+# (41.8 k fluid dofs, 0.97 s per step) and the paper point (241.6 k, 6.7 s per step); two points,
+# so the law is their power line (docs/paper_scene.md "Cost model")
+STEP_COEF_TRANSLATING = 0.97 / 41_783.0**1.10
+STEP_EXP_TRANSLATING = 1.10
 CALIBRATED_RANKS = 2
 # Only this fraction of the machine's memory is planned for: the OS and other users need the rest,
 # and the memory model is good to about ±6 % (docs/paper_scene.md).
@@ -64,6 +72,7 @@ class CostEstimate:
     memory_bytes: float
     seconds_per_step: float
     ranks: int
+    solid_vectors: int = 1  # P2 vector fields of the solid: d, and ḋ on the translating annulus
 
     @property
     def fluid_dofs(self) -> float:
@@ -71,7 +80,10 @@ class CostEstimate:
 
     @property
     def solid_dofs(self) -> float:
-        return 0.0 if self.solid is None else 3.0 * self.solid.vertices + 2.0 * self.solid.edges
+        if self.solid is None:
+            return 0.0
+        n = self.solid_vectors
+        return (2.0 * n + 1.0) * self.solid.vertices + 2.0 * n * self.solid.edges
 
 
 def ideal_cells(field: SizeField, x0: float, x1: float, y0: float, y1: float,
@@ -139,9 +151,12 @@ def estimate(scene, ranks: int = CALIBRATED_RANKS) -> CostEstimate | None:
     solid = None if scene.solid.model == "rigid" else _region(field, R, R + h_s, 0.0, L)
     n_f = 5.0 * fluid.vertices + 2.0 * fluid.edges
     memory = MEM_PER_RANK * ranks + MEM_PER_DOF * n_f
-    seconds = STEP_COEF * n_f**STEP_EXP * CALIBRATED_RANKS / ranks
+    translating = scene.frame.kind == "translating"
+    coef, exp = ((STEP_COEF_TRANSLATING, STEP_EXP_TRANSLATING) if translating
+                 else (STEP_COEF, STEP_EXP))
+    seconds = coef * n_f**exp * CALIBRATED_RANKS / ranks
     return CostEstimate(fluid=fluid, solid=solid, memory_bytes=memory, seconds_per_step=seconds,
-                        ranks=ranks)
+                        ranks=ranks, solid_vectors=2 if translating else 1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,12 +188,13 @@ def describe(est: CostEstimate, machine: Machine) -> list[str]:
         lines.append(f"fluid         : ≈ {est.fluid.cells:,.0f} cells, {est.fluid_dofs:,.0f} dofs "
                      "(P1 c, P1 μ, P2 u, P1 p)")
     if est.solid is not None:
+        fields = "P2 d, P2 ḋ, P1 p" if est.solid_vectors == 2 else "P2 d, P1 p"
         lines.append(f"solid         : ≈ {est.solid.cells:,.0f} cells, {est.solid_dofs:,.0f} dofs "
-                     "(P2 d, P1 p)")
+                     f"({fields})")
     lines.append(f"memory        : ≈ {est.memory_bytes / 1e9:.2g} GB on {est.ranks} ranks "
                  f"(this machine: {machine.memory_bytes / 1e9:.3g} GB, {machine.cores} cores)")
     lines.append(f"time per step : ≈ {est.seconds_per_step:.2g} s on {est.ranks} ranks "
-                 "(a coupled step as measured on this machine, shared with other jobs)")
+                 "(a coupled step, fitted to runs on this machine: read it as ±2×)")
     return lines
 
 

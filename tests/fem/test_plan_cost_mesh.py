@@ -24,15 +24,18 @@ CASES = {
     "demo_graded": GRADED,
     "planar_rigid_wide": [*GRADED, "geometry.radius=3.8e-4", "geometry.kind=planar",
                           "solid.model=rigid"],
+    # the same mesh as the demo's; the translating solid also carries ḋ (two P2 vectors)
+    "demo_translating": ["frame.kind=translating"],
 }
 
 
-def _dofs(part) -> tuple[int, int]:
-    """(fluid-space dofs 5V + 2E, solid-space dofs 3V + 2E) of a mesh part."""
+def _dofs(part, solid_vectors: int = 1) -> tuple[int, int]:
+    """(fluid-space dofs 5V + 2E, solid-space dofs (2n + 1)V + 2nE for n P2 vectors)."""
     topology = part.mesh.topology
     topology.create_entities(1)
     v, e = (topology.index_map(d).size_global for d in (0, 1))
-    return 5 * v + 2 * e, 3 * v + 2 * e
+    n = solid_vectors
+    return 5 * v + 2 * e, (2 * n + 1) * v + 2 * n * e
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -45,7 +48,9 @@ def test_a_priori_dofs_match_the_mesh(case):
     # (docs/paper_scene.md). 20 % is about twice the worst
     assert est.fluid_dofs == pytest.approx(fluid_dofs, rel=0.2)
     if "solid" in result.parts:
-        assert est.solid_dofs == pytest.approx(_dofs(result.parts["solid"])[1], rel=0.2)
+        vectors = 2 if scene.frame.kind == "translating" else 1
+        assert est.solid_vectors == vectors
+        assert est.solid_dofs == pytest.approx(_dofs(result.parts["solid"], vectors)[1], rel=0.2)
     else:
         assert est.solid is None
 
