@@ -178,6 +178,67 @@ def draw(results: list[dict]) -> None:
         print(f"wrote {path.relative_to(ROOT)}")
 
 
+PROFILES_CSV = ROOT / "benchmarks" / "results" / "long_run_profiles.csv"
+PROFILE_WINDOWS = (1.5, 5.0, 20.0)  # half-widths [ℓ]: the ridge, its flanks, the tails
+
+
+def cmd_profiles(args: argparse.Namespace) -> None:
+    """The last ridge profile of each translating run against the lab run at its speed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from soft_wetting.analysis.ridge_profile import last_profile, profile_difference
+    from soft_wetting.config import load_scene
+
+    runs = [Path(p) for p in args.runs]
+    found = []
+    for run in runs:
+        path = run / "ridge_profiles.csv"
+        if not path.is_file():
+            sys.exit(f"{path}: no ridge profiles (run with --set output.fields_every=N)")
+        scene = load_scene(run / "scene.toml")
+        found.append((scene.forcing.speed_ratio, scene.frame.kind, run, *last_profile(path)))
+    rows = []
+    for speed in sorted({f[0] for f in found}):
+        lab = [f for f in found if f[0] == speed and f[1] == "lab"]
+        moving = [f for f in found if f[0] == speed and f[1] == "translating"]
+        if len(lab) != 1 or not moving:
+            sys.exit(f"V̄ = {speed:g}: needs one lab run and at least one translating run")
+        _, _, lab_run, t_lab, xi_lab, H_lab = lab[0]
+        fig, ax = plt.subplots(figsize=(6.5, 4))
+        ax.plot(xi_lab, H_lab, "k-", lw=1.5, label=f"{lab_run.name} (t = {t_lab:.3g} τ)")
+        for _, _, run, t, xi, H in moving:
+            row = {"V_bar": speed, "lab_run": lab_run.name, "lab_t_over_tau": t_lab,
+                   "run": run.name, "t_over_tau": t, "H_max_lab": float(H_lab.max()),
+                   "H_max": float(H.max())}
+            for w in PROFILE_WINDOWS:
+                row[f"rms_over_Hmax_{w:g}"], row[f"max_over_Hmax_{w:g}"] = profile_difference(
+                    xi_lab, H_lab, xi, H, w)
+            rows.append(row)
+            ax.plot(xi, H, "--", lw=1.2, label=f"{run.name} (t = {t:.3g} τ)")
+        ax.set_xlim(-6, 6)
+        ax.set_xlabel("(z − z_cl) / ℓ   (liquid at < 0)")
+        ax.set_ylabel("H / ℓ")
+        ax.set_title(f"ridge at V̄ = {speed:g}: lab frame against translating frame")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        path = FIGURES / f"long_run_profiles_v{speed:g}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        print(f"wrote {path.relative_to(ROOT)}")
+    cols = list(rows[0])
+    print(" | ".join(cols))
+    for r in rows:
+        print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+    with open(PROFILES_CSV, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    print(f"wrote {PROFILES_CSV.relative_to(ROOT)}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -205,8 +266,10 @@ def main(argv: list[str] | None = None) -> None:
     ana.add_argument("--window", type=float, default=1.0, help="late-mean window [τ]")
     ana.add_argument("--cost-window", type=float, default=5.0, help="cost window [τ]")
     ana.add_argument("--no-plot", dest="plot", action="store_false")
+    prof = sub.add_parser("profiles", help="ridge profiles: translating runs against lab runs")
+    prof.add_argument("runs", nargs="+", help="run directories with ridge_profiles.csv")
     args = parser.parse_args(argv)
-    {"run": cmd_run, "analyse": cmd_analyse}[args.command](args)
+    {"run": cmd_run, "analyse": cmd_analyse, "profiles": cmd_profiles}[args.command](args)
 
 
 if __name__ == "__main__":

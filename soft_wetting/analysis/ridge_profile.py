@@ -30,3 +30,33 @@ def ridge_against_model(system, s_cl: float, groups, half_width: float = 1.5):
     window = np.abs(s - s_cl) < half_width
     xi = s[window] - s_cl
     return xi, H[window], model_profile(xi, groups)
+
+
+def last_profile(path) -> tuple[float, np.ndarray, np.ndarray]:
+    """(t, ξ, H) of the last snapshot in a run's ``ridge_profiles.csv``, sorted by ξ = z − z_cl."""
+    import csv
+
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise ValueError(f"{path} holds no profile")
+    t = max(float(r["t_over_tau"]) for r in rows)
+    sel = [r for r in rows if float(r["t_over_tau"]) == t]
+    xi = np.array([float(r["z_minus_z_cl_over_ell"]) for r in sel])
+    H = np.array([float(r["H_over_ell"]) for r in sel])
+    order = np.argsort(xi)
+    return t, xi[order], H[order]
+
+
+def profile_difference(xi_ref: np.ndarray, H_ref: np.ndarray, xi: np.ndarray, H: np.ndarray,
+                       half_width: float, samples: int = 2001) -> tuple[float, float]:
+    """(rms, max) of H − H_ref over |ξ| ≤ half_width, both relative to max H_ref there.
+
+    The two profiles live on different wall meshes (the lab frame's and the translating frame's),
+    so both are interpolated linearly to one uniform grid; the grid is much finer than either
+    mesh, so the number is the profiles' difference, not the sampling's.
+    """
+    grid = np.linspace(-half_width, half_width, samples)
+    a, b = np.interp(grid, xi_ref, H_ref), np.interp(grid, xi, H)
+    scale = float(a.max())
+    return float(np.sqrt(np.mean((b - a) ** 2)) / scale), float(np.abs(b - a).max() / scale)
