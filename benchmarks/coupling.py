@@ -102,6 +102,7 @@ def peak_rss_mb(comm) -> float:
 def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed: float,
                startup: int, steps: int) -> dict:
     """Build the coupled system, step it, and return iterations and the per-part cost."""
+    from soft_wetting.coupling.report import time_breakdown
     from soft_wetting.coupling.system import CoupledSoftWetting
     from soft_wetting.errors import SolverError
 
@@ -134,13 +135,10 @@ def run_config(comm, h_cl: float, scheme: str, predictor: str, dt: float, speed:
     tm = dict(system.timings)
     n_steps = max(int(tm.get("steps", 0)), 1)
     calls = max(sum(its), 1)
-    fluid_solve, solid_solve = tm.get("fluid solve", 0.0), tm.get("solid solve", 0.0)
-    wall_force = tm.get("fluid write", 0.0) + tm.get("fluid read", 0.0)
-    solid_io = tm.get("solid read", 0.0) + tm.get("solid write", 0.0)
-    transfer = (tm.get("interface read", 0.0) + tm.get("interface write", 0.0)
-                + tm.get("interface solve", 0.0) - solid_io - solid_solve)
-    mesh_motion, step = tm.get("mesh motion", 0.0), tm.get("step", 0.0)
-    coupler = step - fluid_solve - wall_force - solid_solve - solid_io - transfer - mesh_motion
+    parts = time_breakdown(tm)
+    fluid_solve, solid_solve = parts["fluid solve"], parts["solid solve"]
+    wall_force, solid_io, transfer = parts["wall force"], parts["solid io"], parts["transfer"]
+    mesh_motion, coupler, step = parts["mesh motion"], parts["coupler"], tm.get("step", 0.0)
     # the partitioned ideal: one full fluid solve (assembly + factorisation, the first of each
     # step; later iterations reuse the factorisation) plus one solid solve
     full_fluid = float(np.mean(first_solves)) if first_solves else fluid_solve / calls

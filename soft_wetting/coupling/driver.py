@@ -16,6 +16,7 @@ from soft_wetting.analytic.reference import coupled_rotations
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.output import draw_figures
+from soft_wetting.coupling.report import time_breakdown
 from soft_wetting.coupling.system import CoupledSoftWetting
 from soft_wetting.io.summary import run_summary
 from soft_wetting.io.timeloop import run_time_loop
@@ -55,6 +56,9 @@ def run(scene: Scene, rundir, comm, restart: bool = False,
     finally:
         system.close()
     summary = {**run_summary(scene, "coupled", comm, loop), **system.dofs()}
+    # rank 0's clock: the ranks wait for each other in every solve, so their totals agree
+    summary["time_breakdown_s"] = time_breakdown(system.timings, loop["loop_seconds"],
+                                                 loop["loop_wall_time_s"])
     summary.update(analytic_reference(scene))
     with collective(comm, "classifying the run's regime"):  # docs/regimes.md
         if rundir.is_root:

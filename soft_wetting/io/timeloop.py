@@ -17,8 +17,11 @@ on a cluster needs and what no physics module should re-implement:
   `output.checkpoint_every` steps, and at every clean stop (end time, steady state, wall-time limit,
   a STOP file in the run directory);
 - a restart continues from the newest checkpoint and drops metrics rows written after it, so the
-  restarted trajectory is the uninterrupted one.
-Times are in units of τ throughout.
+  restarted trajectory is the uninterrupted one;
+- the loop books its own wall time by stage (`LOOP_STAGES`: the trial steps with their retries,
+  accepting, observing, output), returned as ``loop_seconds``, so that a driver can say where a
+  run's time went.
+Simulated times are in units of τ throughout.
 """
 
 from __future__ import annotations
@@ -73,12 +76,25 @@ SETTLED_CHECK_EVERY = 0.5  # τ of simulated time between two looks of the "sett
 RETRYABLE: tuple[type[BaseException], ...] = (SolverError,)
 
 
+# what `loop_seconds` books: "steps" (trial steps, retries included), "accept", "observables",
+# "output" (metrics rows, fields, checkpoints); the rest of the loop's wall time is the stop
+# rules and the log
+LOOP_STAGES = ("steps", "accept", "observables", "output")
+
+
 @dataclass
 class LoopState:
     step: int = 0
     t: float = 0.0
     dt: float = 0.0
     retries: int = 0
+    seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(LOOP_STAGES, 0.0))
+
+    def booked(self, stage: str, since: float) -> float:
+        """Add the wall time from ``since`` to ``stage``; return now (the next stage's start)."""
+        now = wallclock.perf_counter()
+        self.seconds[stage] += now - since
+        return now
 
 
 def _truncate_metrics(rundir: RunDirectory, step: int, comm=None) -> None:
@@ -160,8 +176,10 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     status = "end_time"
 
     def checkpoint() -> None:
+        t0 = wallclock.perf_counter()
         checkpointer.save(loop.step, loop.t, {"loop": {"dt": loop.dt},
                                               "system": stepper.save_state()})
+        loop.booked("output", t0)
 
     if not restart:
         stepper.write_fields(loop.t)
@@ -174,14 +192,19 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     try:
         while loop.t < tc.end_time_over_tau * (1 - 1e-12):
             dt = min(loop.dt, tc.end_time_over_tau - loop.t)
+            t0 = wallclock.perf_counter()
             result, dt = _try_with_retries(stepper, loop, dt, tc, checkpoint, rundir)
+            t0 = loop.booked("steps", t0)
             stepper.accept()
+            t0 = loop.booked("accept", t0)
             loop.step += 1
             loop.t += dt
             obs = stepper.observables()
+            t0 = loop.booked("observables", t0)
             row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
-                   **obs, "wall_time_s": wallclock.perf_counter() - started}
+                   **obs, "wall_time_s": t0 - started}
             metrics.append(row)
+            loop.booked("output", t0)
             if settled:
                 history.append(row)
             shown = {k: v for k, v in {**result.metrics, **obs}.items()
@@ -198,7 +221,9 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
                 if loop.dt > result.dt_limit:  # a bound, not a difficulty: no gradual approach
                     loop.dt = max(tc.dt_min_over_tau, result.dt_limit)
             if oc.fields_every and loop.step % oc.fields_every == 0:
+                t0 = wallclock.perf_counter()
                 stepper.write_fields(loop.t)
+                loop.booked("output", t0)
             if oc.checkpoint_every and loop.step % oc.checkpoint_every == 0:
                 checkpoint()
             if tc.stop_rule == "steady" and steady_keys and _is_steady(previous, obs, steady_keys,
@@ -232,7 +257,8 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
              loop.retries)
     return {"status": status, "steps": loop.step, "t_over_tau": loop.t, "retries": loop.retries,
             "loop_wall_time_s": wallclock.perf_counter() - started,
-            "final": stepper.observables(), "ranks": comm.size}
+            "loop_seconds": dict(loop.seconds), "final": stepper.observables(),
+            "ranks": comm.size}
 
 
 def _try_with_retries(stepper: Stepper, loop: LoopState, dt: float, tc, checkpoint,

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from soft_wetting.config import load_scene
+from soft_wetting.coupling.report import TIME_PARTS
 from soft_wetting.run import run_scene
 from soft_wetting.testing.cases import TINY
 from soft_wetting.testing.cases import tiny_scene as tiny
@@ -32,6 +33,7 @@ def test_the_plan_decides_what_is_built(tmp_path):
     code = """
 import sys
 from soft_wetting.config import load_scene
+from soft_wetting.coupling.report import TIME_PARTS
 from soft_wetting.run import run_scene
 overrides = {overrides!r}
 run_scene(load_scene(overrides=overrides), out={out!r})
@@ -80,6 +82,13 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     assert second["steps"] == full["steps"] == 4
     if comm.rank == 0:  # a 0.2τ record is too short to tell (docs/regimes.md)
         assert full["regime"]["regime"] == "unsettled" and "record" in full["regime"]["reason"]
+    # where the time went: every part booked once (none negative, which a part counted twice
+    # in the modules' nested timers would make), the parts adding up to the loop's wall time
+    parts = full["time_breakdown_s"]
+    assert list(parts) == list(TIME_PARTS)
+    assert min(parts.values()) >= 0.0, parts
+    assert parts["fluid solve"] > 0 and parts["solid solve"] > 0 and parts["output"] > 0
+    assert sum(parts.values()) == pytest.approx(full["loop_wall_time_s"], rel=1e-9)
     a = [numeric(r) for r in rows(mpi_tmp_path / "full" / part_dir.name)]
     b = [numeric(r) for r in rows(part_dir)]
     assert [r["step"] for r in a] == [r["step"] for r in b]
