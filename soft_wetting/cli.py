@@ -135,6 +135,12 @@ def cmd_analyse(args) -> int:
     lines = [f"{run}: {out['regime']} ({out['reason']})"]
     lines += [f"  {k}: {v:.6g}" if isinstance(v, float) else f"  {k}: {v}"
               for k, v in out.items() if k not in ("regime", "reason")]
+    summary = run / "summary.json"
+    parts = json.loads(summary.read_text()).get("time_breakdown_s") if summary.is_file() else None
+    if parts:  # a finished coupled run: where its wall time went
+        total = sum(parts.values())
+        lines.append(f"where the time went ({total:.4g} s of the time loop, rank 0):")
+        lines += [f"  {k:<12} {v:10.4g} s  {100 * v / total:5.1f} %" for k, v in parts.items()]
     print("\n".join(lines))
     return 0
 

@@ -191,7 +191,13 @@ def test_analyse_prints_the_regime_of_a_run_directory(tmp_path, capsys):
     assert main(["analyse", str(tmp_path / "strict")]) == 0
     text = capsys.readouterr().out
     assert text.splitlines()[0].startswith(f"{tmp_path / 'strict'}: unsettled")
-    assert "phi_iso_deg_mean: " in text
+    assert "phi_iso_deg_mean: " in text and "where the time went" not in text
+    # a finished coupled run's summary also says where its time went, as shares of the loop
+    (tmp_path / "strict" / "summary.json").write_text(json.dumps(
+        {"time_breakdown_s": {"fluid solve": 3.0, "solid solve": 1.0}}))
+    assert main(["analyse", str(tmp_path / "strict")]) == 0
+    text = capsys.readouterr().out
+    assert "where the time went (4 s" in text and "75.0 %" in text and "25.0 %" in text
     # not a run directory: a scene error (status 2) naming the missing file
     assert main(["analyse", str(tmp_path)]) == 2
     assert "metrics.csv does not exist" in capsys.readouterr().err
