@@ -196,7 +196,7 @@ def _window(run: Run, t: np.ndarray) -> np.ndarray:
 def _log_ticks(axis) -> None:
     """A log axis labelled 1-2-5 (1-2-3-5-7 within a decade) in plain numbers: matplotlib's
     default labels every minor tick as a×10ⁿ on a range narrower than a decade, and they
-    overlap."""
+    overlap; and its mathtext labels cost seconds to typeset the first time."""
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
     axis.axes.set_xscale("log")
@@ -363,7 +363,7 @@ def fig4_phi_vs_speed(runs: list[Run], out_dir: str | Path, measure: str = DEFAU
                 label=CLASS_LABELS[cls] + " (mean)" if first else None)
         ax.plot([r.v_bar], [lo_], "v", color=COLOURS[cls], ms=4)
         ax.plot([r.v_bar], [hi_], "^", color=COLOURS[cls], ms=4)
-    ax.set_xscale("log")
+    _log_ticks(ax.xaxis)
     ax.set_xlabel("V̄ = v̄ / v_ℓ")
     ax.set_ylabel(LABELS[measure])
     title = f"Fig. 4: min (▼), mean (●), max (▲) over the settled window; {len(runs)} runs"
