@@ -340,7 +340,7 @@ def fig4_phi_vs_speed(runs: list[Run], out_dir: str | Path, measure: str = DEFAU
     all_groups = sorted({r.groups for r in runs})
     for i, groups in enumerate(all_groups):
         curve = rotation_curve(v, _model_params(groups))
-        tag = f" (α_s = {groups[0]:.3g}, ε/ℓ = {groups[1]:.3g})" if len(all_groups) > 1 else ""
+        tag = f" (α_s = {groups[0]:.3g}, ε/ℓ = {groups[1]:.3g}, γ/γ_s = {groups[2]:.3g})"
         ls = ("-", "--", "-.", ":")[i % 4]
         ax.plot(v, np.degrees(curve.phi), color="k", ls=ls, lw=1, label=f"model −H′(0){tag}")
         ax.plot(v, np.degrees(curve.phi_w), color="tab:green", ls=ls, lw=1,
