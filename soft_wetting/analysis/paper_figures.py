@@ -72,6 +72,7 @@ class Figure:
     csv: Path
     notes: list[str] = field(default_factory=list)
     stick_slip_range: tuple[float, float] | None = None  # Fig. 4: the shaded V̄ range
+    model_groups: list[tuple[float, float, float]] = field(default_factory=list)  # Fig. 4
 
 
 def _float(x: Any) -> float:
@@ -372,7 +373,8 @@ def fig4_phi_vs_speed(runs: list[Run], out_dir: str | Path, measure: str = DEFAU
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    res = Figure(out / "fig4_phi_vs_speed.png", out / "fig4_phi_vs_speed.csv", notes, shaded)
+    res = Figure(out / "fig4_phi_vs_speed.png", out / "fig4_phi_vs_speed.csv", notes, shaded,
+                 all_groups)
     fig.savefig(res.png, dpi=120)
     plt.close(fig)
     _write_csv(res.csv, SPEED_COLUMNS, speed_table(runs))

@@ -19,14 +19,14 @@ from soft_wetting.errors import SceneError
 P, T_STICK, V_STICK = 2.0, 1.6, 0.2
 
 
-def write_run(path: Path, v_bar: float, t, v, phi, profile: bool = False) -> Path:
+def write_run(path: Path, v_bar: float, t, v, phi, profile: bool = False, overrides=()) -> Path:
     """A run directory as `soft-wetting run` leaves it (the paper's α_s and ε/ℓ are the default
     scene's): scene.toml, metrics.csv, summary.json and, if asked, ridge_profiles.csv."""
     from soft_wetting.config import load_scene, scene_to_toml
 
     path.mkdir(parents=True)
     scene = load_scene(overrides=[f"forcing.speed_ratio={v_bar}",
-                                  "mesh.contact_line_size_over_ell=0.1"])
+                                  "mesh.contact_line_size_over_ell=0.1", *overrides])
     (path / "scene.toml").write_text(scene_to_toml(scene))
     z = 10.0 + np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
     with open(path / "metrics.csv", "w", newline="") as fh:
@@ -120,6 +120,19 @@ def test_without_stick_slip_nothing_is_shaded_and_a_drifting_run_still_has_its_p
     # over the last half of the record, 2τ to 4τ: φ_iso = 0.8 (6 + 0.2 t)
     assert float(row["phi_iso_deg_min"]) == pytest.approx(0.8 * 6.4, abs=0.01)
     assert float(row["phi_iso_deg_mean"]) == pytest.approx(0.8 * 6.6, abs=0.01)
+
+
+def test_runs_at_two_alpha_s_get_a_model_curve_each(tmp_path):
+    from soft_wetting.config import load_scene
+
+    h_s = load_scene().geometry.wall_thickness
+    runs = pf.load_runs([steady(tmp_path / "thin", 0.3),
+                         steady(tmp_path / "thick", 0.3,
+                                overrides=[f"geometry.wall_thickness={2 * h_s}"])])
+    fig = pf.fig4_phi_vs_speed(runs, tmp_path / "out")
+    assert sorted(g[0] for g in fig.model_groups) == pytest.approx(
+        sorted(r.alpha_s for r in runs))
+    assert runs[0].alpha_s != pytest.approx(runs[1].alpha_s)
 
 
 def load_script_cli():
