@@ -297,6 +297,68 @@ def domain_warnings(dc: DomainCheck | None) -> list[str]:
             "geometry.meniscus_position" for s in short]
 
 
+@dataclass(frozen=True, slots=True)
+class MeniscusBulge:
+    """How far (ℓ) the meniscus's apex runs from the contact line's cross-section, against the
+    distance its refined band covers there.
+
+    A meniscus rotated by φ at the wall is a spherical cap with its apex R·tan(φ/2) from the
+    contact line: 8.7ℓ at φ = 15° in the paper point's R = 66ℓ, far beyond a flat band of
+    ±0.5ℓ. The expected φ is the model's interface rotation φ_w at V̄, or its maximum over V
+    at speeds beyond the maximum's (a stick-slip cycle reaches about the maximum, the paper's
+    Fig. 4). The band covers its half-width, and beyond it: in the translating frame the caps
+    up to `mesh.meniscus_sweep_deg`; in the lab frame the refined path that the run will not
+    have used up by its end (the caps are drawn at the initial meniscus only).
+    """
+
+    frame: str
+    rotation_deg: float
+    apex: float
+    covered: float
+    travel: float  # lab frame: V̄·end_time
+
+
+def meniscus_bulge(scene) -> MeniscusBulge | None:
+    """For a moving meniscus on a wall with the plane-strain model (None otherwise)."""
+    from soft_wetting.analytic.ridge import RidgeParameters, interface_rotation, maximum_rotation
+    from soft_wetting.config.scales import derived_groups
+
+    g = derived_groups(scene)
+    speed = abs(g.speed_ratio)
+    if (scene.fluid.model != "two_phase" or scene.solid.model == "rigid" or speed == 0.0
+            or not g.alpha_s > 0.0 or scene.geometry.kind != "axisymmetric"):
+        return None
+    v_max, phi_max = maximum_rotation(RidgeParameters(alpha_s=g.alpha_s,
+                                                      eps_over_ell=g.eps_over_ell,
+                                                      gamma_ratio=g.gamma_ratio), "interface")
+    phi = phi_max if speed >= v_max else float(interface_rotation(
+        speed, g.alpha_s, g.eps_over_ell, g.gamma_ratio))
+    m, R, frame = scene.mesh, g.radius_over_ell, scene.frame.kind
+    travel = speed * scene.time.end_time_over_tau if frame == "lab" else 0.0
+    if frame == "lab":
+        covered = m.interface_band_over_ell + max(m.refine_travel_over_ell - travel, 0.0)
+    else:
+        covered = m.interface_band_over_ell + R * math.tan(
+            math.radians(m.meniscus_sweep_deg) / 2.0)
+    return MeniscusBulge(frame=frame, rotation_deg=math.degrees(phi),
+                         apex=R * math.tan(phi / 2.0), covered=covered, travel=travel)
+
+
+def bulge_warnings(bulge: MeniscusBulge | None) -> list[str]:
+    if bulge is None or bulge.apex <= bulge.covered:
+        return []
+    if bulge.frame == "lab":
+        fix = (f"set mesh.refine_travel_over_ell ≥ {bulge.travel + bulge.apex:.3g} (the path "
+               "V̄·end_time plus the bulge)")
+    else:
+        fix = f"set mesh.meniscus_sweep_deg ≥ {math.ceil(bulge.rotation_deg)}"
+    return [f"the meniscus is expected to bulge {bulge.apex:.3g} ℓ ahead of the contact line "
+            f"(a cap rotated by φ_w ≈ {bulge.rotation_deg:.3g}° of the model), but its refined "
+            f"band covers {bulge.covered:.3g} ℓ there ({bulge.frame} frame): the interface "
+            f"would leave its fine cells for bulk ones; {fix} (docs/paper_scene.md, "
+            "\"The meniscus bulges\")"]
+
+
 def _round_up(x: float, digits: int = 3) -> float:
     """``x`` rounded up to ``digits`` significant digits (a printed bound that still holds)."""
     scale = 10.0 ** (math.floor(math.log10(abs(x))) - digits + 1)

@@ -500,7 +500,7 @@ STEP_TRAVEL_WARNING = 0.005
 def scene_warnings(scene: Scene) -> list[str]:
     """Legal but probably unintended settings, for `validate` to print and `run` to log."""
     from soft_wetting.config.scales import derived_groups
-    from soft_wetting.plan_cost import domain_check, domain_warnings
+    from soft_wetting.plan_cost import bulge_warnings, domain_check, domain_warnings, meniscus_bulge
 
     out = []
     g = derived_groups(scene)
@@ -547,4 +547,5 @@ def scene_warnings(scene: Scene) -> list[str]:
                        f"+6 % at 0.002 ℓ); set {key} ≤ {STEP_TRAVEL_WARNING / g.speed_ratio:.3g} "
                        "for 10 % rotations")
     out += domain_warnings(domain_check(scene))  # the clamped ends far enough from the meniscus
+    out += bulge_warnings(meniscus_bulge(scene))  # the curved meniscus inside its fine band
     return out

@@ -134,6 +134,12 @@ class Mesh:
                                         doc="keep the contact-line and meniscus refinement this "
                                             "far ahead (+z) of the initial meniscus: the path a "
                                             "lab-frame run travels, about V̄·end_time")
+    meniscus_sweep_deg: float = num(0.0, 0.0, 45.0,
+                                    doc="keep the meniscus band at its size over every cap the "
+                                        "meniscus bulges into, up to this rotation from the flat "
+                                        "interface (a wide tube's meniscus: its apex runs "
+                                        "R·tan(φ/2) ahead of the contact line); 0: the flat "
+                                        "band only")
     conforming: bool = flag(True, doc="one mesh with fluid/solid submeshes (else two meshes)")
     file: str = text("", doc="the scene's own tube mesh in any format meshio reads (coordinates "
                              "in ℓ, tags of soft_wetting.mesh.tags; relative to the scene file); "

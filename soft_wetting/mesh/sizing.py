@@ -44,6 +44,11 @@ class MeshSizes:
             contact-line path (0: ``wall`` along the whole wall). Linear growth of the size is a
             geometric growth of the cells, the way the ridge's tails flatten away from the contact
             line; capped by ``bulk``.
+        meniscus_sweep: the largest rotation (degrees) of the meniscus from the flat interface
+            that its band must cover, signed: > 0 bulges towards +z (liquid advancing to +z),
+            < 0 towards −z. A meniscus rotated by φ at the wall is a spherical cap whose apex
+            lies R·tan(φ/2) from the contact line's cross-section: in a wide tube far outside
+            a flat band. The band then covers every cap from the flat one to this one.
     """
 
     contact_line: float = 0.05
@@ -56,6 +61,7 @@ class MeshSizes:
     travel: float = 0.0
     interface_far: float | None = None
     wall_grading: float = 0.0
+    meniscus_sweep: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("contact_line", "interface", "wall", "bulk", "grading"):
@@ -66,6 +72,9 @@ class MeshSizes:
         for name in ("refine_radius", "interface_band", "travel", "wall_grading"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"mesh {name} = {getattr(self, name)!r} must be >= 0")
+        if not abs(self.meniscus_sweep) <= 89.0:
+            raise ValueError(f"mesh meniscus_sweep = {self.meniscus_sweep!r} must be within "
+                             "±89 degrees")
 
     @classmethod
     def uniform(cls, size: float) -> MeshSizes:
@@ -80,19 +89,27 @@ def scene_sizes(scene) -> MeshSizes:
     later end time keeps its mesh (`soft_wetting.config.scene_warnings` says when it is short).
     """
     m = scene.mesh
-    travel = m.refine_travel_over_ell if scene.fluid.model == "two_phase" else 0.0
+    two_phase = scene.fluid.model == "two_phase"
+    travel = m.refine_travel_over_ell if two_phase else 0.0
+    sweep = 0.0
+    if two_phase and m.meniscus_sweep_deg > 0.0:
+        from soft_wetting.config.scales import derived_groups
+
+        # the cap bulges the way the liquid is pushed: ahead (+z) of the contact line when V̄ > 0
+        sweep = math.copysign(m.meniscus_sweep_deg, derived_groups(scene).speed_ratio)
     return MeshSizes(contact_line=m.contact_line_size_over_ell, interface=m.interface_size_over_ell,
                      wall=m.wall_size_over_ell, bulk=m.bulk_size_over_ell,
                      refine_radius=m.refine_radius_over_ell,
                      interface_band=m.interface_band_over_ell, travel=travel,
-                     interface_far=m.interface_far_size_over_ell, wall_grading=m.wall_grading)
+                     interface_far=m.interface_far_size_over_ell, wall_grading=m.wall_grading,
+                     meniscus_sweep=sweep)
 
 
 @dataclass(frozen=True, slots=True)
 class _Feature:
     """A point, segment or circle with its fine size and the band kept at that size."""
 
-    shape: str  # "segment" (a point is a zero-length segment) or "circle"
+    shape: str  # "segment" (a point is a zero-length segment), "circle" or "cap"
     data: tuple[float, ...]
     size: float
     band: float
@@ -122,6 +139,15 @@ class SizeField:
                     band: float = 0.0) -> SizeField:
         return self._add(_Feature("circle", (*centre, radius), size, band))
 
+    def with_cap(self, centre_z: float, radius: float, rim: tuple[float, float], size: float,
+                 band: float = 0.0) -> SizeField:
+        """The arc of the circle about (0, centre_z) from the axis to the ``rim`` (r ≤ rim r).
+
+        Only the arc inside the tube: a full circle of the meniscus's large radius would also
+        refine a long sliver through the solid beyond the wall.
+        """
+        return self._add(_Feature("cap", (0.0, centre_z, radius, *rim), size, band))
+
     def _add(self, feature: _Feature) -> SizeField:
         return SizeField(self.bulk, self.grading, (*self.features, feature))
 
@@ -133,9 +159,11 @@ class SizeField:
                 d, along = _segment_distance(x, y, *f.data)
                 if f.growth > 0.0:
                     own = min(f.cap, f.size + f.growth * max(along - f.offset, 0.0))
-            else:
+            elif f.shape == "circle":
                 cx, cy, radius = f.data
                 d = abs(math.hypot(x - cx, y - cy) - radius)
+            else:
+                d = float(_cap_distance(np.array([x]), np.array([y]), *f.data)[0])
             size = min(size, own + self.grading * max(d - f.band, 0.0))
         return size
 
@@ -155,11 +183,29 @@ class SizeField:
                 if f.growth > 0.0:
                     along = t * math.sqrt(length2)
                     own = np.minimum(f.cap, f.size + f.growth * np.maximum(along - f.offset, 0.0))
-            else:
+            elif f.shape == "circle":
                 cx, cy, radius = f.data
                 d = np.abs(np.hypot(x - cx, y - cy) - radius)
+            else:
+                d = _cap_distance(x, y, *f.data)
             size = np.minimum(size, own + self.grading * np.maximum(d - f.band, 0.0))
         return size
+
+
+def _cap_distance(x: np.ndarray, y: np.ndarray, cx: float, cy: float, radius: float,
+                  rim_x: float, rim_y: float) -> np.ndarray:
+    """Distance to the arc of the circle (cx, cy, radius) on the rim's side, for x ≤ rim_x.
+
+    The nearest point of the whole circle lies on the ray from the centre; it is on the arc when
+    its x is at most the rim's and it lies on the rim's side of the centre (the apex side);
+    otherwise the arc's nearest point is its rim end.
+    """
+    rho = np.hypot(x - cx, y - cy)
+    safe = np.maximum(rho, 1e-300)
+    foot_x = cx + radius * (x - cx) / safe
+    side = (y - cy) * (rim_y - cy) > 0.0
+    on_arc = side & (foot_x <= rim_x)
+    return np.where(on_arc, np.abs(rho - radius), np.hypot(x - rim_x, y - rim_y))
 
 
 def _segment_distance(x: float, y: float, ax: float, ay: float, bx: float,
@@ -203,4 +249,29 @@ def tube_size_field(radius: float, length: float, meniscus_z: float,
     for k in range(n + 1):
         z = meniscus_z + (z_end - meniscus_z) * k / max(n, 1)
         field = field.with_segment((radius, z), (0.0, z), **meniscus)
+    for centre_z, cap_radius in sweep_caps(radius, meniscus_z, sizes.meniscus_sweep, band):
+        field = field.with_cap(centre_z, cap_radius, (radius, meniscus_z), far,
+                               sizes.interface_band)
     return field
+
+
+def sweep_caps(radius: float, meniscus_z: float, sweep_deg: float,
+               band: float) -> list[tuple[float, float]]:
+    """(centre z_c on the axis, radius) of the caps between the flat meniscus and ``sweep_deg``.
+
+    A cap meeting the wall r = R at z_m rotated by φ has radius R/sin φ and its apex
+    s = R·tan(φ/2) from z_m. The caps are spaced evenly in s, no more than one band half-width
+    apart on the axis (where they are farthest apart), so that their bands leave no gap.
+    """
+    if sweep_deg == 0.0:
+        return []
+    sign = math.copysign(1.0, sweep_deg)
+    s_max = radius * math.tan(math.radians(abs(sweep_deg)) / 2.0)
+    n = max(1, math.ceil(s_max / band))
+    caps = []
+    for k in range(1, n + 1):
+        s = s_max * k / n
+        phi = 2.0 * math.atan(s / radius)
+        cap_radius = radius / math.sin(phi)
+        caps.append((meniscus_z + sign * (s - cap_radius), cap_radius))
+    return caps

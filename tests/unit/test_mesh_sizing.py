@@ -33,15 +33,18 @@ def test_scene_travel_is_a_key_and_a_short_one_is_warned_about():
     sizes = sizes_from_scene(scene)
     assert sizes.travel == 0.0 and sizes.interface_band == 0.75
     # 0.3 × 20 = 6ℓ of travel against 0 + 3ℓ of refinement: warned, naming the key and the need
-    (warning,) = scene_warnings(scene)
+    # (and the meniscus's bulge, 1.8ℓ at R = 26ℓ, beyond the band: test_plan_cost.py)
+    (warning,) = [w for w in scene_warnings(scene) if "travel V̄·end_time" in w]
     assert "mesh.refine_travel_over_ell ≥ 6" in warning
+    # the path and the bulge at its end: 6 + 1.8ℓ
     covered = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
-                                    "mesh.refine_travel_over_ell=6", small_steps, long_tube])
-    assert sizes_from_scene(covered).travel == 6.0
+                                    "mesh.refine_travel_over_ell=8", small_steps, long_tube])
+    assert sizes_from_scene(covered).travel == 8.0
     assert scene_warnings(covered) == []
-    # in a translating frame the meniscus stays in its band: nothing to cover, no warning
+    # in a translating frame the meniscus stays in its band: only its bulge to cover
     translating = load_scene(overrides=["forcing.speed_ratio=0.3", "time.end_time_over_tau=20",
-                                        "frame.kind=translating", small_steps, long_tube])
+                                        "frame.kind=translating", "mesh.meniscus_sweep_deg=9",
+                                        small_steps, long_tube])
     assert scene_warnings(translating) == []
 
 
@@ -49,7 +52,9 @@ def test_a_time_step_that_moves_the_contact_line_far_is_warned_about():
     """V̄·Δt above 0.005ℓ per step: the rotations carry a time-step error (docs/coupled.md)."""
     from soft_wetting.config import scene_warnings
 
-    base = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=1", "geometry.length=9e-3"]
+    # the meniscus's bulge (1.8ℓ at R = 26ℓ) covered in either frame: no warning of its own
+    base = ["forcing.speed_ratio=0.3", "time.end_time_over_tau=1", "geometry.length=9e-3",
+            "mesh.refine_travel_over_ell=2.5", "mesh.meniscus_sweep_deg=9"]
     (warning,) = scene_warnings(load_scene(overrides=[*base, "time.dt_max_over_tau=0.05"]))
     assert "0.015 ℓ per step" in warning and "time.dt_max_over_tau ≤ 0.0167" in warning
     fixed = [*base, "time.adaptive=false", "time.dt_over_tau=0.05"]

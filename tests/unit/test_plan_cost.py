@@ -79,7 +79,9 @@ def test_validate_prints_the_cost_and_warns_when_it_will_not_fit():
     out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     assert "cost (a-priori" in out and "dofs (P1 c, P1 μ, P2 u, P1 p)" in out
     assert "memory        : ≈" in out and "time per step : ≈" in out and "domain        :" in out
-    assert "warning" not in out
+    # its one warning: the 20ℓ path ends with the meniscus's 2.9ℓ bulge outside the band
+    (warning,) = [ln for ln in out.splitlines() if "warning" in ln]
+    assert "bulge 2.9 ℓ" in warning and "mesh.refine_travel_over_ell ≥ 22.9" in warning
     # 0.05ℓ everywhere in the paper's tube: ≈ 30 M dofs, more than any machine here
     big = subprocess.run([*cmd, "--set", "mesh.bulk_size_over_ell=0.05"], capture_output=True,
                          text=True, check=True).stdout
@@ -98,7 +100,7 @@ def test_the_clamped_ends_must_clear_the_meniscus_by_four_thicknesses():
     # ends 85ℓ from the outlet end, below 4 h_s = 105ℓ; (20 + 105.3)/0.5 = 250.5ℓ = 9.52 mm pass
     scene = load_scene(overrides=["forcing.speed_ratio=1", "time.end_time_over_tau=20",
                                   "time.dt_over_tau=0.005", "time.dt_max_over_tau=0.005",
-                                  "mesh.refine_travel_over_ell=20"])
+                                  "mesh.refine_travel_over_ell=23"])  # 20ℓ + the 2.9ℓ bulge
     dc = domain_check(scene)
     assert dc.frame == "lab" and dc.travel == pytest.approx(20.0)
     assert dc.ahead == pytest.approx(210.5 - 105.3 - 20, abs=0.1)
@@ -106,7 +108,7 @@ def test_the_clamped_ends_must_clear_the_meniscus_by_four_thicknesses():
     assert "ahead of the meniscus" in warning and "geometry.length ≥ 0.00952 m" in warning
     fixed = load_scene(overrides=["forcing.speed_ratio=1", "time.end_time_over_tau=20",
                                   "time.dt_over_tau=0.005", "time.dt_max_over_tau=0.005",
-                                  "mesh.refine_travel_over_ell=20",
+                                  "mesh.refine_travel_over_ell=23",
                                   "geometry.length=0.00952"])
     assert scene_warnings(fixed) == []
     # the translating frame: nothing travels, but the wake (3 V̄τ) lies behind the meniscus
@@ -116,3 +118,46 @@ def test_the_clamped_ends_must_clear_the_meniscus_by_four_thicknesses():
     assert "behind the meniscus is 103 ℓ" in warning and "geometry.length" in warning
     assert domain_warnings(DomainCheck(frame="translating", length=220.0, meniscus_z=108.0,
                                        travel=0.0, clamp=105.0, wake=3.0, ell=3.8e-5)) == []
+
+
+def test_the_meniscus_sweep_keeps_every_cap_in_its_band():
+    """A cap rotated by φ meets the wall at the contact line and has its apex R·tan(φ/2) ahead:
+    with a 16° sweep every cap from flat to 16° lies in cells of the far size; a 25° cap does
+    not; the solid beyond the wall is meshed as without the sweep."""
+    R, L, zm, far = 66.0, 240.0, 120.0, 0.125
+    sizes = dict(contact_line=0.05, interface=0.05, wall=0.2, bulk=2.0, refine_radius=2.0,
+                 interface_far=far, wall_grading=0.1)
+    swept = tube_size_field(R, L, zm, MeshSizes(**sizes, meniscus_sweep=16.0))
+    flat = tube_size_field(R, L, zm, MeshSizes(**sizes))
+
+    def cap(phi_deg, r, sign=1.0):
+        phi = math.radians(phi_deg)
+        radius = R / math.sin(phi)
+        return zm + sign * (R * math.tan(phi / 2) - radius + math.sqrt(radius**2 - r**2))
+
+    rs = np.linspace(0.0, R, 23)
+    for phi in (1.0, 4.0, 9.5, 16.0):
+        assert max(swept(r, cap(phi, r)) for r in rs) <= far + 1e-9, phi
+    assert flat(0.0, cap(16.0, 0.0)) == pytest.approx(2.0)  # the bulk size without the sweep
+    assert swept(0.0, cap(25.0, 0.0)) > 4 * far
+    for point in ((R + 3.0, zm - 4.0), (R + 10.0, zm + 1.0), (R + 0.5, zm - 30.0)):
+        assert swept(*point) == pytest.approx(flat(*point)), point
+    # a receding meniscus bulges the other way
+    receding = tube_size_field(R, L, zm, MeshSizes(**sizes, meniscus_sweep=-16.0))
+    assert receding(0.0, cap(12.0, 0.0, -1.0)) <= far + 1e-9
+    assert receding(0.0, cap(12.0, 0.0)) > 4 * far
+
+
+def test_validate_warns_when_the_meniscus_bulges_out_of_its_band():
+    # the paper point: R = 66ℓ, V̄ = 1 beyond the model's maximum, whose φ_w = 12.6° bulges
+    # the meniscus 66·tan(6.3°) = 7.3ℓ ahead of the contact line
+    point = SCENES / "paper_point.toml"
+    (warning,) = scene_warnings(load_scene(point))
+    assert "bulge 7.26 ℓ" in warning and "mesh.meniscus_sweep_deg ≥ 13" in warning
+    assert scene_warnings(load_scene(point, ["mesh.meniscus_sweep_deg=13"])) == []
+    # below the maximum the bulge is the model's φ_w at V̄: 7.94° at V̄ = 0.3
+    (slow,) = scene_warnings(load_scene(point, ["forcing.speed_ratio=0.3"]))
+    assert "φ_w ≈ 7.94°" in slow and "mesh.meniscus_sweep_deg ≥ 8" in slow
+    # the sweep adds cells: the estimate grows with it (0.24 M → 0.68 M fluid dofs at 13°)
+    assert estimate(load_scene(point, ["mesh.meniscus_sweep_deg=13"])).fluid_dofs > \
+        2.5 * estimate(load_scene(point)).fluid_dofs
