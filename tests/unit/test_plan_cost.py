@@ -151,13 +151,13 @@ def test_the_meniscus_sweep_keeps_every_cap_in_its_band():
 def test_validate_warns_when_the_meniscus_bulges_out_of_its_band():
     # the paper point: R = 66ℓ, V̄ = 1 beyond the model's maximum, whose φ_w = 12.6° bulges
     # the meniscus 66·tan(6.3°) = 7.3ℓ ahead of the contact line
-    point = SCENES / "paper_point.toml"
-    (warning,) = scene_warnings(load_scene(point))
+    point, flat = SCENES / "paper_point.toml", "mesh.meniscus_sweep_deg=0"
+    (warning,) = scene_warnings(load_scene(point, [flat]))
     assert "bulge 7.26 ℓ" in warning and "mesh.meniscus_sweep_deg ≥ 13" in warning
-    assert scene_warnings(load_scene(point, ["mesh.meniscus_sweep_deg=13"])) == []
+    assert scene_warnings(load_scene(point)) == []  # the shipped scene sweeps 13°
     # below the maximum the bulge is the model's φ_w at V̄: 7.94° at V̄ = 0.3
-    (slow,) = scene_warnings(load_scene(point, ["forcing.speed_ratio=0.3"]))
+    (slow,) = scene_warnings(load_scene(point, [flat, "forcing.speed_ratio=0.3"]))
     assert "φ_w ≈ 7.94°" in slow and "mesh.meniscus_sweep_deg ≥ 8" in slow
     # the sweep adds cells: the estimate grows with it (0.24 M → 0.68 M fluid dofs at 13°)
-    assert estimate(load_scene(point, ["mesh.meniscus_sweep_deg=13"])).fluid_dofs > \
-        2.5 * estimate(load_scene(point)).fluid_dofs
+    swept, unswept = estimate(load_scene(point)), estimate(load_scene(point, [flat]))
+    assert swept.fluid_dofs > 2.5 * unswept.fluid_dofs
