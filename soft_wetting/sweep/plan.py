@@ -7,9 +7,11 @@ The model (docs/sweeps.md "Cost model", where its error on runs it did not see i
   translating frame runs at dt_max; the transient's smaller first steps add a few per cent), fixed
   steps end/dt. The end is `time.end_time_over_tau`: with `stop_rule = "settled"` the run may end
   earlier, so this is an upper bound;
-- wall seconds per step: `STEP_TIME_FACTOR` · plan_cost's time per step. plan_cost's fit comes
-  from short runs at Δt = 0.005τ whose coupling needs more iterations per step than long runs at
-  larger steps; the factor is the ratio measured on a long run (benchmarks/results/long_run.csv);
+- wall seconds per step: plan_cost's time per step, which has its own law for the translating
+  frame (fitted on long translating runs); in the lab frame `STEP_TIME_FACTOR` · plan_cost's, as
+  plan_cost's lab law comes from short runs at Δt = 0.005τ whose coupling needs more iterations
+  per step than long runs at larger steps (the factor is the ratio measured on a long run,
+  benchmarks/results/long_run.csv, and checked on the lab-frame validation runs);
 - core-hours: wall time × ranks;
 - ranks per point: 1 unless the point's memory exceeds what one core of a node may use
   (`MEMORY_HEADROOM` · node memory / cores per node); then the smallest power of two whose
@@ -102,7 +104,8 @@ def plan_point(point: Point, ranks: int) -> PointPlan | None:
     return PointPlan(index=point.index, ranks=ranks, fluid_dofs=est.fluid_dofs,
                      solid_dofs=est.solid_dofs, memory_bytes=est.memory_bytes,
                      steps=expected_steps(point.scene),
-                     seconds_per_step=STEP_TIME_FACTOR * est.seconds_per_step)
+                     seconds_per_step=est.seconds_per_step * (
+                         1.0 if point.scene.frame.kind == "translating" else STEP_TIME_FACTOR))
 
 
 def plan_sweep(sweep: Sweep, ranks: int | None = None) -> list[PointPlan | None]:

@@ -133,7 +133,8 @@ def plan_summary(sweep: Sweep, nodes: int, cores_per_node: int,
         f"{plan.plan_cost.MEMORY_HEADROOM:.0%} of a core's share of "
         f"{memory_per_node / 1e9:.3g} GB per node)",
         f"model: steps ≈ {plan.STEPS_PER_DT_MAX:g}·end/dt_max (adaptive), s per step ≈ "
-        f"{plan.STEP_TIME_FACTOR:g} × plan_cost's (docs/sweeps.md \"Cost model\")",
+        f"plan_cost's (translating frame) or {plan.STEP_TIME_FACTOR:g} × plan_cost's (lab "
+        "frame) (docs/sweeps.md \"Cost model\")",
     ]
 
 
