@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time as _time
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,25 @@ def read_state(group: h5py.Group) -> dict[str, Any]:
     return out
 
 
+PAUSE_ENV = "SOFT_WETTING_TEST_CHECKPOINT_PAUSE"
+
+
+def _test_pause(step: int) -> None:
+    """A test hook: with SOFT_WETTING_TEST_CHECKPOINT_PAUSE="STEP:SECONDS", the write of step
+    STEP sleeps SECONDS between its temporary file and the rename, so that a test can kill the
+    run in the middle of a checkpoint (tests/regression/test_slurm.py). Unset: nothing."""
+    value = os.environ.get(PAUSE_ENV)
+    if not value:
+        return
+    try:
+        at, seconds = (float(x) for x in value.split(":"))
+    except ValueError:
+        raise SolverError(f"{PAUSE_ENV} = {value!r}: allowed 'STEP:SECONDS' (a test hook)") \
+            from None
+    if step == at:
+        _time.sleep(seconds)
+
+
 class Checkpointer:
     """Collective checkpoints of every rank's state (see the module docstring for the layout).
 
@@ -72,12 +92,17 @@ class Checkpointer:
         path = folder / f"rank_{self.comm.rank}.h5"
         tmp = folder / f".rank_{self.comm.rank}.h5.tmp"
         with collective(self.comm, f"writing the checkpoint file {path}"):
-            with h5py.File(tmp, "w") as fh:
-                fh.attrs["step"] = step
-                fh.attrs["time"] = time
-                fh.attrs["ranks"] = self.comm.size
-                write_state(fh, state)
-            os.replace(tmp, path)
+            try:
+                with h5py.File(tmp, "w") as fh:
+                    fh.attrs["step"] = step
+                    fh.attrs["time"] = time
+                    fh.attrs["ranks"] = self.comm.size
+                    write_state(fh, state)
+                _test_pause(step)
+                os.replace(tmp, path)
+            except BaseException:
+                tmp.unlink(missing_ok=True)  # on a full disk: the space back, for the error report
+                raise
         with collective(self.comm, f"writing {self.directory / 'latest.json'}"):
             if self.comm.rank == 0:
                 latest = {"step": step, "time": time, "ranks": self.comm.size,

@@ -36,7 +36,7 @@ from soft_wetting.sweep.runner import (
 )
 from soft_wetting.sweep.slurm import array_ranges, submit, write_script
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
-from soft_wetting.sweep.state import read_json
+from soft_wetting.sweep.state import STATES, point_state, read_json
 
 
 def _load(args, sticky: bool = True) -> Sweep:
@@ -86,9 +86,10 @@ def cmd_run(args) -> int:
              "seconds": round(o.seconds, 2), "restarted": o.restarted, "message": o.message}
             for o in outcomes]
     print(format_table(rows))
-    failed = [o.index for o in outcomes if o.result in ("failed", "cancelled")]
+    failed = [o.index for o in outcomes if o.result in ("interrupted", "failed", "cancelled")]
     counts = {r: sum(o.result == r for o in outcomes)
-              for r in ("done", "stopped", "skipped", "busy", "cancelled", "failed")}
+              for r in ("done", "stopped", "skipped", "busy", "cancelled", "interrupted",
+                        "failed")}
     print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {r}" for r, n in counts.items())
           + f" in {time.perf_counter() - started:.1f} s; logs in {sweep.logs_dir}")
     if failed:
@@ -131,6 +132,14 @@ def cmd_submit(args) -> int:
     sweep = _load(args, sticky=False)
     write_manifest(sweep)
     indices = _indices(args, sweep)
+    if args.resume:
+        states = {i: point_state(sweep, sweep.points[i]).state for i in indices}
+        left = {s: sum(v == s for v in states.values()) for s in ("done", "running")}
+        indices = [i for i, s in states.items() if s not in ("done", "running")]
+        print(f"--resume: {left['done']} done and {left['running']} running points left out, "
+              f"{len(indices)} to submit")
+        if not indices:
+            return 0
     script = write_script(sweep, indices)
     print(f"written {script} ({len(indices)} array tasks)")
     groups = task_limits(sweep, indices)
@@ -184,8 +193,7 @@ def cmd_status(args) -> int:
     sweep = _load(args)
     rows = status_rows(sweep)
     print(format_table(rows, drop_empty=True))
-    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "stopped",
-                                                              "failed", "pending")}
+    counts = {s: sum(r["state"] == s for r in rows) for s in STATES}
     print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
           + f" of {len(rows)} points")
     return 0
@@ -237,6 +245,9 @@ def add_sweep_commands(sub) -> None:
     _common(p)
     p.add_argument("--only", default=None, metavar="I,J,K-L", help="only these points")
     p.add_argument("--dry-run", action="store_true", help="write the script, do not submit")
+    p.add_argument("--resume", action="store_true",
+                   help="submit only the points that are not done and not running (interrupted "
+                        "ones continue from their checkpoint)")
     p.set_defaults(func=cmd_submit)
 
     p = sub.add_parser("plan", help="a-priori cost of every point: dofs, steps, hours, ranks; "
@@ -255,7 +266,8 @@ def add_sweep_commands(sub) -> None:
                    help="figure (default: <sweep folder>/phase_diagram.png)")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("status", help="state of every point: pending/running/done/stopped/failed")
+    p = sub.add_parser("status", help="state of every point: done, running, stopped, interrupted, "
+                                      "failed (with the cause), pending (never started)")
     _common(p)
     p.set_defaults(func=cmd_status)
 

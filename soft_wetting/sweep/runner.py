@@ -39,8 +39,8 @@ from soft_wetting.sweep.state import (
 
 @dataclass(frozen=True)
 class Outcome:
-    """What happened to one point: done, stopped (early, on purpose), skipped, busy, cancelled
-    (not started because the sweep was stopped) or failed."""
+    """What happened to one point: done, stopped (early, on purpose), interrupted (by a signal),
+    skipped, busy, cancelled (not started because the sweep was stopped) or failed."""
 
     index: int
     run_id: str
@@ -247,11 +247,13 @@ def execute_point(sweep: Sweep, point: Point, force: bool = False,
         _record(sweep, point, state="finished", exit_code=exit_code, ended=ended,
                 wall_time_s=ended - started, **info)
         result, message = "done", ""
-        if exit_code != 0:
+        if exit_code < 0:  # a signal ended the run (the task's own SIGTERM handler, or a kill)
+            result, message = "interrupted", f"killed by signal {-exit_code}, see {log}"
+        elif exit_code != 0:
             result, message = "failed", f"exit {exit_code}, see {log}"
         else:  # exit 0: the run may still have stopped early, or not written its summary
             after = point_state(sweep, point, probe_lock=False)
-            if after.state in ("stopped", "failed"):
+            if after.state in ("stopped", "interrupted", "failed"):
                 result, message = after.state, after.detail
         return Outcome(point.index, point.run_id, result, exit_code, ended - started, restart,
                        message)

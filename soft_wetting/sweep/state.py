@@ -2,9 +2,11 @@
 
 A point is `running` while its lock file is held (an flock, so a killed task releases it), `done`
 once its run directory has a final summary.json, `stopped` when the summary says the run ended on
-its wall-time limit or a STOP file (it continues from its checkpoint), `failed` when the last task
-exited non-zero or vanished, and `pending` when nothing is there yet. The sweep's own records live
-in <root>/tasks/<index>.json.
+purpose early (its wall-time limit or a STOP file), `interrupted` when something outside the run
+ended it (SIGTERM from `scancel` or Slurm's time limit, a kill, a lost node: the task vanished)
+— both continue from the checkpoint — `failed` when the run itself failed (a non-zero exit, with
+the cause: the last error line of its log), and `pending` when it never started. The sweep's own
+records live in <root>/tasks/<index>.json.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import errno
 import fcntl
 import json
 import os
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,13 +23,14 @@ from typing import Any
 
 from soft_wetting.sweep.spec import Point, Sweep
 
-STATES = ("pending", "running", "done", "stopped", "failed")
+STATES = ("pending", "running", "done", "stopped", "interrupted", "failed")
 # summary.json "status" values of the shared time loop (io.timeloop: every driver): a final one
 # means done, an unfinished one means the run ended early with a checkpoint (wall-time limit, STOP
 # file, SIGTERM from Slurm or a user) and continues from it; any other value ("failed", or one this
 # code does not know) counts as failed.
 FINAL_STATUSES = ("end_time", "steady", "settled")
-UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "terminated", "stopped")
+UNFINISHED_STATUSES = ("wall_time_limit", "stop_file", "stopped")
+INTERRUPTED_STATUSES = ("terminated",)  # SIGTERM: scancel, Slurm's time limit, a node going down
 TIME_KEYS = ("t_over_tau", "t_end_over_tau", "final_t_over_tau")
 LOCK_WAIT_S = 2.0  # how long a starting task waits for a point's lock before calling it busy
 
@@ -155,44 +159,66 @@ def point_state(sweep: Sweep, point: Point, probe_lock: bool = True) -> PointSta
     summary = read_json(run_dir / "summary.json") if uses_run_dir else None
     checkpoint = checkpoint_info(run_dir) if uses_run_dir else None
     restartable = checkpoint is not None
+    at_step = f", checkpoint at step {checkpoint.get('step')}" if restartable else ""
+
+    def state(name: str, detail: str) -> PointState:
+        return PointState(name, detail, restartable, summary, record)
+
     if probe_lock and is_locked(lock_path(sweep, point)):
-        host = (record or {}).get("host", "?")
-        return PointState("running", f"on {host}", restartable, summary, record)
+        return state("running", f"on {(record or {}).get('host', '?')}")
     summary_mtime = _mtime(run_dir / "summary.json") if summary is not None else None
     if record and record.get("state") == "finished" and record.get("exit_code") != 0:
         newer_summary = summary_mtime is not None and summary_mtime > record.get("ended", 0.0)
         if not newer_summary:
-            detail = f"exit {record.get('exit_code')}"
-            if restartable:
-                detail += f", checkpoint at step {checkpoint.get('step')}"
-            return PointState("failed", detail, restartable, summary, record)
+            code = record.get("exit_code")
+            if isinstance(code, int) and code < 0:  # the run's process died of a signal
+                return state("interrupted", f"killed by signal {-code}{at_step}")
+            cause = last_error(log_path(sweep, point))
+            return state("failed", f"exit {code}" + (f": {cause}" if cause else "") + at_step)
     if summary is not None:
         status = summary.get("status", "")
         if status in FINAL_STATUSES or status == "":
-            return PointState("done", str(status), restartable, summary, record)
+            return state("done", str(status))
+        if status in INTERRUPTED_STATUSES:
+            return state("interrupted", f"{status} at t = {_summary_time(summary)} τ{at_step}")
         if status in UNFINISHED_STATUSES:
-            return PointState("stopped", f"{status} at t = {_summary_time(summary)} τ",
-                              restartable, summary, record)
+            return state("stopped", f"{status} at t = {_summary_time(summary)} τ")
         message = str(summary.get("message", ""))[:120]
-        return PointState("failed", f"summary status '{status}'" + (f": {message}" if message
-                                                                    else ""),
-                          restartable, summary, record)
+        return state("failed", f"summary status '{status}'" + (f": {message}" if message else ""))
     if record and record.get("state") == "running":
-        detail = "interrupted (the task vanished without finishing: killed or out of time?)"
-        if restartable:
-            detail += f", checkpoint at step {checkpoint.get('step')}"
-        return PointState("failed", detail, restartable, summary, record)
+        return state("interrupted", "the task vanished without finishing (killed, node lost or "
+                     f"out of time){at_step}")
     if record and record.get("state") == "finished" and not uses_run_dir:
-        return PointState("done", "validated", False, None, record)
+        return state("done", "validated")
     if restartable:
-        return PointState("failed", f"interrupted, checkpoint at step {checkpoint.get('step')}",
-                          True, None, record)
+        return state("interrupted", f"no summary.json{at_step}")
     if uses_run_dir and (run_dir / "log.txt").exists():
-        return PointState("failed", "run directory without summary.json, not running under "
-                          "this sweep", False, None, record)
+        return state("failed", "run directory without summary.json, not running under this "
+                     "sweep")
     if record and record.get("state") == "finished":
-        return PointState("failed", "exit 0 but no summary.json", False, None, record)
-    return PointState("pending", "", False, None, record)
+        return state("failed", "exit 0 but no summary.json")
+    return state("pending", "never started")
+
+
+# the CLI's one-line errors ("error: ...", "scene error: ...", "[rank 1] unexpected error: ..."),
+# the last line of a Python traceback ("OSError: ...") and the C library's message for a full disk
+ERROR_LINE = re.compile(r"^(\[rank \d+\] )?(\w+ )?error: |^\w*(Error|Exception): |No space left")
+
+
+def last_error(log: Path, tail_bytes: int = 20000) -> str:
+    """The last line of a point's log that reports an error (the CLI prints each error as one
+    line), shortened to 160 characters; "" if there is none or the log is unreadable."""
+    try:
+        with open(log, "rb") as fh:
+            fh.seek(0, os.SEEK_END)
+            fh.seek(max(0, fh.tell() - tail_bytes))
+            lines = fh.read().decode(errors="replace").splitlines()
+    except OSError:
+        return ""
+    for line in reversed(lines):
+        if ERROR_LINE.search(line):
+            return line.strip()[:160]
+    return ""
 
 
 def _mtime(path: Path) -> float | None:

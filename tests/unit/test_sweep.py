@@ -45,11 +45,13 @@ def write_sweep(tmp_path: Path, scene: Path, body: str, name: str = "s") -> Path
 
 @pytest.fixture
 def fake_python(tmp_path, monkeypatch) -> tuple[Path, Path]:
-    """An 'interpreter' that appends its arguments to a file; exits 7 for speed_ratio=0.3."""
+    """An 'interpreter' that appends its arguments to a file; exits 7 with an error line for
+    speed_ratio=0.3."""
     args = tmp_path / "fake_args.txt"
     exe = tmp_path / "fake_python"
     exe.write_text('#!/bin/sh\necho "$@" >> "$FAKE_ARGS"\n'
-                   'case "$*" in *speed_ratio=0.3*) exit 7;; esac\nexit 0\n')
+                   'case "$*" in *speed_ratio=0.3*) echo "step 1"; echo "error: disk full" >&2;'
+                   ' echo "a last line"; exit 7;; esac\nexit 0\n')
     exe.chmod(exe.stat().st_mode | stat.S_IEXEC)
     monkeypatch.setenv("FAKE_ARGS", str(args))
     return exe, args
@@ -201,7 +203,8 @@ def test_local_run_of_tiny_then_status_and_collect(tmp_path, repo_root, capsys):
     assert main(["status", tiny, *out]) == 0
     assert "3 pending of 3 points" in capsys.readouterr().out
     assert main(["run", tiny, *out, "--jobs", "3"]) == 0
-    assert "3 done, 0 stopped, 0 skipped, 0 busy, 0 cancelled, 0 failed" in capsys.readouterr().out
+    assert ("3 done, 0 stopped, 0 skipped, 0 busy, 0 cancelled, 0 interrupted, 0 failed"
+            in capsys.readouterr().out)
     root = tmp_path / "tiny"
     for i in range(3):
         log = (root / "logs" / f"point_{i}.log").read_text()
@@ -251,7 +254,7 @@ def test_one_failing_point_does_not_stop_the_others(tmp_path, scene, fake_python
                                                            ("done", 0)]
     assert len(args.read_text().splitlines()) == 3
     state = point_state(sweep, sweep.points[1])
-    assert (state.state, state.detail) == ("failed", "exit 7")
+    assert (state.state, state.detail) == ("failed", "exit 7: error: disk full")  # the cause
     # command = run: exit 0 without a summary.json is not done either
     run_sweep = load_sweep(write_sweep(tmp_path, scene, body, name="r"), out=tmp_path / "out")
     outcome = execute_point(run_sweep, run_sweep.points[0], python=str(exe))
@@ -283,7 +286,7 @@ def test_restart_skip_and_refusal_decisions(tmp_path, scene, fake_python):
     _fake_run(sweep, p[3], checkpoint={"step": 5, "ranks": 1}, stop=True)
     _fake_run(sweep, p[4], checkpoint={"step": 5, "ranks": 2})
     states = [point_state(sweep, q).state for q in p]
-    assert states == ["done", "failed", "stopped", "failed", "failed", "pending"]
+    assert states == ["done", "interrupted", "stopped", "interrupted", "interrupted", "pending"]
     decisions = [decide(sweep, q) for q in p]
     assert [(d.action, d.restart) for d in decisions] == [
         ("skip", False), ("run", True), ("run", True), ("refuse", False), ("refuse", False),
@@ -360,7 +363,7 @@ def test_demo_sweeps_expand(repo_root, name, count):
 
 @pytest.mark.parametrize("status, state", [
     ("end_time", "done"), ("steady", "done"), ("settled", "done"),
-    ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("terminated", "stopped"),
+    ("wall_time_limit", "stopped"), ("stop_file", "stopped"), ("terminated", "interrupted"),
     ("stopped", "stopped"),
     ("failed", "failed"), ("diverged", "failed")])  # an unknown status is not taken as done
 def test_summary_status_of_each_driver(tmp_path, scene, status, state):
@@ -406,9 +409,9 @@ def test_sigterm_stops_the_running_points_and_starts_no_more(tmp_path, scene, mo
     # the sleeps would take 30 s; the signal ends them after ~1 s (generous bound for a busy host)
     assert time.monotonic() - started < 15
     assert [(o.result, o.exit_code) for o in outcomes] == [
-        ("failed", -signal.SIGTERM), ("failed", -signal.SIGTERM), ("cancelled", 0)]
+        ("interrupted", -signal.SIGTERM), ("interrupted", -signal.SIGTERM), ("cancelled", 0)]
     assert signal.getsignal(signal.SIGTERM) == before  # the handler is put back
-    assert point_state(sweep, sweep.points[0]).detail == f"exit {-signal.SIGTERM}"
+    assert point_state(sweep, sweep.points[0]).detail == f"killed by signal {signal.SIGTERM}"
 
 
 def test_set_given_to_expand_is_reused_by_status_and_run(tmp_path, scene, capsys):
