@@ -36,7 +36,14 @@ from soft_wetting.sweep.runner import (
 )
 from soft_wetting.sweep.slurm import array_ranges, submit, write_script
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
-from soft_wetting.sweep.state import STATES, point_state, read_json
+from soft_wetting.sweep.state import (
+    STATES,
+    PointBusy,
+    PointLock,
+    is_locked,
+    point_state,
+    read_json,
+)
 
 
 def _load(args, sticky: bool = True) -> Sweep:
@@ -128,8 +135,45 @@ def cmd_task(args) -> int:
     return outcome.exit_code
 
 
+SUBMIT_LOCK_WAIT_S = 60.0
+
+
 def cmd_submit(args) -> int:
+    """Submit under the folder's submit.lock, so that two submissions into one folder take turns
+    (each point is then guarded by its own lock while it runs)."""
     sweep = _load(args, sticky=False)
+    lock = PointLock(sweep.root / "submit.lock", wait=SUBMIT_LOCK_WAIT_S)
+    try:
+        lock.acquire()
+    except PointBusy:
+        raise SceneError(f"sweep submit: another submission into {sweep.root} has held "
+                         f"{lock.path} for over {SUBMIT_LOCK_WAIT_S:g} s: wait for it or give "
+                         "another --directory") from None
+    try:
+        _refuse_other_running_sweep(sweep)
+        return _submit(sweep, args)
+    finally:
+        lock.release()
+
+
+def _refuse_other_running_sweep(sweep: Sweep) -> None:
+    """A folder whose sweep.json lists other points (another sweep file of the same name) while
+    some of them run: a new submission would make the queued tasks refuse and mix two studies."""
+    manifest = read_json(sweep.manifest_path)
+    if manifest is None:
+        return
+    recorded = [p.get("run_id") for p in manifest.get("points", [])]
+    if recorded == [p.run_id for p in sweep.points]:
+        return
+    running = [i for i in range(len(recorded))
+               if is_locked(sweep.tasks_dir / f"{i}.lock")]
+    if running:
+        raise SceneError(f"sweep submit: {sweep.root} holds the points of another sweep "
+                         f"(sweep.json), of which {running[:10]} are running: wait for them, "
+                         "scancel them, or give another --directory")
+
+
+def _submit(sweep: Sweep, args) -> int:
     write_manifest(sweep)
     indices = _indices(args, sweep)
     if args.resume:

@@ -1,9 +1,18 @@
-"""A real Slurm job array: start a one-node cluster (scripts/local_slurm.sh), submit tiny.toml
-(command = "validate", so no solver runs), wait for every task, submit again and see every task
-skip its done point; stop the cluster. Needs root (it may apt-get install slurm-wlm and munge)."""
+"""Sweeps on a real Slurm: one one-node cluster (scripts/local_slurm.sh) for the whole file.
+
+First tiny.toml (command = "validate": no solver) as an array, submitted twice (the second time
+every task skips its done point). Then the faults of docs/sweeps.md "Faults", each on points that
+really run: the solid-only demo scene on a coarse mesh, 0.25 τ steps, a checkpoint after every step
+(a few seconds per point). Each ends with every finished point intact and every unfinished one
+continued by `sweep submit --resume` from its checkpoint. Needs root (local_slurm.sh may apt-get
+install slurm-wlm and munge); where the cluster cannot be started the tests are skipped with the
+reason, which is also printed (CI shows it).
+"""
 
 from __future__ import annotations
 
+import csv
+import json
 import os
 import re
 import shutil
@@ -13,14 +22,40 @@ import sys
 import time
 from pathlib import Path
 
+import h5py
 import pytest
 
 from soft_wetting.sweep.spec import load_sweep
-from soft_wetting.sweep.state import point_state
+from soft_wetting.sweep.state import is_locked, lock_path, point_state
 
-pytestmark = [pytest.mark.slow, pytest.mark.serial]
+pytestmark = [pytest.mark.serial]
 
-DEADLINE_S = 120  # per array: 3 tasks of ~3 s each on 2 cores, plus Slurm's scheduling ticks
+DEADLINE_S = 120  # per array: a few tasks of ~10 s each on 2 cores, plus Slurm's scheduling ticks
+NODE = "localhost"
+STEPS = 24  # steps of a fault point: long enough to be hit in the middle
+SOLID = """scene = "{scene}"
+name = "{name}"
+
+[base]
+mesh.contact_line_size_over_ell = 0.2
+mesh.bulk_size_over_ell = 8.0
+time.dt_over_tau = 0.25
+time.end_time_over_tau = {end}
+time.stop_rule = "end_time"
+output.fields_every = 0
+output.figures = false
+output.checkpoint_every = 1
+
+[parameters]
+"forcing.speed_ratio" = {speeds}
+
+[slurm]
+time = "00:10:00"
+{extra}
+[run]
+command = "run"
+ranks = 1
+"""
 
 
 def _free_port_pair() -> int:
@@ -35,18 +70,28 @@ def _free_port_pair() -> int:
     pytest.fail("no free pair of ports in 6917-7016 for slurmctld/slurmd")
 
 
-@pytest.fixture
-def slurm(tmp_path, repo_root):
+def _skip(reason: str):
+    print(f"test_slurm.py skipped: {reason}", file=sys.stderr)  # -s or the captured-output report
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory, repo_root):
     """A running one-node cluster; yields the environment that points sbatch/squeue at it."""
     if os.geteuid() != 0 and shutil.which("slurmctld") is None:
-        pytest.skip("needs root to install and run slurm-wlm/munge")
+        _skip("Slurm could not be started: not root, and slurm-wlm is not installed")
+    if os.geteuid() != 0 and shutil.which("apt-get") is None and shutil.which("slurmctld") is None:
+        _skip("Slurm could not be started: slurm-wlm is not installed and there is no apt-get")
     script = repo_root / "scripts" / "local_slurm.sh"
-    env = {**os.environ, "SW_SLURM_DIR": str(tmp_path / "slurm"),
+    env = {**os.environ, "SW_SLURM_DIR": str(tmp_path_factory.mktemp("slurm")),
            "SW_SLURM_PORT": str(_free_port_pair())}
+    env.pop("SOFT_WETTING_TEST_CHECKPOINT_PAUSE", None)
     try:
         started = subprocess.run(["bash", str(script), "start"], env=env, capture_output=True,
                                  text=True, timeout=600)
-        assert started.returncode == 0, started.stderr
+        if started.returncode != 0:
+            lines = started.stderr.strip().splitlines() or ["(no message)"]
+            _skip(f"Slurm could not be started: {lines[-1]}")
         conf = re.search(r"export SLURM_CONF=(\S+)", started.stdout).group(1)
         yield {**env, "SLURM_CONF": conf}
     finally:
@@ -55,11 +100,16 @@ def slurm(tmp_path, repo_root):
         assert stopped.returncode == 0, stopped.stderr
 
 
-def _submit(tiny: Path, out: Path, env: dict) -> str:
-    done = subprocess.run([sys.executable, "-m", "soft_wetting.sweep", "submit", str(tiny),
-                           "--directory", str(out)], env=env, capture_output=True, text=True,
-                          timeout=120)
-    assert done.returncode == 0, done.stderr
+def _sweep_cli(*args, env: dict, check: bool = True) -> subprocess.CompletedProcess:
+    done = subprocess.run([sys.executable, "-m", "soft_wetting.sweep", *map(str, args)], env=env,
+                          capture_output=True, text=True, timeout=120)
+    if check:
+        assert done.returncode == 0, done.stderr
+    return done
+
+
+def _submit(path: Path, out: Path, env: dict, *extra: str) -> str:
+    done = _sweep_cli("submit", path, "--directory", out, *extra, env=env)
     return re.search(r"submitted job (\d+)", done.stdout).group(1)
 
 
@@ -71,8 +121,59 @@ def _wait_for(job: str, env: dict) -> float:
                                capture_output=True, text=True, timeout=20)
         if queue.returncode == 0 and not queue.stdout.strip():
             return time.monotonic() - start
-        time.sleep(1.0)
+        time.sleep(0.5)
     pytest.fail(f"job {job} still queued after {DEADLINE_S} s")
+
+
+def _until(condition, what: str, timeout: float = DEADLINE_S):
+    start = time.monotonic()
+    while time.monotonic() - start < timeout:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.2)
+    pytest.fail(f"not within {timeout} s: {what}")
+
+
+def _solid_sweep(tmp_path: Path, repo_root: Path, speeds=(2.0,), steps: int = STEPS,
+                 name: str = "faults", extra: str = "", out: Path | None = None):
+    path = tmp_path / f"{name}_{len(list(tmp_path.glob('*.toml')))}.toml"
+    path.write_text(SOLID.format(scene=repo_root / "demos" / "scenes" /
+                                 "solid_moving_traction.toml", name=name, end=steps * 0.25,
+                                 speeds=list(speeds), extra=extra))
+    out = out or tmp_path / "out"
+    return path, out, load_sweep(path, out=out)
+
+
+def _status(path: Path, out: Path, env: dict) -> dict[int, str]:
+    """`sweep status`: each point's state and detail, as printed."""
+    done = _sweep_cli("status", path, "--directory", out, env=env)
+    states = {}
+    for line in done.stdout.splitlines():
+        found = re.match(r"\s*(\d+)\s.*?\s(pending|running|done|stopped|interrupted|failed)\b"
+                         r"\s*(.*)$", line)
+        if found:
+            states[int(found.group(1))] = f"{found.group(2)} {found.group(3)}".strip()
+    return states
+
+
+def _assert_intact(sweep, point, steps: int = STEPS) -> None:
+    """Done, with the summary of a whole run, one metrics row per step and a readable last
+    checkpoint at the last step."""
+    state = point_state(sweep, point)
+    assert state.state == "done", state.detail
+    assert state.summary["steps"] == steps and state.summary["status"] == "end_time"
+    run_dir = sweep.run_dir(point)
+    rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
+    assert [int(r["step"]) for r in rows if int(r["step"]) > 0] == list(range(1, steps + 1))
+    folder = run_dir / "checkpoint" / f"step_{steps:08d}"
+    with h5py.File(folder / "rank_0.h5", "r") as fh:
+        assert fh.attrs["step"] == steps
+
+
+def _restarted_from(sweep, point) -> list[int]:
+    log = (sweep.logs_dir / f"point_{point.index}.log").read_text()
+    return [int(s) for s in re.findall(r"restart from step (\d+)", log)]
 
 
 def test_tiny_sweep_as_a_slurm_array(slurm, tmp_path, repo_root):
@@ -95,3 +196,180 @@ def test_tiny_sweep_as_a_slurm_array(slurm, tmp_path, repo_root):
     for i in range(3):
         log = (sweep.logs_dir / f"slurm_{again}_{i}.out").read_text()
         assert f"point {i} " in log and " skipped" in log
+    resumed = _sweep_cli("submit", tiny, "--directory", out, "--resume", env=slurm)
+    assert "3 done and 0 running points left out, 0 to submit" in resumed.stdout
+    assert "submitted job" not in resumed.stdout
+
+
+def _read_latest(sweep, point) -> int:
+    """The step of the point's checkpoint/latest.json, -1 if there is none yet."""
+    try:
+        return int(json.loads((sweep.run_dir(point) / "checkpoint" / "latest.json")
+                              .read_text())["step"])
+    except (OSError, ValueError, KeyError):
+        return -1
+
+
+def _resume(path: Path, out: Path, env: dict) -> str:
+    done = _sweep_cli("submit", path, "--directory", out, "--resume", env=env)
+    return re.search(r"submitted job (\d+)", done.stdout).group(1)
+
+
+def test_a_task_cancelled_in_the_middle_of_a_run_resumes_from_its_checkpoint(
+        slurm, tmp_path, repo_root):
+    path, out, sweep = _solid_sweep(tmp_path, repo_root)
+    point = sweep.points[0]
+    job = _submit(path, out, slurm)
+    _until(lambda: _read_latest(sweep, point) >= 3, "a checkpoint at step 3")
+    subprocess.run(["scancel", job], env=slurm, check=True, timeout=20)
+    _wait_for(job, slurm)
+    at = _read_latest(sweep, point)
+    assert 3 <= at < STEPS  # SIGTERM: the run ends after its step, with a checkpoint
+    state = _status(path, out, slurm)[0]
+    assert state.startswith("interrupted terminated") and f"checkpoint at step {at}" in state
+    _wait_for(_resume(path, out, slurm), slurm)
+    assert _restarted_from(sweep, point) == [at]  # from the checkpoint, not from step 0
+    _assert_intact(sweep, point)
+    assert _status(path, out, slurm)[0].startswith("done")
+
+
+PAUSE_AT = 5  # the checkpoint write that is killed
+
+
+def test_a_task_killed_in_the_middle_of_a_checkpoint_write_resumes_from_the_previous_one(
+        slurm, tmp_path, repo_root):
+    path, out, sweep = _solid_sweep(tmp_path, repo_root)
+    point = sweep.points[0]
+    paused = {**slurm, "SOFT_WETTING_TEST_CHECKPOINT_PAUSE": f"{PAUSE_AT}:60"}
+    job = _submit(path, out, paused)
+    tmp = sweep.run_dir(point) / "checkpoint" / f"step_{PAUSE_AT:08d}" / ".rank_0.h5.tmp"
+    _until(tmp.exists, f"the paused write of {tmp}")
+    subprocess.run(["scancel", "--signal=KILL", "--full", job], env=slurm, check=True,
+                   timeout=20)
+    _wait_for(job, slurm)
+    assert _read_latest(sweep, point) == PAUSE_AT - 1  # latest.json still names the previous one
+    previous = sweep.run_dir(point) / "checkpoint" / f"step_{PAUSE_AT - 1:08d}" / "rank_0.h5"
+    with h5py.File(previous, "r") as fh:
+        assert fh.attrs["step"] == PAUSE_AT - 1
+    state = _status(path, out, slurm)[0]
+    assert state.startswith("interrupted the task vanished"), state
+    assert state.endswith(f"checkpoint at step {PAUSE_AT - 1}"), state
+    _wait_for(_resume(path, out, slurm), slurm)  # without the pause
+    assert _restarted_from(sweep, point) == [PAUSE_AT - 1]
+    _assert_intact(sweep, point)
+
+
+def _scontrol(*args: str, env: dict, check: bool = True) -> subprocess.CompletedProcess:
+    return subprocess.run(["scontrol", *args], env=env, capture_output=True, text=True,
+                          timeout=20, check=check)
+
+
+def _node_state(env: dict) -> str:
+    return subprocess.run(["sinfo", "-h", "-n", NODE, "-o", "%T"], env=env, capture_output=True,
+                          text=True, timeout=20).stdout.strip()
+
+
+def test_a_node_taken_down_and_brought_back_loses_no_point(slurm, tmp_path, repo_root):
+    path, out, sweep = _solid_sweep(tmp_path, repo_root)
+    point = sweep.points[0]
+    job = _submit(path, out, slurm)
+    _until(lambda: _read_latest(sweep, point) >= 3, "a checkpoint at step 3")
+    _scontrol("update", f"nodename={NODE}", "state=down", "reason=test", env=slurm)
+    try:
+        _until(lambda: not is_locked(lock_path(sweep, point)), "the task ended by the node loss")
+        at = _read_latest(sweep, point)
+        state = _status(path, out, slurm)[0]
+        assert state.startswith("interrupted") and f"checkpoint at step {at}" in state, state
+    finally:  # ReturnToService=2 may have brought it back already: then resume is refused
+        _scontrol("update", f"nodename={NODE}", "state=resume", env=slurm, check=False)
+        _until(lambda: _node_state(slurm) in ("idle", "mixed", "allocated"), "the node back")
+    # Slurm requeued the task, held by a BeginTime a couple of minutes ahead: start it now
+    queued = subprocess.run(["squeue", "-h", "-j", job, "-o", "%i"], env=slurm,
+                            capture_output=True, text=True, timeout=20).stdout.split()
+    assert queued == [f"{job}_0"], queued
+    _scontrol("update", f"jobid={job}_0", "begintime=now", env=slurm)
+    _wait_for(job, slurm)
+    assert _restarted_from(sweep, point) == [at]
+    _assert_intact(sweep, point)
+    assert _sweep_cli("submit", path, "--directory", out, "--resume",
+                      env=slurm).stdout.count("0 to submit") == 1
+
+
+ATTEMPT = re.compile(r"^=== .* attempt \d+ on ", re.MULTILINE)
+
+
+def test_two_submissions_into_one_folder_run_no_point_twice(slurm, tmp_path, repo_root):
+    path, out, sweep = _solid_sweep(tmp_path, repo_root, speeds=(2.0, 1.5), steps=8)
+    command = [sys.executable, "-m", "soft_wetting.sweep", "submit", str(path), "--directory",
+               str(out)]
+    procs = [subprocess.Popen(command, env=slurm, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outputs = [proc.communicate(timeout=120) for proc in procs]
+    assert [proc.returncode for proc in procs] == [0, 0], [e for _, e in outputs]
+    jobs = [re.search(r"submitted job (\d+)", o).group(1) for o, _ in outputs]
+    # while a point runs, another sweep file of the same name is refused in that folder
+    _until(lambda: any(is_locked(lock_path(sweep, p)) for p in sweep.points), "a point running")
+    other, _, _ = _solid_sweep(tmp_path, repo_root, speeds=(1.0,), steps=8, out=out)
+    refused = _sweep_cli("submit", other, "--directory", out, env=slurm, check=False)
+    assert refused.returncode == 2 and str(sweep.root) in refused.stderr, refused.stderr
+    assert "another sweep" in refused.stderr
+    for job in jobs:
+        _wait_for(job, slurm)
+    for p in sweep.points:
+        log = (sweep.logs_dir / f"point_{p.index}.log").read_text()
+        assert len(ATTEMPT.findall(log)) == 1  # run once: the other task found it busy or done
+        _assert_intact(sweep, p, steps=8)
+        outcomes = [(sweep.logs_dir / f"slurm_{job}_{p.index}.out").read_text() for job in jobs]
+        assert sum(" done after " in o for o in outcomes) == 1, outcomes
+        assert sum(" busy" in o or " skipped" in o for o in outcomes) == 1, outcomes
+
+
+def _fill(folder: Path, leave: int) -> Path:
+    """Fill the file system of `folder` but `leave` bytes."""
+    filler = folder / "filler"
+    chunk = b"\0" * (1 << 20)
+    with open(filler, "wb", buffering=0) as fh:
+        try:
+            while True:
+                fh.write(chunk)
+        except OSError:
+            pass
+    small = b"\0" * 4096
+    with open(filler, "ab", buffering=0) as fh:
+        try:
+            while True:
+                fh.write(small)
+        except OSError:
+            pass
+    os.truncate(filler, max(0, filler.stat().st_size - leave))
+    return filler
+
+
+def test_a_full_disk_fails_the_point_with_the_cause_and_keeps_the_others(
+        slurm, tmp_path, repo_root):
+    image, mount = tmp_path / "disk.img", tmp_path / "disk"
+    mount.mkdir()
+    made = subprocess.run(f"truncate -s 20M {image} && mkfs.ext4 -q -F {image} && "
+                          f"mount -o loop {image} {mount}", shell=True, capture_output=True,
+                          text=True, timeout=60)
+    if made.returncode != 0:
+        _skip(f"no loop-mounted file system: {made.stderr.strip().splitlines()[-1:]}")
+    try:
+        path, out, sweep = _solid_sweep(tmp_path, repo_root, speeds=(2.0, 1.5), steps=4,
+                                        out=mount)
+        first, second = sweep.points
+        _wait_for(_submit(path, out, slurm, "--only", "0"), slurm)
+        _assert_intact(sweep, first, steps=4)
+        summary = (sweep.run_dir(first) / "summary.json").read_bytes()
+        filler = _fill(mount, leave=100_000)  # less than one checkpoint of a point
+        _wait_for(_submit(path, out, slurm, "--only", "1"), slurm)
+        states = _status(path, out, slurm)
+        assert states[0].startswith("done")
+        assert states[1].startswith("failed") and "No space left on device" in states[1], states
+        _assert_intact(sweep, first, steps=4)
+        assert (sweep.run_dir(first) / "summary.json").read_bytes() == summary
+        filler.unlink()  # space again: the failed point is resumable
+        _wait_for(_resume(path, out, slurm), slurm)
+        _assert_intact(sweep, second, steps=4)
+    finally:
+        subprocess.run(["umount", str(mount)], capture_output=True, timeout=60)
