@@ -16,6 +16,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -244,19 +245,26 @@ def test_a_task_killed_in_the_middle_of_a_checkpoint_write_resumes_from_the_prev
     job = _submit(path, out, paused)
     tmp = sweep.run_dir(point) / "checkpoint" / f"step_{PAUSE_AT:08d}" / ".rank_0.h5.tmp"
     _until(tmp.exists, f"the paused write of {tmp}")
-    subprocess.run(["scancel", "--signal=KILL", "--full", job], env=slurm, check=True,
-                   timeout=20)
+    os.kill(_run_pid(sweep, point), signal.SIGKILL)  # the run only: its task records the death
     _wait_for(job, slurm)
     assert _read_latest(sweep, point) == PAUSE_AT - 1  # latest.json still names the previous one
     previous = sweep.run_dir(point) / "checkpoint" / f"step_{PAUSE_AT - 1:08d}" / "rank_0.h5"
     with h5py.File(previous, "r") as fh:
         assert fh.attrs["step"] == PAUSE_AT - 1
     state = _status(path, out, slurm)[0]
-    assert state.startswith("interrupted the task vanished"), state
+    assert state.startswith("interrupted killed by signal 9"), state
     assert state.endswith(f"checkpoint at step {PAUSE_AT - 1}"), state
     _wait_for(_resume(path, out, slurm), slurm)  # without the pause
     assert _restarted_from(sweep, point) == [PAUSE_AT - 1]
     _assert_intact(sweep, point)
+
+
+def _run_pid(sweep, point) -> int:
+    """The pid of the point's `soft_wetting run` process (the child of its sweep task)."""
+    task = json.loads((sweep.tasks_dir / f"{point.index}.json").read_text())["pid"]
+    children = Path(f"/proc/{task}/task/{task}/children").read_text().split()
+    assert len(children) == 1, children
+    return int(children[0])
 
 
 def _scontrol(*args: str, env: dict, check: bool = True) -> subprocess.CompletedProcess:
@@ -287,7 +295,7 @@ def test_a_node_taken_down_and_brought_back_loses_no_point(slurm, tmp_path, repo
     queued = subprocess.run(["squeue", "-h", "-j", job, "-o", "%i"], env=slurm,
                             capture_output=True, text=True, timeout=20).stdout.split()
     assert queued == [f"{job}_0"], queued
-    _scontrol("update", f"jobid={job}_0", "begintime=now", env=slurm)
+    _scontrol("update", f"jobid={job}_0", "starttime=now", env=slurm)
     _wait_for(job, slurm)
     assert _restarted_from(sweep, point) == [at]
     _assert_intact(sweep, point)
