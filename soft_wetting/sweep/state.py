@@ -207,7 +207,8 @@ ERROR_LINE = re.compile(r"^(\[rank \d+\] )?(\w+ )?error: |^\w*(Error|Exception):
 
 def last_error(log: Path, tail_bytes: int = 20000) -> str:
     """The last line of a point's log that reports an error (the CLI prints each error as one
-    line), shortened to 160 characters; "" if there is none or the log is unreadable."""
+    line), its last 300 characters if longer (the cause ends it: "...: No space left on
+    device"); "" if there is none or the log is unreadable."""
     try:
         with open(log, "rb") as fh:
             fh.seek(0, os.SEEK_END)
@@ -217,7 +218,8 @@ def last_error(log: Path, tail_bytes: int = 20000) -> str:
         return ""
     for line in reversed(lines):
         if ERROR_LINE.search(line):
-            return line.strip()[:160]
+            line = line.strip()
+            return line if len(line) <= 300 else "…" + line[-300:]
     return ""
 
 
