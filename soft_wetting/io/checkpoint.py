@@ -51,6 +51,27 @@ def read_state(group: h5py.Group) -> dict[str, Any]:
     return out
 
 
+SPACE_MARGIN_BYTES = 1 << 20  # HDF5's metadata and the run's other small files
+
+
+def _state_bytes(state: dict[str, Any]) -> int:
+    return sum(_state_bytes(v) if isinstance(v, dict) else np.asarray(v).nbytes
+               for v in state.values() if v is not None)
+
+
+def _check_space(folder: Path, state: dict[str, Any]) -> None:
+    """Refuse a checkpoint that the file system cannot hold, before HDF5 writes it: HDF5 on a
+    full disk may crash the process (a segfault) instead of raising, and the run's error report
+    and the sweep's task record still need a little room."""
+    stats = os.statvfs(folder)
+    blocks = stats.f_bfree if os.geteuid() == 0 else stats.f_bavail  # root may use the reserve
+    free, needed = blocks * stats.f_frsize, _state_bytes(state) + SPACE_MARGIN_BYTES
+    if free < needed:
+        raise SolverError(f"No space left on device for the checkpoint in {folder}: it needs "
+                          f"about {needed} bytes, {free} are free there; free some space and "
+                          "restart (an earlier checkpoint, if any, is intact)")
+
+
 PAUSE_ENV = "SOFT_WETTING_TEST_CHECKPOINT_PAUSE"
 
 
@@ -92,6 +113,7 @@ class Checkpointer:
         path = folder / f"rank_{self.comm.rank}.h5"
         tmp = folder / f".rank_{self.comm.rank}.h5.tmp"
         with collective(self.comm, f"writing the checkpoint file {path}"):
+            _check_space(folder, state)
             try:
                 with h5py.File(tmp, "w") as fh:
                     fh.attrs["step"] = step

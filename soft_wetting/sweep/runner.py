@@ -8,6 +8,8 @@ appends its output to <root>/logs/point_<i>.log and writes <root>/tasks/<i>.json
 
 from __future__ import annotations
 
+import errno
+import json
 import os
 import shutil
 import signal
@@ -105,8 +107,18 @@ def write_manifest(sweep: Sweep) -> Path:
 
 
 def _record(sweep: Sweep, point: Point, **data) -> None:
-    atomic_write_json(record_path(sweep, point), {"index": point.index, "run_id": point.run_id,
-                                                  **data})
+    """Write tasks/<i>.json atomically; on a full disk (no room for the temporary copy), over
+    the old record in place, which reuses its own blocks, so the outcome is not lost."""
+    path = record_path(sweep, point)
+    data = {"index": point.index, "run_id": point.run_id, **data}
+    try:
+        atomic_write_json(path, data)
+    except OSError as exc:
+        if exc.errno != errno.ENOSPC or not path.exists():
+            raise
+        with open(path, "r+") as fh:
+            fh.write(json.dumps(data, default=str))
+            fh.truncate()
 
 
 class Children:

@@ -2,11 +2,11 @@
 
 First tiny.toml (command = "validate": no solver) as an array, submitted twice (the second time
 every task skips its done point). Then the faults of docs/sweeps.md "Faults", each on points that
-really run: the solid-only demo scene on a coarse mesh, 0.25 τ steps, a checkpoint after every step
-(a few seconds per point). Each ends with every finished point intact and every unfinished one
-continued by `sweep submit --resume` from its checkpoint. Needs root (local_slurm.sh may apt-get
-install slurm-wlm and munge); where the cluster cannot be started the tests are skipped with the
-reason, which is also printed (CI shows it).
+really run: the solid-only demo scene on a coarse mesh, 0.25 τ steps, a checkpoint after every
+step (seconds per point, most of it Python's start). Each ends with every finished point intact
+and every unfinished one continued by `sweep submit --resume` from its checkpoint. Needs root
+(local_slurm.sh may apt-get install slurm-wlm and munge); where the cluster cannot be started the
+tests are skipped with the reason, which is also printed (CI shows it).
 """
 
 from __future__ import annotations
@@ -33,13 +33,15 @@ pytestmark = [pytest.mark.serial]
 
 DEADLINE_S = 120  # per array: a few tasks of ~10 s each on 2 cores, plus Slurm's scheduling ticks
 NODE = "localhost"
-STEPS = 24  # steps of a fault point: long enough to be hit in the middle
+STEPS = 80  # steps of a fault point: seconds of stepping, to be hit in the middle
 SOLID = """scene = "{scene}"
 name = "{name}"
 
 [base]
-mesh.contact_line_size_over_ell = 0.2
-mesh.bulk_size_over_ell = 8.0
+geometry.wall_thickness = 2.5e-4
+geometry.length = 3.0e-3
+mesh.contact_line_size_over_ell = 0.4
+mesh.bulk_size_over_ell = 4.0
 time.dt_over_tau = 0.25
 time.end_time_over_tau = {end}
 time.stop_rule = "end_time"
@@ -136,7 +138,7 @@ def _until(condition, what: str, timeout: float = DEADLINE_S):
     pytest.fail(f"not within {timeout} s: {what}")
 
 
-def _solid_sweep(tmp_path: Path, repo_root: Path, speeds=(2.0,), steps: int = STEPS,
+def _solid_sweep(tmp_path: Path, repo_root: Path, speeds=(0.5,), steps: int = STEPS,
                  name: str = "faults", extra: str = "", out: Path | None = None):
     path = tmp_path / f"{name}_{len(list(tmp_path.glob('*.toml')))}.toml"
     path.write_text(SOLID.format(scene=repo_root / "demos" / "scenes" /
@@ -307,7 +309,7 @@ ATTEMPT = re.compile(r"^=== .* attempt \d+ on ", re.MULTILINE)
 
 
 def test_two_submissions_into_one_folder_run_no_point_twice(slurm, tmp_path, repo_root):
-    path, out, sweep = _solid_sweep(tmp_path, repo_root, speeds=(2.0, 1.5), steps=8)
+    path, out, sweep = _solid_sweep(tmp_path, repo_root, speeds=(0.5, 0.4), steps=8)
     command = [sys.executable, "-m", "soft_wetting.sweep", "submit", str(path), "--directory",
                str(out)]
     procs = [subprocess.Popen(command, env=slurm, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -317,7 +319,7 @@ def test_two_submissions_into_one_folder_run_no_point_twice(slurm, tmp_path, rep
     jobs = [re.search(r"submitted job (\d+)", o).group(1) for o, _ in outputs]
     # while a point runs, another sweep file of the same name is refused in that folder
     _until(lambda: any(is_locked(lock_path(sweep, p)) for p in sweep.points), "a point running")
-    other, _, _ = _solid_sweep(tmp_path, repo_root, speeds=(1.0,), steps=8, out=out)
+    other, _, _ = _solid_sweep(tmp_path, repo_root, speeds=(0.3,), steps=8, out=out)
     refused = _sweep_cli("submit", other, "--directory", out, env=slurm, check=False)
     assert refused.returncode == 2 and str(sweep.root) in refused.stderr, refused.stderr
     assert "another sweep" in refused.stderr
@@ -363,17 +365,18 @@ def test_a_full_disk_fails_the_point_with_the_cause_and_keeps_the_others(
     if made.returncode != 0:
         _skip(f"no loop-mounted file system: {made.stderr.strip().splitlines()[-1:]}")
     try:
-        path, out, sweep = _solid_sweep(tmp_path, repo_root, speeds=(2.0, 1.5), steps=4,
+        path, out, sweep = _solid_sweep(tmp_path, repo_root, speeds=(0.5, 0.4), steps=4,
                                         out=mount)
         first, second = sweep.points
         _wait_for(_submit(path, out, slurm, "--only", "0"), slurm)
         _assert_intact(sweep, first, steps=4)
         summary = (sweep.run_dir(first) / "summary.json").read_bytes()
-        filler = _fill(mount, leave=100_000)  # less than one checkpoint of a point
+        filler = _fill(mount, leave=64_000)  # less than one checkpoint of a point
         _wait_for(_submit(path, out, slurm, "--only", "1"), slurm)
         states = _status(path, out, slurm)
         assert states[0].startswith("done")
         assert states[1].startswith("failed") and "No space left on device" in states[1], states
+        print(f"point 1 on the full disk: {states[1]}")
         _assert_intact(sweep, first, steps=4)
         assert (sweep.run_dir(first) / "summary.json").read_bytes() == summary
         filler.unlink()  # space again: the failed point is resumable

@@ -42,3 +42,22 @@ def test_wrong_rank_count_and_missing_checkpoint(mpi_tmp_path, comm):
     comm.barrier()
     with pytest.raises(SolverError, match=f"mpiexec -n {comm.size + 1}"):
         ck.load()
+
+
+def test_a_checkpoint_the_disk_cannot_hold_is_refused_and_the_previous_one_stays(
+        mpi_tmp_path, comm, monkeypatch):
+    """HDF5 may crash on a full disk instead of raising: the space is checked first."""
+    import os
+    from types import SimpleNamespace
+
+    from soft_wetting.io import checkpoint
+
+    ck = Checkpointer(mpi_tmp_path / "ck", comm)
+    ck.save(1, 0.1, {"x": np.zeros(10)})
+    full = SimpleNamespace(f_bfree=10, f_bavail=10, f_frsize=4096)  # 40 kB: less than the margin
+    monkeypatch.setattr(checkpoint.os, "statvfs", lambda path: full)
+    with pytest.raises(SolverError, match="No space left on device for the checkpoint"):
+        ck.save(2, 0.2, {"x": np.zeros(10)})
+    monkeypatch.setattr(checkpoint.os, "statvfs", os.statvfs)
+    assert ck.load()[0] == 1
+    assert not list((mpi_tmp_path / "ck").glob("step_00000002/.rank_*"))  # no partial file
