@@ -53,7 +53,7 @@ test-mpi: setup
 	$(VENV)/bin/mpiexec -n $(NP) $(PY) -m mpi4py -m pytest -m "not serial and not slow" -p no:cacheprovider $(PYTEST_FLAGS)
 
 test-slurm: setup
-	$(PY) -m pytest -m slow tests/regression/test_slurm.py
+	$(PY) -m pytest -rs tests/regression/test_slurm.py
 
 lint: setup
 	$(VENV)/bin/ruff check soft_wetting tests benchmarks demos

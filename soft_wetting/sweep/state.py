@@ -207,8 +207,8 @@ ERROR_LINE = re.compile(r"^(\[rank \d+\] )?(\w+ )?error: |^\w*(Error|Exception):
 
 def last_error(log: Path, tail_bytes: int = 20000) -> str:
     """The last line of a point's log that reports an error (the CLI prints each error as one
-    line), its last 300 characters if longer (the cause ends it: "...: No space left on
-    device"); "" if there is none or the log is unreadable."""
+    line); if longer than 300 characters, the 300 from "No space left" on, or else its last 300
+    (the cause ends it); "" if there is none or the log is unreadable."""
     try:
         with open(log, "rb") as fh:
             fh.seek(0, os.SEEK_END)
@@ -219,7 +219,10 @@ def last_error(log: Path, tail_bytes: int = 20000) -> str:
     for line in reversed(lines):
         if ERROR_LINE.search(line):
             line = line.strip()
-            return line if len(line) <= 300 else "…" + line[-300:]
+            if len(line) <= 300:
+                return line
+            at = line.find("No space left")
+            return "…" + (line[at:at + 300] if at >= 0 else line[-300:])
     return ""
 
 

@@ -427,3 +427,15 @@ def test_set_given_to_expand_is_reused_by_status_and_run(tmp_path, scene, capsys
     # a different --set is refused by run (its points are not the expanded ones)
     assert main(["run", path, *out, "--set", "time.dt_over_tau=0.04"]) == 2
     assert "lists other points" in capsys.readouterr().err
+
+
+def test_the_cause_of_a_failure_is_the_last_error_line_of_its_log(tmp_path):
+    from soft_wetting.sweep.state import last_error
+
+    log = tmp_path / "point_0.log"
+    long = "error: writing the checkpoint file " + "/d" * 200 + ": No space left on device (…)"
+    log.write_text(f"step 1\nerror: an earlier one\n{long}\n[0]PETSC ERROR: noise\nstep 2\n")
+    assert last_error(log) == "…No space left on device (…)"  # a long line: from the cause on
+    log.write_text("step 1\nTraceback (most recent call last):\nOSError: boom\nstep 2\n")
+    assert last_error(log) == "OSError: boom"
+    assert last_error(tmp_path / "missing.log") == ""
