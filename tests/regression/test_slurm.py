@@ -83,8 +83,7 @@ def slurm(tmp_path_factory, repo_root):
     """A running one-node cluster; yields the environment that points sbatch/squeue at it."""
     if os.geteuid() != 0 and shutil.which("slurmctld") is None:
         _skip("Slurm could not be started: not root, and slurm-wlm is not installed")
-    if os.geteuid() != 0 and shutil.which("apt-get") is None and shutil.which("slurmctld") is None:
-        _skip("Slurm could not be started: slurm-wlm is not installed and there is no apt-get")
+    # otherwise local_slurm.sh says why it cannot (no apt-get, apt-get failed, a daemon failed)
     script = repo_root / "scripts" / "local_slurm.sh"
     env = {**os.environ, "SW_SLURM_DIR": str(tmp_path_factory.mktemp("slurm")),
            "SW_SLURM_PORT": str(_free_port_pair())}
