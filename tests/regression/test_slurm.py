@@ -54,7 +54,7 @@ output.checkpoint_every = 1
 
 [slurm]
 time = "00:10:00"
-{extra}
+
 [run]
 command = "run"
 ranks = 1
@@ -138,11 +138,11 @@ def _until(condition, what: str, timeout: float = DEADLINE_S):
 
 
 def _solid_sweep(tmp_path: Path, repo_root: Path, speeds=(0.5,), steps: int = STEPS,
-                 name: str = "faults", extra: str = "", out: Path | None = None):
+                 name: str = "faults", out: Path | None = None):
     path = tmp_path / f"{name}_{len(list(tmp_path.glob('*.toml')))}.toml"
     path.write_text(SOLID.format(scene=repo_root / "demos" / "scenes" /
                                  "solid_moving_traction.toml", name=name, end=steps * 0.25,
-                                 speeds=list(speeds), extra=extra))
+                                 speeds=list(speeds)))
     out = out or tmp_path / "out"
     return path, out, load_sweep(path, out=out)
 
