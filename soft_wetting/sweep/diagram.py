@@ -52,8 +52,8 @@ def classify_points(rows: list[dict[str, Any]], y_key: str,
     """The label of every collected row (keys of `STYLE`).
 
     A done run is labelled by its regime; a steady one is fast steady when its row (same vertical
-    value) has a stick-slip point at a lower speed. Not done: failed, or not_done (pending, interrupted,
-    running, stopped). A done run without a regime (e.g. unclassified) is unsettled.
+    value) has a stick-slip point at a lower speed. Not done: failed, or not_done (pending,
+    interrupted, running, stopped). A done run without a regime (e.g. unclassified) is unsettled.
     """
     stick = {}
     for r in rows:
