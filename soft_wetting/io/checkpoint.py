@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time as _time
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,46 @@ def read_state(group: h5py.Group) -> dict[str, Any]:
     return out
 
 
+SPACE_MARGIN_BYTES = 1 << 20  # HDF5's metadata and the run's other small files
+
+
+def _state_bytes(state: dict[str, Any]) -> int:
+    return sum(_state_bytes(v) if isinstance(v, dict) else np.asarray(v).nbytes
+               for v in state.values() if v is not None)
+
+
+def _check_space(folder: Path, state: dict[str, Any]) -> None:
+    """Refuse a checkpoint that the file system cannot hold, before HDF5 writes it: HDF5 on a
+    full disk may crash the process (a segfault) instead of raising, and the run's error report
+    and the sweep's task record still need a little room."""
+    stats = os.statvfs(folder)
+    blocks = stats.f_bfree if os.geteuid() == 0 else stats.f_bavail  # root may use the reserve
+    free, needed = blocks * stats.f_frsize, _state_bytes(state) + SPACE_MARGIN_BYTES
+    if free < needed:
+        raise SolverError(f"No space left on device for the checkpoint in {folder}: it needs "
+                          f"about {needed} bytes, {free} are free there; free some space and "
+                          "restart (an earlier checkpoint, if any, is intact)")
+
+
+PAUSE_ENV = "SOFT_WETTING_TEST_CHECKPOINT_PAUSE"
+
+
+def _test_pause(step: int) -> None:
+    """A test hook: with SOFT_WETTING_TEST_CHECKPOINT_PAUSE="STEP:SECONDS", the write of step
+    STEP sleeps SECONDS between its temporary file and the rename, so that a test can kill the
+    run in the middle of a checkpoint (tests/regression/test_slurm.py). Unset: nothing."""
+    value = os.environ.get(PAUSE_ENV)
+    if not value:
+        return
+    try:
+        at, seconds = (float(x) for x in value.split(":"))
+    except ValueError:
+        raise SolverError(f"{PAUSE_ENV} = {value!r}: allowed 'STEP:SECONDS' (a test hook)") \
+            from None
+    if step == at:
+        _time.sleep(seconds)
+
+
 class Checkpointer:
     """Collective checkpoints of every rank's state (see the module docstring for the layout).
 
@@ -72,12 +113,18 @@ class Checkpointer:
         path = folder / f"rank_{self.comm.rank}.h5"
         tmp = folder / f".rank_{self.comm.rank}.h5.tmp"
         with collective(self.comm, f"writing the checkpoint file {path}"):
-            with h5py.File(tmp, "w") as fh:
-                fh.attrs["step"] = step
-                fh.attrs["time"] = time
-                fh.attrs["ranks"] = self.comm.size
-                write_state(fh, state)
-            os.replace(tmp, path)
+            _check_space(folder, state)
+            try:
+                with h5py.File(tmp, "w") as fh:
+                    fh.attrs["step"] = step
+                    fh.attrs["time"] = time
+                    fh.attrs["ranks"] = self.comm.size
+                    write_state(fh, state)
+                _test_pause(step)
+                os.replace(tmp, path)
+            except BaseException:
+                tmp.unlink(missing_ok=True)  # on a full disk: the space back, for the error report
+                raise
         with collective(self.comm, f"writing {self.directory / 'latest.json'}"):
             if self.comm.rank == 0:
                 latest = {"step": step, "time": time, "ranks": self.comm.size,

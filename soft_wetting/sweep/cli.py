@@ -36,7 +36,14 @@ from soft_wetting.sweep.runner import (
 )
 from soft_wetting.sweep.slurm import array_ranges, submit, write_script
 from soft_wetting.sweep.spec import Sweep, load_sweep, parse_indices, sweep_root
-from soft_wetting.sweep.state import read_json
+from soft_wetting.sweep.state import (
+    STATES,
+    PointBusy,
+    PointLock,
+    is_locked,
+    point_state,
+    read_json,
+)
 
 
 def _load(args, sticky: bool = True) -> Sweep:
@@ -86,9 +93,10 @@ def cmd_run(args) -> int:
              "seconds": round(o.seconds, 2), "restarted": o.restarted, "message": o.message}
             for o in outcomes]
     print(format_table(rows))
-    failed = [o.index for o in outcomes if o.result in ("failed", "cancelled")]
+    failed = [o.index for o in outcomes if o.result in ("interrupted", "failed", "cancelled")]
     counts = {r: sum(o.result == r for o in outcomes)
-              for r in ("done", "stopped", "skipped", "busy", "cancelled", "failed")}
+              for r in ("done", "stopped", "skipped", "busy", "cancelled", "interrupted",
+                        "failed")}
     print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {r}" for r, n in counts.items())
           + f" in {time.perf_counter() - started:.1f} s; logs in {sweep.logs_dir}")
     if failed:
@@ -127,10 +135,55 @@ def cmd_task(args) -> int:
     return outcome.exit_code
 
 
+SUBMIT_LOCK_WAIT_S = 60.0
+
+
 def cmd_submit(args) -> int:
+    """Submit under the folder's submit.lock, so that two submissions into one folder take turns
+    (each point is then guarded by its own lock while it runs)."""
     sweep = _load(args, sticky=False)
+    lock = PointLock(sweep.root / "submit.lock", wait=SUBMIT_LOCK_WAIT_S)
+    try:
+        lock.acquire()
+    except PointBusy:
+        raise SceneError(f"sweep submit: another submission into {sweep.root} has held "
+                         f"{lock.path} for over {SUBMIT_LOCK_WAIT_S:g} s: wait for it or give "
+                         "another --directory") from None
+    try:
+        _refuse_other_running_sweep(sweep)
+        return _submit(sweep, args)
+    finally:
+        lock.release()
+
+
+def _refuse_other_running_sweep(sweep: Sweep) -> None:
+    """A folder whose sweep.json lists other points (another sweep file of the same name) while
+    some of them run: a new submission would make the queued tasks refuse and mix two studies."""
+    manifest = read_json(sweep.manifest_path)
+    if manifest is None:
+        return
+    recorded = [p.get("run_id") for p in manifest.get("points", [])]
+    if recorded == [p.run_id for p in sweep.points]:
+        return
+    running = [i for i in range(len(recorded))
+               if is_locked(sweep.tasks_dir / f"{i}.lock")]
+    if running:
+        raise SceneError(f"sweep submit: {sweep.root} holds the points of another sweep "
+                         f"(sweep.json), of which {running[:10]} are running: wait for them, "
+                         "scancel them, or give another --directory")
+
+
+def _submit(sweep: Sweep, args) -> int:
     write_manifest(sweep)
     indices = _indices(args, sweep)
+    if args.resume:
+        states = {i: point_state(sweep, sweep.points[i]).state for i in indices}
+        left = {s: sum(v == s for v in states.values()) for s in ("done", "running")}
+        indices = [i for i, s in states.items() if s not in ("done", "running")]
+        print(f"--resume: {left['done']} done and {left['running']} running points left out, "
+              f"{len(indices)} to submit")
+        if not indices:
+            return 0
     script = write_script(sweep, indices)
     print(f"written {script} ({len(indices)} array tasks)")
     groups = task_limits(sweep, indices)
@@ -184,8 +237,7 @@ def cmd_status(args) -> int:
     sweep = _load(args)
     rows = status_rows(sweep)
     print(format_table(rows, drop_empty=True))
-    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "stopped",
-                                                              "failed", "pending")}
+    counts = {s: sum(r["state"] == s for r in rows) for s in STATES}
     print(f"sweep '{sweep.name}': " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
           + f" of {len(rows)} points")
     return 0
@@ -237,6 +289,9 @@ def add_sweep_commands(sub) -> None:
     _common(p)
     p.add_argument("--only", default=None, metavar="I,J,K-L", help="only these points")
     p.add_argument("--dry-run", action="store_true", help="write the script, do not submit")
+    p.add_argument("--resume", action="store_true",
+                   help="submit only the points that are not done and not running (interrupted "
+                        "ones continue from their checkpoint)")
     p.set_defaults(func=cmd_submit)
 
     p = sub.add_parser("plan", help="a-priori cost of every point: dofs, steps, hours, ranks; "
@@ -255,7 +310,8 @@ def add_sweep_commands(sub) -> None:
                    help="figure (default: <sweep folder>/phase_diagram.png)")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("status", help="state of every point: pending/running/done/stopped/failed")
+    p = sub.add_parser("status", help="state of every point: done, running, stopped, interrupted, "
+                                      "failed (with the cause), pending (never started)")
     _common(p)
     p.set_defaults(func=cmd_status)
 

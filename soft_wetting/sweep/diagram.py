@@ -53,7 +53,7 @@ def classify_points(rows: list[dict[str, Any]], y_key: str,
 
     A done run is labelled by its regime; a steady one is fast steady when its row (same vertical
     value) has a stick-slip point at a lower speed. Not done: failed, or not_done (pending,
-    running, stopped). A done run without a regime (e.g. unclassified) is unsettled.
+    interrupted, running, stopped). A done run without a regime (e.g. unclassified) is unsettled.
     """
     stick = {}
     for r in rows:

@@ -8,6 +8,8 @@ appends its output to <root>/logs/point_<i>.log and writes <root>/tasks/<i>.json
 
 from __future__ import annotations
 
+import errno
+import json
 import os
 import shutil
 import signal
@@ -39,8 +41,8 @@ from soft_wetting.sweep.state import (
 
 @dataclass(frozen=True)
 class Outcome:
-    """What happened to one point: done, stopped (early, on purpose), skipped, busy, cancelled
-    (not started because the sweep was stopped) or failed."""
+    """What happened to one point: done, stopped (early, on purpose), interrupted (by a signal),
+    skipped, busy, cancelled (not started because the sweep was stopped) or failed."""
 
     index: int
     run_id: str
@@ -105,8 +107,18 @@ def write_manifest(sweep: Sweep) -> Path:
 
 
 def _record(sweep: Sweep, point: Point, **data) -> None:
-    atomic_write_json(record_path(sweep, point), {"index": point.index, "run_id": point.run_id,
-                                                  **data})
+    """Write tasks/<i>.json atomically; on a full disk (no room for the temporary copy), over
+    the old record in place, which reuses its own blocks, so the outcome is not lost."""
+    path = record_path(sweep, point)
+    data = {"index": point.index, "run_id": point.run_id, **data}
+    try:
+        atomic_write_json(path, data)
+    except OSError as exc:
+        if exc.errno != errno.ENOSPC or not path.exists():
+            raise
+        with open(path, "r+") as fh:
+            fh.write(json.dumps(data, default=str))
+            fh.truncate()
 
 
 class Children:
@@ -247,11 +259,13 @@ def execute_point(sweep: Sweep, point: Point, force: bool = False,
         _record(sweep, point, state="finished", exit_code=exit_code, ended=ended,
                 wall_time_s=ended - started, **info)
         result, message = "done", ""
-        if exit_code != 0:
+        if exit_code < 0:  # a signal ended the run (the task's own SIGTERM handler, or a kill)
+            result, message = "interrupted", f"killed by signal {-exit_code}, see {log}"
+        elif exit_code != 0:
             result, message = "failed", f"exit {exit_code}, see {log}"
         else:  # exit 0: the run may still have stopped early, or not written its summary
             after = point_state(sweep, point, probe_lock=False)
-            if after.state in ("stopped", "failed"):
+            if after.state in ("stopped", "interrupted", "failed"):
                 result, message = after.state, after.detail
         return Outcome(point.index, point.run_id, result, exit_code, ended - started, restart,
                        message)
