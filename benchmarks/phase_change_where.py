@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> None:
         change = np.abs(fluid.x.x.array[idx] - fluid.x_old.x.array[idx])
         i = int(np.argmax(change))
         big = change > 0.02
-        span = (f"{xy[big, 0].min():.3g}–{xy[big, 0].max():.3g}" if big.any() else "—")
+        span = (f"{max(xy[big, 0].min(), 0.0):.3g}–{xy[big, 0].max():.3g}" if big.any() else "—")
         print(f"{k} | {dt:g} | {change[i]:.3f} | {xy[i, 0]:.3g} | {xy[i, 1] - z_cl:.3g} | "
               f"{int(big.sum())} | {span}")
         system.accept()
