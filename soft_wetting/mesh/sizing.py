@@ -107,7 +107,8 @@ def scene_sizes(scene) -> MeshSizes:
 
 @dataclass(frozen=True, slots=True)
 class _Feature:
-    """A point, segment or circle with its fine size and the band kept at that size."""
+    """A point, segment, circle or cap (an arc inside the tube) with its fine size and the band
+    kept at that size."""
 
     shape: str  # "segment" (a point is a zero-length segment), "circle" or "cap"
     data: tuple[float, ...]
