@@ -33,7 +33,6 @@ def test_the_plan_decides_what_is_built(tmp_path):
     code = """
 import sys
 from soft_wetting.config import load_scene
-from soft_wetting.coupling.report import TIME_PARTS
 from soft_wetting.run import run_scene
 overrides = {overrides!r}
 run_scene(load_scene(overrides=overrides), out={out!r})

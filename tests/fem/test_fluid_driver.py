@@ -182,7 +182,7 @@ def test_sweep_point_resumes_until_done(repo_root, mpi_tmp_path, uninterrupted):
     """A fluid sweep point under a wall-time limit shorter than a step: each attempt does one
     step and ends "wall_time_limit" (state "stopped"); the sweep's decision continues it with
     --restart from checkpoint/latest.json, also after a kill that left a metrics row past the
-    checkpoint (no summary: "failed", restartable; the restart drops the row), until the point
+    checkpoint (no summary: "interrupted", restartable; the restart drops the row), until the point
     is done and skipped. The pieced-together metrics equal the uninterrupted run's."""
     from soft_wetting.run import run_scene
     from soft_wetting.sweep.runner import decide
@@ -222,7 +222,7 @@ def test_sweep_point_resumes_until_done(repo_root, mpi_tmp_path, uninterrupted):
                 with open(sweep.run_dir(point) / "metrics.csv", "a") as fh:
                     fh.write(",".join(["2"] + ["9.0"] * (len(reference[0]) - 1)) + "\n")
             state, decision = state_and_decision()
-            assert (state, decision.action, decision.restart) == ("failed", "run", True)
+            assert (state, decision.action, decision.restart) == ("interrupted", "run", True)
         assert attempts <= ref_summary["steps"] + 1
     assert (state, decision.action) == ("done", "skip")
     assert summary["status"] == "end_time" and attempts == ref_summary["steps"]
