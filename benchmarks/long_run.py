@@ -196,10 +196,11 @@ def cmd_profiles(args: argparse.Namespace) -> None:
     found = []
     for run in runs:
         path = run / "ridge_profiles.csv"
-        if not path.is_file():
+        profile = last_profile(path)
+        if profile is None:
             sys.exit(f"{path}: no ridge profiles (run with --set output.fields_every=N)")
         scene = load_scene(run / "scene.toml")
-        found.append((scene.forcing.speed_ratio, scene.frame.kind, run, *last_profile(path)))
+        found.append((scene.forcing.speed_ratio, scene.frame.kind, run, *profile))
     rows = []
     for speed in sorted({f[0] for f in found}):
         lab = [f for f in found if f[0] == speed and f[1] == "lab"]

@@ -167,6 +167,14 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, res: Figure, header: list[str], rows) -> Figure:
+    """Write a figure's PNG and the CSV of its data (the paths in `res`); return `res`."""
+    fig.savefig(res.png, dpi=120)
+    plt.close(fig)
+    _write_csv(res.csv, header, rows)
+    return res
+
+
 def _write_csv(path: Path, header: list[str], rows) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -236,24 +244,22 @@ def fig2_phi_vs_position(runs: list[Run], out_dir: str | Path,
         if not ok.any():
             notes.append(f"{run.path}: no finite z_cl and {measure}")
         inside = _window(run, t) & ok
-        colour = COLOURS[regime_class(run)]
+        cls = regime_class(run)
+        colour = COLOURS[cls]
         ax.plot(z[ok], phi[ok], color=colour, lw=0.8, alpha=0.35)
         ax.plot(np.where(inside, z, np.nan), np.where(inside, phi, np.nan), color=colour, lw=1.6)
         ax.set_title(f"{run.name}: {_label(run)}", fontsize=8, loc="left")
         ax.set_ylabel("φ [deg]", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
-        cls = regime_class(run)
         table += [(run.name, run.v_bar, cls, ti, zi, pi, int(w))
                   for ti, zi, pi, w in zip(t[ok], z[ok], phi[ok], inside[ok], strict=True)]
     axes[-1].set_xlabel("contact-line position z_cl / ℓ (lab frame)")
     fig.suptitle(f"Fig. 2: {LABELS[measure]} against position (faint: transient)", fontsize=9)
-    res = Figure(out / "fig2_phi_vs_position.png", out / "fig2_phi_vs_position.csv", notes)
-    fig.savefig(res.png, dpi=120)
-    plt.close(fig)
-    _write_csv(res.csv, ["run", "V_bar", "regime_class", "t_over_tau", "z_cl_over_ell",
-                         measure, "in_settled_window"], table)
-    return res
+    return _save(plt, fig, Figure(out / "fig2_phi_vs_position.png",
+                                  out / "fig2_phi_vs_position.csv", notes),
+                 ["run", "V_bar", "regime_class", "t_over_tau", "z_cl_over_ell", measure,
+                  "in_settled_window"], table)
 
 
 def fig3_phase_portraits(runs: list[Run], out_dir: str | Path,
@@ -275,7 +281,8 @@ def fig3_phase_portraits(runs: list[Run], out_dir: str | Path,
         if (finite & ~ok).any():
             notes.append(f"{run.path}: {int((finite & ~ok).sum())} rows with v_cl ≤ 0 not drawn")
         inside = _window(run, t) & ok
-        colour = COLOURS[regime_class(run)]
+        cls = regime_class(run)
+        colour = COLOURS[cls]
         ax.plot(v[ok], phi[ok], color=colour, lw=0.7, alpha=0.45)
         ax.plot(np.where(inside, v, np.nan), np.where(inside, phi, np.nan), color=colour, lw=1.6)
         _log_ticks(ax.xaxis)
@@ -284,15 +291,13 @@ def fig3_phase_portraits(runs: list[Run], out_dir: str | Path,
         ax.set_ylabel("φ [deg]", fontsize=8)
         ax.tick_params(labelsize=7, which="both")
         ax.grid(True, which="both", alpha=0.3)
-        table += [(run.name, run.v_bar, regime_class(run), ti, vi, pi, int(w))
+        table += [(run.name, run.v_bar, cls, ti, vi, pi, int(w))
                   for ti, vi, pi, w in zip(t[ok], v[ok], phi[ok], inside[ok], strict=True)]
     fig.suptitle(f"Fig. 3: phase portraits, {LABELS[measure]} (faint: transient)", fontsize=9)
-    res = Figure(out / "fig3_phase_portraits.png", out / "fig3_phase_portraits.csv", notes)
-    fig.savefig(res.png, dpi=120)
-    plt.close(fig)
-    _write_csv(res.csv, ["run", "V_bar", "regime_class", "t_over_tau", "v_cl_over_V_bar",
-                         measure, "in_settled_window"], table)
-    return res
+    return _save(plt, fig, Figure(out / "fig3_phase_portraits.png",
+                                  out / "fig3_phase_portraits.csv", notes),
+                 ["run", "V_bar", "regime_class", "t_over_tau", "v_cl_over_V_bar", measure,
+                  "in_settled_window"], table)
 
 
 SPEED_COLUMNS = (["run", "V_bar", "alpha_s", "eps_over_ell", "regime", "regime_class"]
@@ -373,35 +378,15 @@ def fig4_phi_vs_speed(runs: list[Run], out_dir: str | Path, measure: str = DEFAU
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    res = Figure(out / "fig4_phi_vs_speed.png", out / "fig4_phi_vs_speed.csv", notes, shaded,
-                 all_groups)
-    fig.savefig(res.png, dpi=120)
-    plt.close(fig)
-    _write_csv(res.csv, SPEED_COLUMNS, speed_table(runs))
-    return res
-
-
-def last_ridge_profile(run: Run) -> tuple[float, np.ndarray, np.ndarray] | None:
-    """(t, ξ = z − z_cl, H) of the last profile in ridge_profiles.csv, None without one."""
-    path = run.path / "ridge_profiles.csv"
-    if not path.is_file():
-        return None
-    rows = read_metrics(path)
-    t = np.array([r.get("t_over_tau", math.nan) for r in rows])
-    if not np.isfinite(t).any():
-        return None
-    last = t == np.nanmax(t)
-    xi = np.array([r.get("z_minus_z_cl_over_ell", math.nan) for r in rows])[last]
-    h = np.array([r.get("H_over_ell", math.nan) for r in rows])[last]
-    ok = np.isfinite(xi) & np.isfinite(h)
-    order = np.argsort(xi[ok])
-    return float(np.nanmax(t)), xi[ok][order], h[ok][order]
+    return _save(plt, fig, Figure(out / "fig4_phi_vs_speed.png", out / "fig4_phi_vs_speed.csv",
+                                  notes, shaded, all_groups), SPEED_COLUMNS, speed_table(runs))
 
 
 def fig1b_ridge_profiles(runs: list[Run], out_dir: str | Path, xi_range=(-6.0, 6.0)) -> Figure:
     """Fig. 1b: the last ridge profile H(ξ) of each run (symbols) against the analytical moving
     ridge `ridge.profile` at its V̄ (lines, same colour). Runs without ridge_profiles.csv are
     skipped with a note; the CSV holds the model at the simulation's ξ for a direct comparison."""
+    from soft_wetting.analysis.ridge_profile import last_profile
     from soft_wetting.analytic.ridge import profile
 
     plt = _pyplot()
@@ -412,7 +397,7 @@ def fig1b_ridge_profiles(runs: list[Run], out_dir: str | Path, xi_range=(-6.0, 6
     table, notes, drawn = [], [], 0
     line = np.linspace(*xi_range, 241)
     for r in runs:
-        prof = last_ridge_profile(r)
+        prof = last_profile(r.path / "ridge_profiles.csv")
         if prof is None:
             notes.append(f"{r.path}: no ridge_profiles.csv, skipped")
             continue
@@ -440,12 +425,10 @@ def fig1b_ridge_profiles(runs: list[Run], out_dir: str | Path, xi_range=(-6.0, 6
     if drawn:
         ax.legend(fontsize=7)
     fig.tight_layout()
-    res = Figure(out / "fig1b_ridge_profiles.png", out / "fig1b_ridge_profiles.csv", notes)
-    fig.savefig(res.png, dpi=120)
-    plt.close(fig)
-    _write_csv(res.csv, ["run", "V_bar", "t_over_tau", "xi_over_ell", "H_over_ell",
-                         "H_model_over_ell"], table)
-    return res
+    return _save(plt, fig, Figure(out / "fig1b_ridge_profiles.png",
+                                  out / "fig1b_ridge_profiles.csv", notes),
+                 ["run", "V_bar", "t_over_tau", "xi_over_ell", "H_over_ell",
+                  "H_model_over_ell"], table)
 
 
 FIGURES = {"fig1b": fig1b_ridge_profiles, "fig2": fig2_phi_vs_position,

@@ -32,20 +32,25 @@ def ridge_against_model(system, s_cl: float, groups, half_width: float = 1.5):
     return xi, H[window], model_profile(xi, groups)
 
 
-def last_profile(path) -> tuple[float, np.ndarray, np.ndarray]:
-    """(t, ξ, H) of the last snapshot in a run's ``ridge_profiles.csv``, sorted by ξ = z − z_cl."""
-    import csv
+def last_profile(path) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """(t, ξ = z − z_cl, H) of the last snapshot in a run's ``ridge_profiles.csv``, sorted by ξ
+    (rows with a missing value dropped); None when the file is absent or holds no snapshot."""
+    from pathlib import Path
 
-    with open(path) as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
-        raise ValueError(f"{path} holds no profile")
-    t = max(float(r["t_over_tau"]) for r in rows)
-    sel = [r for r in rows if float(r["t_over_tau"]) == t]
-    xi = np.array([float(r["z_minus_z_cl_over_ell"]) for r in sel])
-    H = np.array([float(r["H_over_ell"]) for r in sel])
-    order = np.argsort(xi)
-    return t, xi[order], H[order]
+    from soft_wetting.io.rundir import read_metrics
+
+    if not Path(path).is_file():
+        return None
+    rows = read_metrics(Path(path))
+    t = np.array([r.get("t_over_tau", np.nan) for r in rows])
+    if not np.isfinite(t).any():
+        return None
+    last = t == np.nanmax(t)
+    xi = np.array([r.get("z_minus_z_cl_over_ell", np.nan) for r in rows])[last]
+    H = np.array([r.get("H_over_ell", np.nan) for r in rows])[last]
+    ok = np.isfinite(xi) & np.isfinite(H)
+    order = np.argsort(xi[ok])
+    return float(np.nanmax(t)), xi[ok][order], H[ok][order]
 
 
 def profile_difference(xi_ref: np.ndarray, H_ref: np.ndarray, xi: np.ndarray, H: np.ndarray,

@@ -336,20 +336,13 @@ def test_two_submissions_into_one_folder_run_no_point_twice(slurm, tmp_path, rep
 def _fill(folder: Path, leave: int) -> Path:
     """Fill the file system of `folder` but `leave` bytes."""
     filler = folder / "filler"
-    chunk = b"\0" * (1 << 20)
-    with open(filler, "wb", buffering=0) as fh:
-        try:
-            while True:
-                fh.write(chunk)
-        except OSError:
-            pass
-    small = b"\0" * 4096
-    with open(filler, "ab", buffering=0) as fh:
-        try:
-            while True:
-                fh.write(small)
-        except OSError:
-            pass
+    for mode, chunk in (("wb", b"\0" * (1 << 20)), ("ab", b"\0" * 4096)):  # MB, then pages
+        with open(filler, mode, buffering=0) as fh:
+            try:
+                while True:
+                    fh.write(chunk)
+            except OSError:  # the disk is full: what this helper is for
+                pass
     os.truncate(filler, max(0, filler.stat().st_size - leave))
     return filler
 
