@@ -102,9 +102,9 @@ def load_run(path: str | Path) -> Run:
 
 
 def _with_stats(regime: dict[str, Any], rows: list[dict[str, float]]) -> dict[str, Any]:
-    """The regime with min/mean/max of every signal: an unsettled result can come without them
-    (a run that still drifts); Fig. 4 then shows the last half of the record, as `classify`
-    does for other unsettled records (mean weighted by time, like its window means)."""
+    """The regime with min/mean/max of every signal: a record too short for the classifier's
+    grid comes without them; Fig. 4 then shows the last half of the record, as `classify` does
+    for unsettled records (mean weighted by time, like its window means)."""
     out = dict(regime)
     t = np.array([r.get("t_over_tau", math.nan) for r in rows], dtype=float)
     for key in ("v_cl", *MEASURES):

@@ -156,6 +156,8 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
         out["reason"] = (f"within ±{rule.band:g} of the mean for {g[-1] - t_settle:.3g} τ but "
                          f"{creeping} still drifts by {creep[creeping]:.2g} per τ "
                          f"(> {rule.drift:g})")
+        _window_stats(out, raw, grid, g, g[0] + 0.5 * (g[-1] - g[0]), g[-1], v_bar, rule)
+        out["transient_end_over_tau"] = math.nan
         return out
     if g[-1] - t_settle >= span_min:
         out.update(regime="steady", reason=f"within ±{rule.band:g} of the mean for "

@@ -259,6 +259,7 @@ def check_consistency(scene: Scene) -> None:
                          f"mesh.interface_size_over_ell = {m.interface_size_over_ell:g}: allowed "
                          f"[{m.interface_size_over_ell:g}, inf)")
     _check_frame(scene)
+    _check_reservoir(scene, ell)
     _check_stop_rule(scene)
     _check_kinematics(scene)
     _check_mesh_sizes(scene, ell)
@@ -405,6 +406,29 @@ def _check_frame(scene: Scene) -> None:
         raise SceneError("frame.velocity = 'contact_line' accelerates the frame, and the "
                          "Navier-Stokes step has no −ρ dV_f/dt term: with fluid.inertia = true "
                          "use frame.velocity = 'mean' (allowed: 'mean')")
+
+
+def _check_reservoir(scene: Scene, ell: float) -> None:
+    """The reservoir inlet drives a meniscus across a tube, and it is the softer spring only
+    above twice the tube's radius (soft_wetting.fluid.reservoir: the explicit update's bound)."""
+    fo = scene.forcing
+    if fo.inlet == "flux":
+        if fo.reservoir_radius_over_ell is not None:
+            raise SceneError(f"forcing.reservoir_radius_over_ell = {fo.reservoir_radius_over_ell:g}"
+                             " is set but forcing.inlet = 'flux': set forcing.inlet = 'reservoir'"
+                             " or drop the key")
+        return
+    if not meniscus_in_tube(scene) or fo.load != "fluid":
+        raise SceneError("forcing.inlet = 'reservoir' drives a meniscus across the tube "
+                         "(fluid.model = 'two_phase', forcing.load = 'fluid', an imposed speed); "
+                         "allowed here: 'flux'")
+    radius = scene.geometry.radius / ell
+    given = fo.reservoir_radius_over_ell
+    if given is None or not given > 2.0 * radius:
+        shown = "not set" if given is None else f"{given:g}"
+        raise SceneError(f"forcing.reservoir_radius_over_ell = {shown}: with forcing.inlet = "
+                         f"'reservoir' it must exceed twice the tube radius, allowed "
+                         f"({2.0 * radius:.4g}, inf)")
 
 
 def _check_stop_rule(scene: Scene) -> None:

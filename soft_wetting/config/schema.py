@@ -111,6 +111,15 @@ class Forcing:
     speed_ratio: float | None = opt_num(0.0, doc="mean contact-line speed V̄ = v̄/v_ℓ")
     speed: float | None = opt_num(0.0, unit="m/s", doc="mean contact-line speed v̄")
     flux: float | None = opt_num(0.0, unit="m^3/s", doc="imposed flux Φ (axisymmetric: πR²v̄)")
+    inlet: str = choice("flux", ("flux", "reservoir"),
+                        doc="how the flux enters the tube: imposed as the inlet's Poiseuille "
+                            "profile ('flux'), or imposed on a compliant reservoir whose pressure "
+                            "drives an open inlet ('reservoir', soft_wetting.fluid.reservoir): the "
+                            "narrow tube's meniscus then stores volume as a meniscus across "
+                            "reservoir_radius_over_ell would, the soft spring stick-slip needs")
+    reservoir_radius_over_ell: float | None = opt_num(
+        0.0, lo_open=True, doc="inlet = 'reservoir': R_eff/ℓ, the tube radius whose meniscus "
+                               "compliance the reservoir imitates (more than twice the radius)")
     load_width: float = num(4.75e-6, 0.0, lo_open=True, unit="m",
                             doc="gaussian load: standard deviation")
     load_pressure: float = num(0.0, unit="Pa", doc="uniform load: pressure on the free surface")

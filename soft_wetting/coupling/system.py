@@ -36,6 +36,7 @@ import numpy as np
 from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.frame import FrameMotion
+from soft_wetting.fluid.reservoir import reservoir_from_scene
 from soft_wetting.coupling.scene import CoupledParts, build_parts
 from soft_wetting.coupling.transfer import SolidSeenFromFluid
 from soft_wetting.errors import SolverError
@@ -124,6 +125,7 @@ class CoupledSoftWetting:
                                      home=self._contact_line_in_mesh(),
                                      follow_time=scene.frame.follow_time_over_tau)
             self.frame.start(self.fluid.t, self.frame.home)
+        self.reservoir = reservoir_from_scene(scene)
 
     # ------------------------------------------------------------------ the frame
     @property
@@ -151,6 +153,8 @@ class CoupledSoftWetting:
             self.solid.frame_velocity = speed
             if speed != self.fluid.frame_velocity:
                 self.fluid.set_inflow_speed(self.fluid.inflow_speed, speed)
+        if self.reservoir is not None:
+            self.fluid.set_inlet_pressure(self.reservoir.pressure)
         report = self.coupler.step(dt, accept=False)
         # the mesh this step's wall displacement asks for, checked before anything is committed
         t1 = time.perf_counter()
@@ -196,6 +200,8 @@ class CoupledSoftWetting:
         return StepResult(metrics, difficulty=difficulty, dt_limit=dt_limit)
 
     def accept(self) -> None:
+        if self.reservoir is not None:  # the lab inflow of the step, before the frame moves on
+            self.reservoir.accepted(self._dt, self.fluid.inlet_mean_speed() + self.frame_velocity)
         self.observer.accepted(self._dt)
         self.coupler.accept()
         self.fluid.set_geometry(self._candidate, self._dt)
@@ -226,6 +232,9 @@ class CoupledSoftWetting:
             # the V_f that carried the frame to this state (the next step's is frame.velocity)
             out.update(z_cl_mesh=z_cl, frame_position=self.frame.position,
                        frame_velocity=self.frame.last_velocity)
+        if self.reservoir is not None:
+            out.update(reservoir_lag_over_ell=self.reservoir.lag,
+                       inlet_pressure=self.reservoir.pressure)
         step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
         z_top, h_top = ridge_maximum(s, H)
         out.update(phi_ridge_tip_deg=math.nan, ridge_lag_over_ell=math.nan,
@@ -257,6 +266,8 @@ class CoupledSoftWetting:
                  "observer": self.observer.state()}
         if self.frame is not None:
             state["frame"] = self.frame.state()
+        if self.reservoir is not None:
+            state["reservoir"] = self.reservoir.state()
         return state
 
     def restore_state(self, state: dict) -> None:
@@ -269,6 +280,8 @@ class CoupledSoftWetting:
         if self.frame is not None:
             self.frame.restore(state["frame"])
             self.observer.frame_position = self.frame.position
+        if self.reservoir is not None:
+            self.reservoir.restore(state["reservoir"])
 
     def open_writers(self, rundir) -> None:
         """VTX fields of both modules, and `ridge_profiles.csv` (H(z) at every field output)."""

@@ -185,6 +185,9 @@ class StepData:
         ds_wall: the measure over the walls that carry the wall energy (None: no wall energy).
         ds_outlet: the do-nothing outflow measure (None: no outflow).
         ds_inlet: the inflow measure, where liquid (c = +1) enters (None: no inflow).
+        inlet_pressure: None (the inflow velocity is imposed), or a Constant p_in: the inlet is
+            then open, with the do-nothing traction η ∂_n u - p n = -p_in n (a pressure-driven
+            inflow, as from a reservoir: `fluid.reservoir`).
         conservative_ale: the time derivative is (∫_{Ω^{n+1}} c ϑ - ∫_{Ω^n} c^n ϑ)/Δt with the
             term -∫ c ∇·w ϑ (the moving test functions' Jacobian); the form then holds only
             ∫ c ϑ/Δt and the caller subtracts the vector ∫_{Ω^n} c^n ϑ/Δt assembled on the old
@@ -198,6 +201,7 @@ class StepData:
     ds_wall: object = None
     ds_outlet: object = None
     ds_inlet: object = None
+    inlet_pressure: object = None
     conservative_ale: bool = False
 
 
@@ -244,6 +248,11 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
     if data.ds_outlet is not None:
         n = ufl.FacetNormal(mesh)
         f_u = f_u - eta * ufl.dot(ufl.dot(ufl.grad(u).T, n), psi) * wr * data.ds_outlet
+    if data.inlet_pressure is not None and data.ds_inlet is not None:
+        # σn = -p_in n + η(∇u)ᵀn on an open inlet (the outlet's do-nothing with a pressure)
+        n = ufl.FacetNormal(mesh)
+        f_u = f_u + (data.inlet_pressure * ufl.dot(n, psi)
+                     - eta * ufl.dot(ufl.dot(ufl.grad(u).T, n), psi)) * wr * data.ds_inlet
     if coeffs.capillary_form == "potential":
         f_u = f_u - mu * ufl.dot(ufl.grad(c), psi) * wr * dx
     else:

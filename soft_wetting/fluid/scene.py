@@ -172,7 +172,8 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
                          inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
                              petsc_options=petsc_opts,
-                             factorisation=factorisation, inflow_speed=groups.speed_ratio)
+                             factorisation=factorisation, inflow_speed=groups.speed_ratio,
+                             inflow="pressure" if scene.forcing.inlet == "reservoir" else "flux")
         z_m = scene.geometry.meniscus_position * L
         _warn_if_cap_leaves_band(scene, R, coeffs.contact_angle_deg)
         solver.set_initial(meniscus_profile(R, z_m, coeffs.contact_angle_deg, eps))

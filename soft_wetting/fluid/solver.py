@@ -51,6 +51,7 @@ from soft_wetting.reporting import LOG
 
 OPTIONS_PREFIX = "sw_fluid_"
 FIELDS = ("c", "mu", "u", "p")
+INFLOW_KINDS = ("flux", "pressure")
 
 
 @dataclass(frozen=True)
@@ -113,6 +114,9 @@ class FluidSolver:
         newton: Newton / linearised settings.
         petsc_options: extra options under the prefix (the user's database entries win).
         inflow_speed: the mean inflow speed v̄ (scaled).
+        inflow: "flux" (the Poiseuille profile of `inflow_speed` is imposed) or "pressure" (the
+            inlet is open at the pressure `set_inlet_pressure` gives: a reservoir drives the flow,
+            and `inlet_mean_speed` reports what entered).
         factorisation: fresh factors every step (default) or an older LU reused across steps.
     """
 
@@ -120,7 +124,7 @@ class FluidSolver:
                  degree_u: int = 2, newton: NewtonSettings | None = None,
                  petsc_options: dict | None = None, inflow_speed: float = 0.0,
                  options_prefix: str = OPTIONS_PREFIX,
-                 factorisation: FactorisationSettings | None = None):
+                 factorisation: FactorisationSettings | None = None, inflow: str = "flux"):
         self.mesh = mesh
         self.comm = mesh.comm
         self.coeffs = coeffs
@@ -128,6 +132,11 @@ class FluidSolver:
         self.newton = newton or NewtonSettings()
         if self.newton.mode not in ("newton", "linearised"):
             raise ValueError(f"newton.mode={self.newton.mode!r}; allowed: newton, linearised")
+        if inflow not in INFLOW_KINDS:
+            raise ValueError(f"inflow={inflow!r}; allowed: {', '.join(INFLOW_KINDS)}")
+        if inflow == "pressure" and not boundaries.inlet:
+            raise ValueError("inflow='pressure' needs an inlet boundary")
+        self.inflow_kind = inflow
         self.inflow_speed = float(inflow_speed)
         self.frame_velocity = 0.0
         self.prefix = options_prefix
@@ -159,6 +168,7 @@ class FluidSolver:
         self._velocity_to_node = None
         self.wall_velocity = fem.Function(self.V_u, name="wall_velocity")
         self.inflow = fem.Function(self.V_u, name="inflow")
+        self.inlet_pressure = fem.Constant(mesh, PETSc.ScalarType(0.0))
 
         ft = boundaries.facet_tags
         self.dx = ufl.Measure("dx", domain=mesh)
@@ -176,6 +186,8 @@ class FluidSolver:
                                                     if boundaries.outlet else None),
                                          ds_inlet=(self.ds(tuple(boundaries.inlet))
                                                    if boundaries.inlet else None),
+                                         inlet_pressure=(self.inlet_pressure
+                                                         if inflow == "pressure" else None),
                                          conservative_ale=True)
         F = forms.residual((c, mu, u, p), tests, self._step_data, coeffs, self.dx)
         J = ufl.derivative(F, self.x, ufl.TrialFunction(self.W))
@@ -217,6 +229,7 @@ class FluidSolver:
             self._wall_lifting_form = fem.form(
                 ufl.derivative(F_wall, self.x, ufl.TrialFunction(self.W)))
             self._reaction_vec = dolfinx.fem.petsc.create_vector(self.W)
+        self._inlet_forms = None  # built on first use: `inlet_mean_speed`
         self._mass_form = fem.form(c * forms.weight(mesh, coeffs.axisymmetric) * self.dx)
         self._flux_form = self._make_flux_form(c, u, c0, u0)
         self.set_inflow_speed(self.inflow_speed)
@@ -354,7 +367,8 @@ class FluidSolver:
         bcs = []
         u_space = self.W.sub(2)
         zero_u = fem.Function(self.V_u)
-        for tags, value in ((b.inlet, self.inflow), (b.no_slip, zero_u)):
+        imposed = ((b.inlet, self.inflow),) if self.inflow_kind == "flux" else ()
+        for tags, value in (*imposed, (b.no_slip, zero_u)):
             facets = self.facets(tags)
             dofs = fem.locate_dofs_topological((u_space, self.V_u), fdim, facets)
             bcs.append(fem.dirichletbc(value, dofs, u_space))
@@ -477,6 +491,26 @@ class FluidSolver:
         shift = self.frame_velocity
         self.inflow.interpolate(
             lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2) - shift]))
+
+    def set_inlet_pressure(self, pressure: float) -> None:
+        """The pressure p_in of an open inlet (`inflow = "pressure"`), held for the next step."""
+        if self.inflow_kind != "pressure":
+            raise ValueError("set_inlet_pressure needs inflow='pressure'")
+        self.inlet_pressure.value = float(pressure)
+
+    def inlet_mean_speed(self) -> float:
+        """The mean speed through the inlet at the step's solution, -∫u·n w ds / ∫w ds, in the
+        mesh's frame (a frame moving at V_f sees the lab's mean minus V_f)."""
+        if self._inlet_forms is None:
+            n = ufl.FacetNormal(self.mesh)
+            wr = forms.weight(self.mesh, self.coeffs.axisymmetric)
+            ds_in = self.ds(tuple(self.boundaries.inlet))
+            u = ufl.split(self.x)[2]
+            self._inlet_forms = (fem.form(-ufl.dot(u, n) * wr * ds_in),
+                                 fem.form(wr * ds_in))
+        flux, area = (self.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
+                      for f in self._inlet_forms)
+        return flux / area
 
     def set_wall_velocity(self, values: np.ndarray) -> None:
         """Set the wall velocity on the owned wall dofs (layout of `interface_coordinates`)."""

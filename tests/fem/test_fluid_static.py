@@ -21,7 +21,8 @@ R, L, Z_M, EPS = 2.0, 4.0, 2.0, 0.125
 
 
 def tube_solver(axisymmetric: bool, n_y: int, capillary_form: str = "potential",
-                inflow_speed: float = 0.0, n_x: int = 8, viscosity: float = 1e-2):
+                inflow_speed: float = 0.0, n_x: int = 8, viscosity: float = 1e-2,
+                inflow: str = "flux"):
     """A tube 0 ≤ r ≤ R, 0 ≤ z ≤ L whose z-cells are refined (70 % of them) in |z - Z_M| < 0.6."""
     msh, ft = tube_rectangle(MPI.COMM_WORLD, R, L, n_x, n_y,
                              y_grading=band_grading(Z_M / L, 0.15, 0.7))
@@ -31,7 +32,7 @@ def tube_solver(axisymmetric: bool, n_y: int, capillary_form: str = "potential",
     bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
                      inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
     solver = FluidSolver(msh, coeffs, bnd, dt=1.0, newton=NewtonSettings(mode="newton"),
-                         inflow_speed=inflow_speed)
+                         inflow_speed=inflow_speed, inflow=inflow)
     return solver, msh, ft
 
 
@@ -59,6 +60,26 @@ def test_poiseuille_round_off(axisymmetric):
     p_exact.interpolate(lambda x: dpdz * (L - x[1]))
     err_p = msh.comm.allreduce(float(np.abs(p.x.array - p_exact.x.array).max()), op=MPI.MAX)
     assert err_p < 1e-9 * dpdz * L
+    solver.destroy()
+
+
+@pytest.mark.parametrize("axisymmetric", [True, False])
+def test_pressure_driven_poiseuille_round_off(axisymmetric):
+    """An open inlet at p_in = (dp/dz)·L drives the same Poiseuille flow as the imposed profile of
+    mean speed 1 (the reservoir inlet of `fluid.reservoir`): exact in P2-P1, so the mean inlet
+    speed is 1 to the LU solve's round-off (the imposed-profile test's bound)."""
+    solver, msh, _ = tube_solver(axisymmetric, 12, n_x=4, viscosity=1.0, inflow="pressure")
+    dpdz = (8.0 if axisymmetric else 3.0) / R**2
+    solver.set_inlet_pressure(dpdz * L)
+    solver.set_initial(lambda x: np.ones_like(x[0]))
+    solver.solve()
+    assert solver.inlet_mean_speed() == pytest.approx(1.0, abs=1e-10)
+    u = solver.field("u")
+    exact = fem.Function(u.function_space)
+    peak = 2.0 if axisymmetric else 1.5
+    exact.interpolate(lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2)]))
+    err = msh.comm.allreduce(float(np.abs(u.x.array - exact.x.array).max()), op=MPI.MAX)
+    assert err < 1e-10 * peak
     solver.destroy()
 
 

@@ -117,9 +117,11 @@ def test_without_stick_slip_nothing_is_shaded_and_a_drifting_run_still_has_its_p
     assert fig.notes == ["no stick-slip run: nothing shaded"]
     row = table(fig)["creep"]
     assert row["regime"] == "unsettled"
-    # over the last half of the record, 2τ to 4τ: φ_iso = 0.8 (6 + 0.2 t)
-    assert float(row["phi_iso_deg_min"]) == pytest.approx(0.8 * 6.4, abs=0.01)
-    assert float(row["phi_iso_deg_mean"]) == pytest.approx(0.8 * 6.6, abs=0.01)
+    # over the classifier's last half, from ≈ 2τ to 4τ: φ_iso = 0.8 (6 + 0.2 t); its grid starts
+    # after the smoothing width (≈ 0.1τ here), which moves the window's start by up to 0.1τ
+    # (0.016 in φ: 0.0144 measured)
+    assert float(row["phi_iso_deg_min"]) == pytest.approx(0.8 * 6.4, abs=0.02)
+    assert float(row["phi_iso_deg_mean"]) == pytest.approx(0.8 * 6.6, abs=0.02)
 
 
 def test_runs_at_two_alpha_s_get_a_model_curve_each(tmp_path):

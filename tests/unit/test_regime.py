@@ -201,3 +201,16 @@ def test_analyse_prints_the_regime_of_a_run_directory(tmp_path, capsys):
     # not a run directory: a scene error (status 2) naming the missing file
     assert main(["analyse", str(tmp_path)]) == 2
     assert "metrics.csv does not exist" in capsys.readouterr().err
+
+
+def test_a_slow_drift_inside_the_band_is_unsettled_with_last_half_statistics():
+    """A ramp of 2 % per τ stays inside the ±5 % band but drifts (> 1 % per τ): unsettled, and
+    Fig. 4 still needs its min/mean/max, taken over the last half as for other unsettled records."""
+    t = np.arange(0.0, 3.0, 0.01)
+    phi = 8.0 * (1.0 + 0.02 * (t - 1.5))
+    out = classify(record(t, np.ones_like(t), phi_iso_deg=phi), 0.1, 1.0)
+    assert out["regime"] == "unsettled" and "drifts" in out["reason"]
+    assert out["window_start_over_tau"] == pytest.approx(1.5, abs=0.11)
+    # the time mean of the ramp over [1.5, 2.99]: its middle, 8·(1 + 0.02·0.745)
+    assert out["phi_iso_deg_mean"] == pytest.approx(8.0 * (1 + 0.02 * 0.745), rel=2e-3)
+    assert out["phi_iso_deg_max"] == pytest.approx(phi[-1])

@@ -135,6 +135,16 @@ BAD = [
                                                        "solid.model = 'rigid'",
                                                        "allowed here: 'end_time', 'steady'"]),
     (["frame.follow_time_over_tau=0"], ["frame.follow_time_over_tau", "= 0", "(0, inf)"]),
+    # the reservoir inlet: a softer spring than the tube's own meniscus, for a coupled meniscus
+    (["forcing.inlet=reservoir"], ["forcing.reservoir_radius_over_ell = not set",
+                                   "twice the tube radius", "(52.63, inf)"]),
+    (["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=40"],
+     ["forcing.reservoir_radius_over_ell = 40", "(52.63, inf)"]),
+    (["forcing.reservoir_radius_over_ell=100"], ["forcing.reservoir_radius_over_ell = 100",
+                                                 "forcing.inlet = 'flux'"]),
+    ([*SOLID_ONLY, "forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100"],
+     ["forcing.inlet = 'reservoir'", "allowed here: 'flux'"]),
+    (["forcing.inlet=pump"], ["forcing.inlet", "pump", "flux", "reservoir"]),
 ]
 
 
@@ -167,6 +177,7 @@ GOOD = [
     ["output.run_id=run-1.b_2"],
     ["mesh.contact_line_size_over_ell=0.00125", "mesh.interface_size_over_ell=0.00125"],
     [*DROP, "geometry.length=2e-5", "geometry.radius=2e-5"],
+    ["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=52.7"],
 ]
 
 
