@@ -56,9 +56,11 @@ print("BUILT", ",".join(mods))
                              "soft_wetting.coupling.mesh_motion"}
 
 
-# the lab frame, and a translating frame that follows the contact line (its smoothed speed and
-# the frame's position are part of the checkpoint)
-FRAMES = {"lab": [], "following": ["frame.kind=translating", "frame.velocity=contact_line"]}
+# the lab frame, and a translating frame that follows the contact line fed by a reservoir inlet
+# (the smoothed speed, the frame's position and the reservoir's lag are part of the checkpoint)
+FRAMES = {"lab": [], "following": ["frame.kind=translating", "frame.velocity=contact_line",
+                                   "forcing.inlet=reservoir",
+                                   "forcing.reservoir_radius_over_ell=40"]}
 
 
 @pytest.mark.parametrize("frame", sorted(FRAMES))
@@ -94,7 +96,8 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     # same arrays restored, same factorisations: equal far below the coupling tolerance 1e-6
     for ra, rb in zip(a, b, strict=True):
         keys = ("z_cl", "v_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg",
-                *(("frame_velocity", "frame_position") if frame != "lab" else ()))
+                *(("frame_velocity", "frame_position", "reservoir_lag_over_ell")
+                  if frame != "lab" else ()))
         for key in keys:
             # v_cl: fitted over the last few states, which the checkpoint carries
             assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9, nan_ok=True), key
@@ -120,7 +123,8 @@ def test_one_and_two_ranks_give_the_same_trajectory(tmp_path, frame):
         ra, rb = numeric(ra), numeric(rb)
         assert rb["coupling_iterations"] == ra["coupling_iterations"]
         # a different partition changes only round-off and the coupling residual (rel 1e-6)
-        for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell"):
+        for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell",
+                    *(("reservoir_lag_over_ell",) if frame != "lab" else ())):
             assert rb[key] == pytest.approx(ra[key], rel=1e-5, abs=1e-8), key
     summary = json.loads((tmp_path / "two" / name / "summary.json").read_text())
     assert summary["ranks"] == 2
