@@ -27,6 +27,7 @@ class PhysicsPlan:
     geometry: str  # axisymmetric | planar
     observables: tuple[str, ...]
     frame: str = "lab"  # lab | translating (coupled runs only)
+    inlet: str = "flux"  # flux | reservoir (a meniscus in a tube)
 
     @property
     def builds_fluid(self) -> bool:
@@ -63,6 +64,7 @@ class PhysicsPlan:
             f"coupler       : {'Dirichlet-Neumann' if self.coupler else 'not built'}",
             f"mesh motion   : {'ALE harmonic extension' if self.mesh_motion else 'not built'}",
             f"frame         : {self.frame}",
+            f"inlet         : {self.inlet}",
             f"observables   : {', '.join(self.observables)}",
         ]
         return lines
@@ -84,6 +86,8 @@ def physics_plan(scene: Scene) -> PhysicsPlan:
         obs += ["ridge_height", "ridge_lag", "phi_ridge_tip", "surface_profile"]
     if coupler:
         obs += ["coupling_iterations", "coupling_residual"]
+    if fo.inlet == "reservoir":
+        obs += ["reservoir_lag", "inlet_pressure"]
     return PhysicsPlan(
         fluid=fluid,
         inertia=f.inertia and fluid != "none",
@@ -96,4 +100,6 @@ def physics_plan(scene: Scene) -> PhysicsPlan:
         geometry=scene.geometry.kind,
         observables=tuple(obs),
         frame=scene.frame.kind if coupler else "lab",
+        inlet=(f"reservoir (a meniscus across R_eff = {fo.reservoir_radius_over_ell:g} ℓ)"
+               if fo.inlet == "reservoir" else "flux"),
     )

@@ -24,6 +24,7 @@ from soft_wetting.errors import SolverError
 from soft_wetting.fluid.observables import Observer, contact_line_speed, max_phase_change
 from soft_wetting.fluid.output import draw_figures, field_writers, gather_phase, write_fields
 from soft_wetting.fluid.scene import FluidCase, Problem, build_problem
+from soft_wetting.fluid.reservoir import Reservoir, reservoir_from_scene
 from soft_wetting.fluid.timestep import (
     NEWTON_ITERATIONS_TARGET,
     PHASE_CHANGE,
@@ -61,8 +62,10 @@ class RigidWallFluid:
     """
 
     def __init__(self, problem: Problem, adaptive: bool, writers=None,
-                 contact_line_step: float = 0.0, h_cl: float = math.inf):
+                 contact_line_step: float = 0.0, h_cl: float = math.inf,
+                 reservoir: Reservoir | None = None):
         self.problem = problem
+        self.reservoir = reservoir  # the inlet's pressure source (forcing.inlet = "reservoir")
         self.contact_line_step, self.h_cl = contact_line_step, h_cl
         self.solver = problem.solver
         self.observer = Observer(problem)
@@ -79,6 +82,8 @@ class RigidWallFluid:
     def try_step(self, t: float, dt: float) -> StepResult:
         if self._failed == 0:
             self._step_started = time.perf_counter()
+        if self.reservoir is not None:
+            self.solver.set_inlet_pressure(self.reservoir.pressure)
         try:
             report = self.solver.solve(dt)
         except SolverError:
@@ -108,6 +113,8 @@ class RigidWallFluid:
         return StepResult(metrics, difficulty=difficulty, dt_limit=dt_limit)
 
     def accept(self) -> None:
+        if self.reservoir is not None:
+            self.reservoir.accepted(self._dt, self.solver.inlet_mean_speed())
         self.observer.accepted(self._dt)  # the boundary flux of the solved step
         self.solver.advance()
         self.totals["rejected_steps"] += self._failed
@@ -122,13 +129,19 @@ class RigidWallFluid:
             tot["c_min"], tot["c_max"] = min(tot["c_min"], row["c_min"]), max(tot["c_max"],
                                                                             row["c_max"])
             tot["mass_drift_max"] = max(tot["mass_drift_max"], abs(row["mass_drift"]))
+            if self.reservoir is not None:
+                row.update(reservoir_lag_over_ell=self.reservoir.lag,
+                           inlet_pressure=self.reservoir.pressure)
             self._observed = row
         return dict(self._observed)
 
     def save_state(self) -> dict:
         ob = self.observer
-        return {"fluid": self.solver.save_state(),
-                "observer": ob.state(), "totals": dict(self.totals)}
+        state = {"fluid": self.solver.save_state(),
+                 "observer": ob.state(), "totals": dict(self.totals)}
+        if self.reservoir is not None:
+            state["reservoir"] = self.reservoir.state()
+        return state
 
     def restore_state(self, state: dict) -> None:
         fluid = state["fluid"]
@@ -141,6 +154,8 @@ class RigidWallFluid:
         self.observer.restore(state["observer"])
         self.totals = dict(state["totals"])
         self.totals["rejected_steps"] = int(self.totals["rejected_steps"])
+        if self.reservoir is not None:
+            self.reservoir.restore(state["reservoir"])
         self._failed = 0
         self._observed = None
 
@@ -169,7 +184,8 @@ def run(scene: Scene, rundir, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = F
     solver = problem.solver
     stepper = RigidWallFluid(problem, scene.time.adaptive,
                              field_writers(solver, rundir, scene.output.fields_every > 0),
-                             scene.time.contact_line_step, scene.mesh.contact_line_size_over_ell)
+                             scene.time.contact_line_step, scene.mesh.contact_line_size_over_ell,
+                             reservoir_from_scene(scene))
     initial_metrics = dict(STEP_METRICS_BEFORE_ANY_STEP)
     if scene.time.contact_line_step > 0.0:  # the column the rule adds to every step's row
         initial_metrics["contact_line_dt_limit"] = math.inf
