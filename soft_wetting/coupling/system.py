@@ -36,7 +36,6 @@ import numpy as np
 from soft_wetting.config.schema import Scene
 from soft_wetting.coupling.dirichlet_neumann import coupler_from_config
 from soft_wetting.coupling.frame import FrameMotion
-from soft_wetting.fluid.reservoir import reservoir_from_scene
 from soft_wetting.coupling.scene import CoupledParts, build_parts
 from soft_wetting.coupling.transfer import SolidSeenFromFluid
 from soft_wetting.errors import SolverError
@@ -45,6 +44,7 @@ from soft_wetting.fluid.observables import (
     contact_points,
     max_phase_change,
 )
+from soft_wetting.fluid.reservoir import reservoir_from_scene
 from soft_wetting.fluid.timestep import PHASE_CHANGE, contact_line_step_limit
 from soft_wetting.io.timeloop import StepResult
 

@@ -23,8 +23,8 @@ from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SolverError
 from soft_wetting.fluid.observables import Observer, contact_line_speed, max_phase_change
 from soft_wetting.fluid.output import draw_figures, field_writers, gather_phase, write_fields
-from soft_wetting.fluid.scene import FluidCase, Problem, build_problem
 from soft_wetting.fluid.reservoir import Reservoir, reservoir_from_scene
+from soft_wetting.fluid.scene import FluidCase, Problem, build_problem
 from soft_wetting.fluid.timestep import (
     NEWTON_ITERATIONS_TARGET,
     PHASE_CHANGE,

@@ -1,4 +1,4 @@
-"""A compliant inlet: the flux is imposed on a reservoir, and the reservoir's pressure drives the tube.
+"""A compliant inlet: the flux is imposed on a reservoir whose pressure drives the tube.
 
 Why (MODEL §13, "the meniscus must be a soft spring"): stick-slip needs a meniscus that can store
 the imposed flux while the contact line sticks. A meniscus across a tube of radius R stores the
