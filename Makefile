@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 NP    ?= 2
 PYTEST_FLAGS ?=
 
-.PHONY: setup demo test test-serial test-mpi test-slurm lint clean-venv
+.PHONY: setup demo demo-stick-slip test test-serial test-mpi test-slurm lint clean-venv
 
 setup: $(STAMP)
 
@@ -42,6 +42,18 @@ demo: setup
 	$(SW) analytic profile --scene $(DEMO_SCENE) --out $(DEMO_OUT)/analytic
 	$(MPI) -n $(NP) $(SW) run $(DEMO_SCENE) $(DEMO_SET) --out $(DEMO_OUT)
 	$(VENV)/bin/python demos/summarize.py $(DEMO_OUT)
+
+# stick-slip on the demo tube fed from a compliant reservoir, until two cycles repeat
+# (demos/scenes/stick_slip.toml; its wall time: docs/paper.md "Stick-slip")
+SS_SCENE := demos/scenes/stick_slip.toml
+SS_OUT   := results/demo_stick_slip
+
+demo-stick-slip: setup
+	$(SW) validate $(SS_SCENE)
+	$(MPI) -n $(NP) $(SW) run $(SS_SCENE) --out $(SS_OUT)
+	$(SW) analyse $(SS_OUT)/stick_slip-*
+	$(PY) demos/paper/fig2_phi_vs_position.py $(SS_OUT)/stick_slip-* --out $(SS_OUT)/figures
+	$(PY) demos/paper/fig3_phase_portraits.py $(SS_OUT)/stick_slip-* --out $(SS_OUT)/figures
 
 test: setup
 	@$(MAKE) --no-print-directory test-serial test-mpi
