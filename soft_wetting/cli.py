@@ -21,16 +21,21 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
                    help="scene TOML file (default: the paper's parameters)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VAL",
                    help="override a scene key, e.g. --set forcing.speed_ratio=0.3 (repeatable)")
+    p.add_argument("--fidelity", default=None, metavar="NAME",
+                   help="a preset of the numerical controls (none, draft, standard, paper) for "
+                        "the keys the scene and --set do not give; replaces the scene's "
+                        "fidelity key")
 
 
 def _load(args):
     from soft_wetting.config import load_scene
 
-    return load_scene(args.scene, args.overrides)
+    return load_scene(args.scene, args.overrides, fidelity=args.fidelity)
 
 
 def cmd_validate(args) -> int:
     from soft_wetting.config import derived_groups, scene_warnings
+    from soft_wetting.config.fidelity import describe as describe_fidelity
     from soft_wetting.plan import physics_plan
     from soft_wetting.plan_cost import (
         cost_warnings,
@@ -64,6 +69,7 @@ def cmd_validate(args) -> int:
         f"m^2/(Pa s), M* = {g.mobility_scaled:.4g})",
         "physics plan:",
         *("  " + line for line in plan.describe()),
+        *describe_fidelity(scene),
     ]
     warnings = scene_warnings(scene)
     cost = estimate(scene)

@@ -17,15 +17,17 @@ from typing import Any
 from soft_wetting.config.schema import PETSC_SUBPROBLEMS, SECTIONS, Scene
 from soft_wetting.errors import SceneError
 
-TOP_LEVEL_SCALARS = ("name", "description")
+TOP_LEVEL_SCALARS = ("name", "description", "fidelity")
 
 
 def load_scene(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = (),
-               extra: dict | None = None) -> Scene:
+               extra: dict | None = None, fidelity: str | None = None) -> Scene:
     """Read a scene file (or the defaults if `path` is None), apply overrides, validate.
 
     `extra` is a nested dict merged after the file (sweep parameters); `overrides` are
-    `section.key=value` strings (the CLI's `--set`), applied last.
+    `section.key=value` strings (the CLI's `--set`), applied last. `fidelity` (the CLI's
+    `--fidelity`) replaces the scene's `fidelity` key; the preset then fills only the keys that
+    none of these gave (`soft_wetting.config.fidelity`).
     """
     data: dict[str, Any] = {}
     if path is not None:
@@ -44,9 +46,29 @@ def load_scene(path: str | Path | None = None, overrides: list[str] | tuple[str,
         _merge(data, _nest(key, value))
         if key == "mesh.file":
             _resolve_mesh_file(data, Path.cwd())
+    _apply_fidelity(data, fidelity)
     scene = build_scene(data)
     check_consistency(scene)
     return scene
+
+
+def _apply_fidelity(data: dict, override: str | None) -> None:
+    """Fill the keys `data` does not give from its preset (the override's, else the scene's)."""
+    from soft_wetting.config import fidelity as presets
+    from soft_wetting.config.scales import derived_groups
+
+    if override is not None:
+        data["fidelity"] = presets.check_name(override, "--fidelity")
+    name = data.get("fidelity", presets.NONE)
+    if name == presets.NONE:
+        return
+    presets.check_name(name)
+    # ε/ℓ of the scene as given (the preset changes no physics, so no other key moves it)
+    try:
+        eps_over_ell = derived_groups(build_scene(data)).eps_over_ell
+    except (ZeroDivisionError, OverflowError, ValueError):
+        eps_over_ell = 0.0  # no cap; check_consistency names the scales that overflow
+    presets.apply_preset(data, name, eps_over_ell)
 
 
 def _resolve_mesh_file(data: dict, base: Path) -> None:

@@ -249,6 +249,10 @@ class Output:
 class Scene:
     name: str = text("soft_wetting", doc="a label for the run")
     description: str = text("", doc="free text")
+    fidelity: str = choice("none", ("none", "draft", "standard", "paper"),
+                           doc="a named set of the numerical controls (soft_wetting.config."
+                               "fidelity) for the keys the scene does not set; none: the "
+                               "schema's defaults")
     geometry: Geometry = field(default_factory=Geometry)
     fluid: Fluid = field(default_factory=Fluid)
     solid: Solid = field(default_factory=Solid)

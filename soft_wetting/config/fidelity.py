@@ -1,0 +1,148 @@
+"""Fidelity presets: named sets of the numerical controls, so a user picks a run by its price.
+
+A preset fills the mesh sizes (contact line, meniscus, wall), the Δt rule (the contact-line step
+factor c1 of `time.contact_line_step` and the largest step) and the coupling tolerances, but only
+the keys the scene does not set itself: defaults < preset < scene file < sweep < `--set`. The
+physics (ε, the materials, the speed) is never touched; the fine cell sizes are capped at a
+fraction of the scene's ε, so a preset stays valid at any ε (the phase-field profile keeps the
+same number of cells across it). The |Δc| target of the fluid's step controller is one constant
+for every preset (`soft_wetting.fluid.timestep.PHASE_CHANGE`).
+
+What each preset costs and how far it is from a finer run is measured, not claimed here: the
+rows of `fidelity_measured.csv` beside this module, each with the command that produced it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from soft_wetting.errors import SceneError
+
+NONE = "none"
+MEASURED_CSV = Path(__file__).with_name("fidelity_measured.csv")
+
+
+@dataclass(frozen=True, slots=True)
+class Preset:
+    """One named set of numerical controls; sizes in ℓ, the fine ones at most `eps_cap`·ε."""
+
+    name: str
+    doc: str
+    contact_line_size: float
+    interface_size: float
+    wall_size: float
+    eps_cap: float
+    contact_line_step: float
+    dt_max: float
+    rel_tolerance: float
+    abs_tolerance: float
+
+    def values(self, eps_over_ell: float) -> dict[str, Any]:
+        """The scene keys this preset sets (dotted), at the scene's ε/ℓ."""
+        cap = self.eps_cap * eps_over_ell if eps_over_ell > 0 else math.inf
+        return {
+            "mesh.contact_line_size_over_ell": min(self.contact_line_size, cap),
+            "mesh.interface_size_over_ell": min(self.interface_size, cap),
+            "mesh.wall_size_over_ell": self.wall_size,
+            "time.contact_line_step": self.contact_line_step,
+            "time.dt_max_over_tau": self.dt_max,
+            "coupling.rel_tolerance": self.rel_tolerance,
+            "coupling.abs_tolerance": self.abs_tolerance,
+        }
+
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (
+    Preset("draft",
+           doc="a first look: the regime (steady or stick-slip) and the trend of a point, at "
+               "the cells of `make demo` (about one cell across ε at the contact line), steps "
+               "that let the contact line cross half a cell, loose coupling",
+           contact_line_size=0.12, interface_size=0.12, wall_size=0.5, eps_cap=1.0,
+           contact_line_step=0.5, dt_max=0.05, rel_tolerance=1e-4, abs_tolerance=1e-8),
+    Preset("standard",
+           doc="numbers to quote with their error: the draft cells refined by √2, the contact "
+               "line crossing a fifth of a cell per step",
+           contact_line_size=0.085, interface_size=0.085, wall_size=0.3, eps_cap=0.7,
+           contact_line_step=0.2, dt_max=0.05, rel_tolerance=1e-5, abs_tolerance=1e-9),
+    Preset("paper",
+           doc="the paper scenes' resolution (docs/paper_scene.md): 0.05ℓ = 0.4ε at the contact "
+               "line, the contact line moving ≤ 0.1 of a cell per step (0.005ℓ, the rule of "
+               "docs/coupled.md), the schema's coupling tolerances",
+           contact_line_size=0.05, interface_size=0.05, wall_size=0.2, eps_cap=0.4,
+           contact_line_step=0.1, dt_max=0.02, rel_tolerance=1e-6, abs_tolerance=1e-10),
+)}
+CHOICES = (NONE, *PRESETS)
+
+
+def check_name(name: Any, key: str = "fidelity") -> str:
+    """The preset name, or a SceneError naming the key, the value and the allowed choices."""
+    if name not in CHOICES:
+        raise SceneError(f"{key} = {name!r} is not allowed: choose one of {', '.join(CHOICES)}")
+    return name
+
+
+def apply_preset(data: dict, name: str, eps_over_ell: float) -> dict[str, Any]:
+    """Fill `data` (a nested scene dict) with the preset's keys it does not hold; returns the
+    keys filled. Everything already in `data` was given explicitly, so it wins."""
+    if name == NONE:
+        return {}
+    filled = {}
+    for dotted, value in PRESETS[name].values(eps_over_ell).items():
+        section, key = dotted.split(".")
+        table = data.setdefault(section, {})
+        if isinstance(table, dict) and key not in table:
+            table[key] = value
+            filled[dotted] = value
+    return filled
+
+
+def provenance(scene) -> list[tuple[str, Any, Any]]:
+    """(key, the scene's value, the preset's value) for each key of the scene's preset: where the
+    two differ the scene set the key itself."""
+    from soft_wetting.config.scales import derived_groups
+
+    if scene.fidelity == NONE:
+        return []
+    out = []
+    for dotted, value in PRESETS[scene.fidelity].values(derived_groups(scene).eps_over_ell).items():
+        section, key = dotted.split(".")
+        out.append((dotted, getattr(getattr(scene, section), key), value))
+    return out
+
+
+def measured(path: Path = MEASURED_CSV) -> dict[str, list[dict[str, str]]]:
+    """The measured rows per preset (preset, scene, measure, error, wall_time_s, source, command);
+    a preset without rows is not measured."""
+    if not path.is_file():
+        return {}
+    out: dict[str, list[dict[str, str]]] = {}
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(line for line in fh if not line.startswith("#")):
+            out.setdefault(row["preset"], []).append(row)
+    return out
+
+
+def describe(scene, path: Path = MEASURED_CSV) -> list[str]:
+    """`validate`'s lines: the preset in use, its keys, and each preset's measured error and
+    cost (or "not measured")."""
+    lines = [f"fidelity: {scene.fidelity}"
+             + ("" if scene.fidelity != NONE else " (the scene's own numerical controls)")]
+    for key, value, preset in provenance(scene):
+        where = "preset" if value == preset else f"the scene's own; the preset's: {preset:g}"
+        lines.append(f"  {key} = {value:g} ({where})")
+    rows = measured(path)
+    lines.append("fidelity presets, measured (error against the finest run of a study):")
+    for name in PRESETS:
+        found = rows.get(name, [])
+        if not found:
+            lines.append(f"  {name:<9} not measured")
+            continue
+        for r in found:
+            err = float(r["error"])
+            cost = float(r["wall_time_s"])
+            lines.append(f"  {name:<9} {r['measure']}: {100 * err:+.3g} %, {cost:.4g} s wall "
+                         f"({r['scene']}; {r['source']}: {r['command']})")
+    return lines
