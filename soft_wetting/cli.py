@@ -97,6 +97,28 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    from soft_wetting import study
+
+    study.check_request(args.vary, args.levels)
+    if not args.window > 0.0:
+        from soft_wetting.errors import SceneError
+
+        raise SceneError(f"study --window = {args.window:g} is out of range: allowed (0, inf) τ")
+    scene = _load(args)
+    out = Path(args.out) if args.out else study.default_out(scene, args.vary)
+    levels = study.run_study(scene, args.vary, args.levels, out)
+    if rank_from_env() != 0:
+        return 0
+    rows = study.study_table(out, levels, args.window)
+    table = study.write_csv(rows, out / "study.csv")
+    figure = study.draw(rows, out / "study.png",
+                        f"{scene.name}: study of {args.vary} ({args.levels} levels)")
+    print("\n".join([*study.describe(rows), f"wrote {table}"]
+                    + ([f"wrote {figure}"] if figure else [])))
+    return 0
+
+
 def cmd_mesh(args) -> int:
     import soft_wetting._petsc  # noqa: F401
 
@@ -198,6 +220,21 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--restart", action="store_true",
                    help="continue from the run directory's checkpoint")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("study", help="a ladder of one scene, finer in one control per level: "
+                                     "study.csv (errors, dofs, wall time) and study.png")
+    _add_scene_args(p)
+    p.add_argument("--vary", required=True, metavar="WHAT",
+                   help="the control refined per level: mesh (cells × 1/√2), dt (steps × 1/2), "
+                        "coupling (tolerances × 1/10) or eps (ε × 1/2 with its cells)")
+    p.add_argument("--levels", type=int, default=3, help="levels, the scene itself first "
+                                                          "(default 3)")
+    p.add_argument("--out", default=None, help="the study's folder (default: output.directory/"
+                                               "study_<name>_<vary>); a finished level in it "
+                                               "is not run again")
+    p.add_argument("--window", type=float, default=0.5,
+                   help="the measures are means over the last WINDOW τ of each run (default 0.5)")
+    p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("mesh", help="build the scene's mesh and write .msh + XDMF")
     _add_scene_args(p)

@@ -1,0 +1,116 @@
+"""Fidelity presets: what a preset sets, that explicit keys win, and validate's report."""
+
+import subprocess
+import sys
+
+import pytest
+
+from soft_wetting.config import load_scene
+from soft_wetting.config import fidelity as fid
+from soft_wetting.errors import SceneError
+
+EPS_OVER_ELL = 0.125  # the default scene's ε/ℓ (the paper's materials)
+
+
+@pytest.mark.parametrize("name", list(fid.PRESETS))
+def test_a_preset_sets_its_keys_on_a_scene_that_gives_none(name):
+    preset = fid.PRESETS[name]
+    scene = load_scene(overrides=[f"fidelity={name}"])
+    assert scene.fidelity == name
+    assert scene.mesh.contact_line_size_over_ell == min(preset.contact_line_size,
+                                                        preset.eps_cap * EPS_OVER_ELL)
+    assert scene.mesh.wall_size_over_ell == preset.wall_size
+    assert scene.time.contact_line_step == preset.contact_line_step
+    assert scene.time.dt_max_over_tau == preset.dt_max
+    assert scene.coupling.rel_tolerance == preset.rel_tolerance
+
+
+def test_presets_get_finer_from_draft_to_paper():
+    d, s, p = (fid.PRESETS[n] for n in ("draft", "standard", "paper"))
+    for key in ("contact_line_size", "wall_size", "contact_line_step", "rel_tolerance"):
+        assert getattr(d, key) > getattr(s, key) > getattr(p, key), key
+
+
+def test_the_fine_cells_are_capped_at_a_fraction_of_eps():
+    """At ε/ℓ = 0.05 the draft's 0.12ℓ cells would be coarser than ε (a scene error): the preset
+    caps them at its fraction of ε, so a preset is valid at any ε."""
+    scene = load_scene(overrides=["fidelity=draft", "fluid.interface_width=1.9e-6"])  # 0.05ℓ
+    assert scene.mesh.contact_line_size_over_ell == pytest.approx(0.05)
+    assert scene.mesh.interface_size_over_ell == pytest.approx(0.05)
+
+
+def test_explicit_keys_win_over_the_preset(tmp_path):
+    """Scene file and --set beat the preset; the preset still fills what neither gives."""
+    path = tmp_path / "s.toml"
+    path.write_text('fidelity = "paper"\n[mesh]\ncontact_line_size_over_ell = 0.1\n')
+    scene = load_scene(path, ["coupling.rel_tolerance=3e-3"])
+    assert scene.mesh.contact_line_size_over_ell == 0.1  # the file's
+    assert scene.coupling.rel_tolerance == 3e-3  # --set's
+    assert scene.mesh.interface_size_over_ell == 0.05  # the preset's
+    assert scene.time.contact_line_step == fid.PRESETS["paper"].contact_line_step
+
+
+def test_the_fidelity_override_replaces_the_scene_key(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('fidelity = "paper"\n')
+    scene = load_scene(path, fidelity="draft")
+    assert scene.fidelity == "draft"
+    assert scene.mesh.contact_line_size_over_ell == fid.PRESETS["draft"].contact_line_size
+    assert load_scene(path, fidelity="none").mesh.contact_line_size_over_ell == 0.05  # schema
+
+
+def test_no_preset_leaves_the_schema_defaults():
+    assert load_scene() == load_scene(overrides=["fidelity=none"])
+
+
+def test_a_resolved_scene_reads_back_to_itself(tmp_path):
+    """The run directory's scene.toml (every key explicit) gives the same scene."""
+    from soft_wetting.config import scene_to_toml
+
+    scene = load_scene(overrides=["fidelity=standard", "mesh.wall_size_over_ell=0.4"])
+    path = tmp_path / "scene.toml"
+    path.write_text(scene_to_toml(scene))
+    assert load_scene(path) == scene
+
+
+@pytest.mark.parametrize("how", ["set", "override"])
+def test_an_unknown_preset_names_the_key_value_and_choices(how):
+    with pytest.raises(SceneError) as info:
+        if how == "set":
+            load_scene(overrides=["fidelity=fast"])
+        else:
+            load_scene(fidelity="fast")
+    msg = str(info.value)
+    assert ("--fidelity" if how == "override" else "fidelity") in msg
+    assert "'fast'" in msg and "none, draft, standard, paper" in msg
+
+
+def test_provenance_tells_the_scene_keys_from_the_preset():
+    scene = load_scene(overrides=["fidelity=paper", "time.dt_max_over_tau=0.04"])
+    found = {k: (v, p) for k, v, p in fid.provenance(scene)}
+    assert found["time.dt_max_over_tau"] == (0.04, 0.02)
+    assert found["coupling.rel_tolerance"] == (1e-6, 1e-6)
+
+
+def test_describe_reads_the_measured_csv_and_says_not_measured_otherwise(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("# a comment line\npreset,scene,measure,error,wall_time_s,source,command\n"
+                    "draft,demo,phi_iso,-0.031,42,study.csv,soft-wetting study demo.toml\n")
+    lines = fid.describe(load_scene(overrides=["fidelity=draft"]), path)
+    text = "\n".join(lines)
+    assert "fidelity: draft" in text
+    assert "draft     phi_iso: -3.1 %, 42 s wall (demo; study.csv: soft-wetting study" in text
+    assert "standard  not measured" in text and "paper     not measured" in text
+    assert fid.measured(tmp_path / "absent.csv") == {}
+
+
+@pytest.mark.serial
+def test_validate_prints_the_preset_and_exits_2_on_a_bad_one():
+    cmd = [sys.executable, "-m", "soft_wetting", "validate", "--fidelity", "standard"]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "fidelity: standard" in out.stdout
+    assert "mesh.contact_line_size_over_ell = 0.085 (preset)" in out.stdout
+    bad = subprocess.run([*cmd[:-1], "fast"], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert "--fidelity = 'fast'" in bad.stderr and "none, draft, standard, paper" in bad.stderr
