@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-from soft_wetting.config import load_scene
 from soft_wetting.config import fidelity as fid
+from soft_wetting.config import load_scene
 from soft_wetting.errors import SceneError
 
 EPS_OVER_ELL = 0.125  # the default scene's ε/ℓ (the paper's materials)
