@@ -469,10 +469,13 @@ def _check_output(scene: Scene) -> None:
 
 
 def scene_to_dict(scene: Scene) -> dict:
-    """The resolved scene as a nested dict (None values dropped: TOML has no null)."""
+    """The resolved scene as a nested dict (None values dropped: TOML has no null; fidelity
+    "none" dropped too, so scenes without a preset keep the run ids they had before presets)."""
     out: dict[str, Any] = {}
     for f in fields(scene):
         value = getattr(scene, f.name)
+        if f.name == "fidelity" and value == "none":
+            continue
         if is_dataclass(value):
             out[f.name] = {k.name: getattr(value, k.name) for k in fields(value)
                            if getattr(value, k.name) is not None}

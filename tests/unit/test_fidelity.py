@@ -114,3 +114,13 @@ def test_validate_prints_the_preset_and_exits_2_on_a_bad_one():
     bad = subprocess.run([*cmd[:-1], "fast"], capture_output=True, text=True)
     assert bad.returncode == 2
     assert "--fidelity = 'fast'" in bad.stderr and "none, draft, standard, paper" in bad.stderr
+
+
+def test_a_scene_without_a_preset_keeps_its_run_id():
+    """fidelity = "none" is left out of the resolved scene, so the hash names of run directories
+    made before presets existed (a sweep's points, restarts) do not change."""
+    from soft_wetting.config import scene_to_dict, scene_to_toml
+
+    assert "fidelity" not in scene_to_dict(load_scene())
+    assert "fidelity" not in scene_to_toml(load_scene())
+    assert scene_to_dict(load_scene(overrides=["fidelity=draft"]))["fidelity"] == "draft"
