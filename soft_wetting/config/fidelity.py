@@ -114,8 +114,8 @@ def provenance(scene) -> list[tuple[str, Any, Any]]:
 
 
 def measured(path: Path = MEASURED_CSV) -> dict[str, list[dict[str, str]]]:
-    """The measured rows per preset (preset, scene, measure, error, wall_time_s, source, command);
-    a preset without rows is not measured."""
+    """The measured rows per preset (preset, scene, measure, error, against, wall_time_s, source,
+    command); a preset without rows is not measured."""
     if not path.is_file():
         return {}
     out: dict[str, list[dict[str, str]]] = {}
@@ -131,18 +131,19 @@ def describe(scene, path: Path = MEASURED_CSV) -> list[str]:
     lines = [f"fidelity: {scene.fidelity}"
              + ("" if scene.fidelity != NONE else " (the scene's own numerical controls)")]
     for key, value, preset in provenance(scene):
-        where = "preset" if value == preset else f"the scene's own; the preset's: {preset:g}"
+        where = "as the preset" if value == preset else f"the scene's own; the preset's: {preset:g}"
         lines.append(f"  {key} = {value:g} ({where})")
     rows = measured(path)
-    lines.append("fidelity presets, measured (error against the finest run of a study):")
+    lines.append("fidelity presets, measured (relative error, wall time of the time loop):")
     for name in PRESETS:
-        found = rows.get(name, [])
-        if not found:
+        groups: dict[tuple, list[dict[str, str]]] = {}
+        for r in rows.get(name, []):
+            groups.setdefault((r["scene"], r["against"], r["wall_time_s"], r["source"],
+                               r["command"]), []).append(r)
+        if not groups:
             lines.append(f"  {name:<9} not measured")
-            continue
-        for r in found:
-            err = float(r["error"])
-            cost = float(r["wall_time_s"])
-            lines.append(f"  {name:<9} {r['measure']}: {100 * err:+.3g} %, {cost:.4g} s wall "
-                         f"({r['scene']}; {r['source']}: {r['command']})")
+        for (where, against, wall, source, command), found in groups.items():
+            errors = ", ".join(f"{r['measure']} {100 * float(r['error']):+.2g} %" for r in found)
+            lines.append(f"  {name:<9} {errors}; {float(wall):.3g} s")
+            lines.append(f"  {'':<9} ({where}, against {against}; {source}: {command})")
     return lines

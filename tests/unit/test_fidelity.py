@@ -94,14 +94,26 @@ def test_provenance_tells_the_scene_keys_from_the_preset():
 
 def test_describe_reads_the_measured_csv_and_says_not_measured_otherwise(tmp_path):
     path = tmp_path / "m.csv"
-    path.write_text("# a comment line\npreset,scene,measure,error,wall_time_s,source,command\n"
-                    "draft,demo,phi_iso,-0.031,42,study.csv,soft-wetting study demo.toml\n")
+    path.write_text("# a comment line\n"
+                    "preset,scene,measure,error,against,wall_time_s,source,command\n"
+                    "draft,demo,phi_iso,-0.031,h 0.06,42,study.csv,soft-wetting study demo.toml\n"
+                    "draft,demo,tip,0.01,h 0.06,42,study.csv,soft-wetting study demo.toml\n")
     lines = fid.describe(load_scene(overrides=["fidelity=draft"]), path)
     text = "\n".join(lines)
     assert "fidelity: draft" in text
-    assert "draft     phi_iso: -3.1 %, 42 s wall (demo; study.csv: soft-wetting study" in text
+    assert "draft     phi_iso -3.1 %, tip +1 %; 42 s" in text
+    assert "(demo, against h 0.06; study.csv: soft-wetting study demo.toml)" in text
     assert "standard  not measured" in text and "paper     not measured" in text
     assert fid.measured(tmp_path / "absent.csv") == {}
+
+
+def test_the_shipped_measurements_name_known_presets_and_their_commands():
+    rows = fid.measured()
+    assert set(rows) <= set(fid.PRESETS)
+    for found in rows.values():
+        for r in found:
+            assert r["command"] and r["source"] and float(r["wall_time_s"]) > 0
+            assert abs(float(r["error"])) < 1.0
 
 
 @pytest.mark.serial
@@ -110,7 +122,7 @@ def test_validate_prints_the_preset_and_exits_2_on_a_bad_one():
     out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "fidelity: standard" in out.stdout
-    assert "mesh.contact_line_size_over_ell = 0.085 (preset)" in out.stdout
+    assert "mesh.contact_line_size_over_ell = 0.085 (as the preset)" in out.stdout
     bad = subprocess.run([*cmd[:-1], "fast"], capture_output=True, text=True)
     assert bad.returncode == 2
     assert "--fidelity = 'fast'" in bad.stderr and "none, draft, standard, paper" in bad.stderr
