@@ -21,16 +21,21 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
                    help="scene TOML file (default: the paper's parameters)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VAL",
                    help="override a scene key, e.g. --set forcing.speed_ratio=0.3 (repeatable)")
+    p.add_argument("--fidelity", default=None, metavar="NAME",
+                   help="a preset of the numerical controls (none, draft, standard, paper) for "
+                        "the keys the scene and --set do not give; replaces the scene's "
+                        "fidelity key")
 
 
 def _load(args):
     from soft_wetting.config import load_scene
 
-    return load_scene(args.scene, args.overrides)
+    return load_scene(args.scene, args.overrides, fidelity=args.fidelity)
 
 
 def cmd_validate(args) -> int:
     from soft_wetting.config import derived_groups, scene_warnings
+    from soft_wetting.config.fidelity import describe as describe_fidelity
     from soft_wetting.plan import physics_plan
     from soft_wetting.plan_cost import (
         cost_warnings,
@@ -64,6 +69,7 @@ def cmd_validate(args) -> int:
         f"m^2/(Pa s), M* = {g.mobility_scaled:.4g})",
         "physics plan:",
         *("  " + line for line in plan.describe()),
+        *describe_fidelity(scene),
     ]
     warnings = scene_warnings(scene)
     cost = estimate(scene)
@@ -88,6 +94,28 @@ def cmd_run(args) -> int:
     summary = run_scene(scene, out=args.out, restart=args.restart)
     if summary is not None and rank_from_env() == 0:
         print(f"run directory: {summary.get('run_directory')}")
+    return 0
+
+
+def cmd_study(args) -> int:
+    from soft_wetting import study
+
+    study.check_request(args.vary, args.levels)
+    if not args.window > 0.0:
+        from soft_wetting.errors import SceneError
+
+        raise SceneError(f"study --window = {args.window:g} is out of range: allowed (0, inf) τ")
+    scene = _load(args)
+    out = Path(args.out) if args.out else study.default_out(scene, args.vary)
+    levels = study.run_study(scene, args.vary, args.levels, out)
+    if rank_from_env() != 0:
+        return 0
+    rows = study.study_table(out, levels, args.window)
+    table = study.write_csv(rows, out / "study.csv")
+    figure = study.draw(rows, out / "study.png",
+                        f"{scene.name}: study of {args.vary} ({args.levels} levels)")
+    print("\n".join([*study.describe(rows), f"wrote {table}"]
+                    + ([f"wrote {figure}"] if figure else [])))
     return 0
 
 
@@ -192,6 +220,21 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--restart", action="store_true",
                    help="continue from the run directory's checkpoint")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("study", help="a ladder of one scene, finer in one control per level: "
+                                     "study.csv (errors, dofs, wall time) and study.png")
+    _add_scene_args(p)
+    p.add_argument("--vary", required=True, metavar="WHAT",
+                   help="the control refined per level: mesh (cells × 1/√2), dt (steps × 1/2), "
+                        "coupling (tolerances × 1/10) or eps (ε × 1/2 with its cells)")
+    p.add_argument("--levels", type=int, default=3, help="levels, the scene itself first "
+                                                          "(default 3)")
+    p.add_argument("--out", default=None, help="the study's folder (default: output.directory/"
+                                               "study_<name>_<vary>); a finished level in it "
+                                               "is not run again")
+    p.add_argument("--window", type=float, default=0.5,
+                   help="the measures are means over the last WINDOW τ of each run (default 0.5)")
+    p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("mesh", help="build the scene's mesh and write .msh + XDMF")
     _add_scene_args(p)
