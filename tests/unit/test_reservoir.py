@@ -65,3 +65,23 @@ def test_the_equivalent_radius_must_exceed_the_tube():
         stiffness(5.0, 5.0, 1.0, True)
     with pytest.raises(ValueError, match="positive"):
         Reservoir(1.0, 0.0)
+
+
+def test_spring_windows_finds_the_wide_tubes_rate_in_a_record_made_with_it():
+    """A synthetic record whose cap rotates at exactly 4(V̄ − v)/R_eff gives the ratio 1; one at
+    twice that rate gives 2 (the check can fail)."""
+    from soft_wetting.analysis.reservoir_spring import spring_windows
+
+    R_s, R_eff, gamma, speed, v = 5.0, 100.0, 1.0, 2.0, 0.5
+    t = np.linspace(0.0, 2.0, 201)
+    for factor in (1.0, 2.0):
+        cap = factor * 4.0 * (speed - v) / R_eff * t
+        rows = [{"t_over_tau": ti, "inlet_pressure": 2.0 * gamma * math.sin(ci) / R_s,
+                 "z_cl": v * ti, "phi_iso_deg": math.degrees(0.8 * ci)}
+                for ti, ci in zip(t, cap, strict=True)]
+        (w,) = spring_windows(rows, R_s, R_eff, speed, gamma, True, [(0.5, 1.5)])
+        assert w["v_cl_mean"] == pytest.approx(v)
+        assert w["ratio"] == pytest.approx(factor, rel=1e-9)
+        assert w["phi_iso_deg_mean"] == pytest.approx(0.8 * w["phi_cap_deg_mean"], rel=1e-9)
+    with pytest.raises(ValueError, match="outside the record"):
+        spring_windows(rows, R_s, R_eff, speed, gamma, True, [(1.0, 3.0)])
