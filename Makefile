@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 NP    ?= 2
 PYTEST_FLAGS ?=
 
-.PHONY: setup demo demo-stick-slip test test-serial test-mpi test-slurm lint clean-venv
+.PHONY: setup demo demo-stick-slip paper-figures test test-serial test-mpi test-slurm lint clean-venv
 
 setup: $(STAMP)
 
@@ -54,6 +54,23 @@ demo-stick-slip: setup
 	$(SW) analyse $(SS_OUT)/stick_slip-*
 	$(PY) demos/paper/fig2_phi_vs_position.py $(SS_OUT)/stick_slip-* --out $(SS_OUT)/figures
 	$(PY) demos/paper/fig3_phase_portraits.py $(SS_OUT)/stick_slip-* --out $(SS_OUT)/figures
+
+# Figs. 2-4 from the nine Fig. 4 points on the reservoir-fed demo tube, 2 points at a time
+# (each until settled; a finished point is skipped, a stopped one continues). PF_SET passes
+# overrides to every point, e.g. PF_SET="--set mesh.contact_line_size_over_ell=0.08"
+PF_SWEEP := demos/sweeps/fig4_stick_slip.toml
+PF_RUNS  := results/sweeps/fig4_stick_slip/runs
+PF_OUT   := results/paper_figures
+PF_SET   ?=
+
+paper-figures: setup
+	$(SW) sweep plan $(PF_SWEEP) $(PF_SET)
+	$(SW) sweep run $(PF_SWEEP) --jobs 2 $(PF_SET)
+	$(SW) sweep status $(PF_SWEEP) $(PF_SET)
+	$(PY) demos/paper/fig2_phi_vs_position.py $(PF_RUNS)/* --out $(PF_OUT)
+	$(PY) demos/paper/fig3_phase_portraits.py $(PF_RUNS)/* --out $(PF_OUT)
+	$(PY) demos/paper/fig4_phi_vs_speed.py $(PF_RUNS)/* --out $(PF_OUT)
+	$(PY) demos/paper/fig4_phi_vs_speed.py $(PF_RUNS)/* --out $(PF_OUT)/phi_iso --measure phi_iso_deg
 
 test: setup
 	@$(MAKE) --no-print-directory test-serial test-mpi
