@@ -434,11 +434,7 @@ def _check_reservoir(scene: Scene, ell: float) -> None:
     """The reservoir inlet drives a meniscus across a tube, and it is the softer spring only
     above twice the tube's radius (soft_wetting.fluid.reservoir: the explicit update's bound)."""
     fo = scene.forcing
-    if fo.inlet == "flux":
-        if fo.reservoir_radius_over_ell is not None:
-            raise SceneError(f"forcing.reservoir_radius_over_ell = {fo.reservoir_radius_over_ell:g}"
-                             " is set but forcing.inlet = 'flux': set forcing.inlet = 'reservoir'"
-                             " or drop the key")
+    if fo.inlet == "flux":  # an unused radius is only warned about (scene_warnings)
         return
     if not meniscus_in_tube(scene) or fo.load != "fluid":
         raise SceneError("forcing.inlet = 'reservoir' drives a meniscus across the tube "
@@ -554,6 +550,11 @@ def scene_warnings(scene: Scene) -> list[str]:
     out = []
     g = derived_groups(scene)
     m = scene.mesh
+    if scene.forcing.inlet == "flux" and scene.forcing.reservoir_radius_over_ell is not None:
+        out.append(f"forcing.reservoir_radius_over_ell = "
+                   f"{scene.forcing.reservoir_radius_over_ell:g} is not used: forcing.inlet = "
+                   "'flux' imposes the inflow profile (set forcing.inlet = 'reservoir' to feed "
+                   "the tube from the reservoir)")
     # in a translating frame the meniscus stays in its band (up to its stick-slip excursions)
     lab = scene.frame.kind == "lab"
     if scene.fluid.model == "two_phase" and g.speed_ratio > 0 and lab:

@@ -140,8 +140,6 @@ BAD = [
                                    "twice the tube radius", "(52.63, inf)"]),
     (["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=40"],
      ["forcing.reservoir_radius_over_ell = 40", "(52.63, inf)"]),
-    (["forcing.reservoir_radius_over_ell=100"], ["forcing.reservoir_radius_over_ell = 100",
-                                                 "forcing.inlet = 'flux'"]),
     ([*SOLID_ONLY, "forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100"],
      ["forcing.inlet = 'reservoir'", "allowed here: 'flux'"]),
     (["forcing.inlet=pump"], ["forcing.inlet", "pump", "flux", "reservoir"]),
@@ -300,3 +298,16 @@ def test_warnings_for_a_meniscus_leaving_the_tube_and_a_load_never_switched_on()
     (never,) = scene_warnings(load_scene(overrides=[*SOLID_ONLY, "time.end_time_over_tau=2",
                                                     "forcing.load_start_time_over_tau=2"]))
     assert "forcing.load_start_time_over_tau = 2" in never and "never switched on" in never
+
+
+def test_a_reservoir_radius_without_the_reservoir_inlet_is_warned_about_not_refused():
+    """`--set forcing.inlet=flux` on a reservoir scene compares the stiff tube with the soft one;
+    the radius left behind is then unused, which validate says."""
+    from soft_wetting.config import scene_warnings
+
+    flux = load_scene(overrides=["forcing.reservoir_radius_over_ell=100"])
+    (unused,) = [w for w in scene_warnings(flux) if "reservoir" in w]
+    assert "forcing.reservoir_radius_over_ell = 100 is not used" in unused
+    fed = load_scene(overrides=["forcing.reservoir_radius_over_ell=100",
+                                "forcing.inlet=reservoir"])
+    assert not [w for w in scene_warnings(fed) if "reservoir" in w]
