@@ -76,7 +76,7 @@ test: setup
 	@$(MAKE) --no-print-directory test-serial test-mpi
 
 test-serial: setup
-	$(PY) -m pytest $(PYTEST_FLAGS)
+	$(PY) -m pytest --durations=25 $(PYTEST_FLAGS)
 
 test-mpi: setup
 	$(VENV)/bin/mpiexec -n $(NP) $(PY) -m mpi4py -m pytest -m "not serial and not slow" -p no:cacheprovider $(PYTEST_FLAGS)
