@@ -10,7 +10,10 @@ The rule, whose numbers `docs/regimes.md` argues (they are the fields of `Rule`)
    mean over the last `tail` of the record, for at least `steady_span` τ and 3 T_cell, and its
    least-squares slope over the last such span is at most `drift` (relative) per τ: a signal
    that still creeps towards its limit y∞ as e^(−t/T) has slope (y∞ − y)/T, so with relaxation
-   times T of a few τ the remaining offset is a few `drift`. t_s ends the transient.
+   times T of a few τ the remaining offset is a few `drift`. t_s ends the transient. And the
+   contact line moves at the imposed V̄ within the band: a steady meniscus fed at V̄ keeps its
+   volume, so any other mean speed is still filling a spring (a reservoir inlet relaxes over
+   R_eff/(4 dv_cl/dφ), tens of τ at low speed, slowly enough to pass the drift test).
 3. Stick-slip: the smoothed signal with the largest relative swing crosses its mean (with a
    hysteresis of `hysteresis`·band) once per cycle; the last `cycles` complete cycles agree with
    the last one within `repeat` in period and in the extrema of every signal, their swing
@@ -156,6 +159,16 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
         out["reason"] = (f"within ±{rule.band:g} of the mean for {g[-1] - t_settle:.3g} τ but "
                          f"{creeping} still drifts by {creep[creeping]:.2g} per τ "
                          f"(> {rule.drift:g})")
+        _window_stats(out, raw, grid, g, g[0] + 0.5 * (g[-1] - g[0]), g[-1], v_bar, rule)
+        out["transient_end_over_tau"] = math.nan
+        return out
+    lagging = "v_cl" in smooth and v_bar > 0 and abs(
+        float(np.mean(smooth["v_cl"][g >= t_settle])) - v_bar) > rule.band * v_bar
+    if g[-1] - t_settle >= span_min and lagging:
+        mean_v = float(np.mean(smooth["v_cl"][g >= t_settle]))
+        out["reason"] = (f"within ±{rule.band:g} of the mean for {g[-1] - t_settle:.3g} τ but "
+                         f"the contact line moves at {mean_v:.3g}, not the imposed V̄ = "
+                         f"{v_bar:g} (±{rule.band:g})")
         _window_stats(out, raw, grid, g, g[0] + 0.5 * (g[-1] - g[0]), g[-1], v_bar, rule)
         out["transient_end_over_tau"] = math.nan
         return out

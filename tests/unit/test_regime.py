@@ -214,3 +214,16 @@ def test_a_slow_drift_inside_the_band_is_unsettled_with_last_half_statistics():
     # the time mean of the ramp over [1.5, 2.99]: its middle, 8·(1 + 0.02·0.745)
     assert out["phi_iso_deg_mean"] == pytest.approx(8.0 * (1 + 0.02 * 0.745), rel=2e-3)
     assert out["phi_iso_deg_max"] == pytest.approx(phi[-1])
+
+
+def test_a_plateau_below_the_imposed_speed_is_a_spring_still_filling_not_steady():
+    """v_cl flat at 0.89 V̄ with φ flat: every band and drift test passes, but a steady meniscus
+    fed at V̄ moves at V̄ (the reservoir-fed V̄ = 0.1 run of docs/paper.md looked like this)."""
+    t = np.arange(0.0, 10.0, 0.02)
+    rows = record(t, np.full_like(t, 0.089), phi_iso_deg=np.full_like(t, 2.4))
+    out = classify(rows, 0.12, 0.1)
+    assert out["regime"] == "unsettled" and "not the imposed" in out["reason"]
+    assert out["v_cl_mean"] == pytest.approx(0.089)
+    at_speed = classify(record(t, np.full_like(t, 0.098), phi_iso_deg=np.full_like(t, 2.4)),
+                        0.12, 0.1)
+    assert at_speed["regime"] == "steady"  # within the 5 % band of V̄
