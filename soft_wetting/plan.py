@@ -100,6 +100,21 @@ def physics_plan(scene: Scene) -> PhysicsPlan:
         geometry=scene.geometry.kind,
         observables=tuple(obs),
         frame=scene.frame.kind if coupler else "lab",
-        inlet=(f"reservoir (a meniscus across R_eff = {fo.reservoir_radius_over_ell:g} ℓ)"
-               if fo.inlet == "reservoir" else "flux"),
+        inlet=_inlet(scene),
     )
+
+
+def _inlet(scene: Scene) -> str:
+    """The inlet line: the imposed profile, or the reservoir with its spring and damper."""
+    fo = scene.forcing
+    if fo.inlet != "reservoir":
+        return "flux"
+    from soft_wetting.config.scales import derived_groups
+    from soft_wetting.fluid.reservoir import column_damping_time, stiffness
+
+    g = derived_groups(scene)
+    axi = scene.geometry.kind == "axisymmetric"
+    k = stiffness(g.radius_over_ell, fo.reservoir_radius_over_ell, g.gamma_ratio, axi)
+    damping = column_damping_time(g.radius_over_ell, g.length_over_ell, g.eta_ratio, k, axi)
+    return (f"reservoir (a meniscus across R_eff = {fo.reservoir_radius_over_ell:g} ℓ; "
+            f"p_in = {k:.4g}·lag; the tube's flow resistance damps it over {damping:.3g} τ)")

@@ -20,6 +20,15 @@ inlet. What this leaves out: the wide tube's pressure on the wall is kγφ/R_eff
 one's kγφ/R_s (the narrow tube's own, as with the imposed flux), and the wide meniscus's
 viscous relaxation (it is quasi-static at the paper's η/η_s).
 
+The tube's own flow resistance sits in series with this spring: Poiseuille's pressure drop over
+the whole column of length L_tube (both fluids, here of equal viscosity η) is c_P·η·L_tube·U/R_s²
+(c_P = 8 axisymmetric, 3 planar), so the lag relaxes through it over
+
+    T_column = c_P·η·L_tube/(R_s²·K),
+
+a damper a wide tube (resistance ∝ R⁻⁴) does not have. It must stay short against the stick
+phases it would smooth out (`column_damping_time`; validate prints it).
+
 The update is explicit in p_in (p_in of a step from the accepted lag; the lag from the step's
 inflow once accepted), which keeps every step linear; it is stable while the reservoir is
 softer than the narrow meniscus (R_eff > 2R_s) and Δt ≪ R_eff/(dv_cl/dφ).
@@ -39,6 +48,14 @@ def stiffness(radius: float, equivalent_radius: float, surface_tension: float,
                          f"radius {radius:g} > 0")
     k = 8.0 if axisymmetric else 3.0
     return k * surface_tension / (radius * (equivalent_radius - radius))
+
+
+def column_damping_time(radius: float, length: float, viscosity: float, stiffness_: float,
+                        axisymmetric: bool) -> float:
+    """T_column (τ) of the module docstring: the tube's Poiseuille resistance times the
+    reservoir's compliance."""
+    c_p = 8.0 if axisymmetric else 3.0
+    return c_p * viscosity * length / (radius**2 * stiffness_)
 
 
 class Reservoir:
