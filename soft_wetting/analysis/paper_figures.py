@@ -203,16 +203,20 @@ def _window(run: Run, t: np.ndarray) -> np.ndarray:
 
 
 def _log_ticks(axis) -> None:
-    """A log axis labelled 1-2-5 (1-2-3-5-7 within a decade) in plain numbers: matplotlib's
+    """A log axis labelled 1-2-5 (1-2-3-5-7 within a decade, powers of ten over more than three
+    decades) in plain numbers: matplotlib's
     default labels every minor tick as a×10ⁿ on a range narrower than a decade, and they
     overlap; and its mathtext labels cost seconds to typeset the first time."""
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
     axis.axes.set_xscale("log")
     lo, hi = axis.get_view_interval()
-    narrow = lo > 0 and hi / lo < 10
-    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0, 7.0) if narrow
-                                      else (1.0, 2.0, 5.0)))
+    decades = math.log10(hi / lo) if lo > 0 and hi > lo else 1.0
+    # 1-2-3-5-7 within a decade, 1-2-5 over up to three, powers of ten beyond (a slip phase's
+    # v_cl near zero stretches the axis over five decades and its 1-2-5 labels overlap)
+    subs = (1.0, 2.0, 3.0, 5.0, 7.0) if decades < 1 else (1.0, 2.0, 5.0) if decades <= 3 \
+        else (1.0,)
+    axis.set_major_locator(LogLocator(base=10, subs=subs))
     axis.set_major_formatter(FormatStrFormatter("%.3g"))
     axis.set_minor_formatter(NullFormatter())
 
