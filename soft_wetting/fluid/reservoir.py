@@ -26,10 +26,10 @@ the whole column of length L_tube (both fluids, here of equal viscosity η) is c
 
     T_column = c_P·η·L_tube/(R_s²·K),
 
-A tube fed at its own meniscus has the same damper with T = ηL_tube/γ whatever its radius (its
-K is 8γ/R² axisymmetric); the reservoir's softer spring makes it (R_eff − R_s)/R_s times longer.
-It must stay short against the stick phases it would smooth out (`column_damping_time`;
-validate prints it).
+A wide tube fed at an imposed flux has no such damper: its spring is the meniscus itself,
+downstream of the column, and the flux reaches it whatever the column's pressure drop. Here the
+spring sits upstream of the column. T_column must stay short against the stick phases it would
+smooth out (`column_damping_time`; validate prints it).
 
 The update is explicit in p_in (p_in of a step from the accepted lag; the lag from the step's
 inflow once accepted), which keeps every step linear; it is stable while the reservoir is
