@@ -162,10 +162,9 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
         _window_stats(out, raw, grid, g, g[0] + 0.5 * (g[-1] - g[0]), g[-1], v_bar, rule)
         out["transient_end_over_tau"] = math.nan
         return out
-    lagging = "v_cl" in smooth and v_bar > 0 and abs(
-        float(np.mean(smooth["v_cl"][g >= t_settle])) - v_bar) > rule.band * v_bar
+    mean_v = float(np.mean(smooth["v_cl"][g >= t_settle])) if "v_cl" in smooth else v_bar
+    lagging = v_bar > 0 and abs(mean_v - v_bar) > rule.band * v_bar
     if g[-1] - t_settle >= span_min and lagging:
-        mean_v = float(np.mean(smooth["v_cl"][g >= t_settle]))
         out["reason"] = (f"within ±{rule.band:g} of the mean for {g[-1] - t_settle:.3g} τ but "
                          f"the contact line moves at {mean_v:.3g}, not the imposed V̄ = "
                          f"{v_bar:g} (±{rule.band:g})")

@@ -40,6 +40,17 @@ def owned_sum(comm, values):
     return comm.allreduce(float(np.sum(values)), op=MPI.SUM)
 
 
+def poiseuille_velocity_error(solver, msh, axisymmetric: bool) -> float:
+    """max |u − u_Poiseuille| over the dofs, relative to the peak of the mean-speed-1 profile
+    (axisymmetric 2(1 − r²/R²), planar 1.5(1 − x²/R²))."""
+    u = solver.field("u")
+    exact = fem.Function(u.function_space)
+    peak = 2.0 if axisymmetric else 1.5
+    exact.interpolate(lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2)]))
+    err = msh.comm.allreduce(float(np.abs(u.x.array - exact.x.array).max()), op=MPI.MAX)
+    return err / peak
+
+
 @pytest.mark.parametrize("axisymmetric", [True, False])
 def test_poiseuille_round_off(axisymmetric):
     """P2-P1 contains the quadratic Poiseuille profile and its linear pressure: the discrete
@@ -47,12 +58,7 @@ def test_poiseuille_round_off(axisymmetric):
     solver, msh, _ = tube_solver(axisymmetric, 12, inflow_speed=1.0, n_x=4, viscosity=1.0)
     solver.set_initial(lambda x: np.ones_like(x[0]))
     solver.solve()
-    u = solver.field("u")
-    exact = fem.Function(u.function_space)
-    peak = 2.0 if axisymmetric else 1.5
-    exact.interpolate(lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2)]))
-    err = msh.comm.allreduce(float(np.abs(u.x.array - exact.x.array).max()), op=MPI.MAX)
-    assert err < 1e-10 * peak
+    assert poiseuille_velocity_error(solver, msh, axisymmetric) < 1e-10
     # dp/dz = η Δu_z: axisymmetric -8v̄/R², planar -3v̄/R²; p = 0 at the outlet
     p = solver.field("p")
     dpdz = (8.0 if axisymmetric else 3.0) / R**2
@@ -74,12 +80,7 @@ def test_pressure_driven_poiseuille_round_off(axisymmetric):
     solver.set_initial(lambda x: np.ones_like(x[0]))
     solver.solve()
     assert solver.inlet_mean_speed() == pytest.approx(1.0, abs=1e-10)
-    u = solver.field("u")
-    exact = fem.Function(u.function_space)
-    peak = 2.0 if axisymmetric else 1.5
-    exact.interpolate(lambda x: np.vstack([0.0 * x[0], peak * (1.0 - (x[0] / R) ** 2)]))
-    err = msh.comm.allreduce(float(np.abs(u.x.array - exact.x.array).max()), op=MPI.MAX)
-    assert err < 1e-10 * peak
+    assert poiseuille_velocity_error(solver, msh, axisymmetric) < 1e-10
     solver.destroy()
 
 
