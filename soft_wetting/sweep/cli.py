@@ -226,7 +226,7 @@ def cmd_plot(args) -> int:
 
     sweep = _load(args)
     out = Path(args.out) if args.out else sweep.root / "phase_diagram.png"
-    rows = collect_rows(sweep)
+    rows = collect_rows(sweep, keep=args.keep)
     path = plot_sweep(sweep, rows, out)
     print(f"written {path} ({sum(r['state'] == 'done' for r in rows)} of {len(rows)} points "
           "done)")
@@ -245,11 +245,13 @@ def cmd_status(args) -> int:
 
 def cmd_collect(args) -> int:
     sweep = _load(args)
-    rows = collect_rows(sweep)
+    rows = collect_rows(sweep, keep=args.keep)
     out = Path(args.out) if args.out else sweep.root / "results.csv"
     write_csv(rows, out)
     done = sum(r["state"] == "done" for r in rows)
-    print(f"written {out}: {len(rows)} rows ({done} done)")
+    kept = sum(r["source"] != "run" for r in rows)
+    print(f"written {out}: {len(rows)} rows ({done} done"
+          + (f", {kept} of them kept from {args.keep}" if kept else "") + ")")
     return 0
 
 
@@ -261,6 +263,12 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="override a scene key in every point (last, after the parameters); "
                         "expand/submit record it in sweep.json and the other commands reuse it "
                         "when given none")
+
+
+def _keep(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--keep", default=None, metavar="CSV",
+                   help="an earlier collect CSV: points with no run directory here take its done "
+                        "rows (same run_id); the source column says which")
 
 
 def add_sweep_commands(sub) -> None:
@@ -308,6 +316,7 @@ def add_sweep_commands(sub) -> None:
     _common(p)
     p.add_argument("--out", default=None, metavar="FILE",
                    help="figure (default: <sweep folder>/phase_diagram.png)")
+    _keep(p)
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("status", help="state of every point: done, running, stopped, interrupted, "
@@ -319,6 +328,7 @@ def add_sweep_commands(sub) -> None:
     _common(p)
     p.add_argument("--out", default=None, metavar="CSV",
                    help="output file (default: <sweep folder>/results.csv)")
+    _keep(p)
     p.set_defaults(func=cmd_collect)
 
 

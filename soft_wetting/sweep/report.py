@@ -6,6 +6,7 @@ import csv
 from pathlib import Path
 from typing import Any
 
+from soft_wetting.errors import SceneError
 from soft_wetting.sweep import plan
 from soft_wetting.sweep.spec import Sweep, flatten, format_value
 from soft_wetting.sweep.state import point_state
@@ -67,15 +68,40 @@ def regime_columns(summary: dict[str, Any] | None) -> dict[str, Any]:
     return out
 
 
-def collect_rows(sweep: Sweep) -> list[dict[str, Any]]:
+def kept_rows(path: str | Path) -> dict[str, dict[str, str]]:
+    """The done rows of an earlier `collect` CSV, by run_id (`collect_rows`'s ``keep``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"--keep {path}: no such file (an earlier `sweep collect` CSV)")
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if rows and not {"run_id", "state"} <= set(rows[0]):
+        raise SceneError(f"--keep {path}: not a `sweep collect` CSV (no run_id and state "
+                         "columns)")
+    return {r["run_id"]: r for r in rows if r.get("state") == "done"}
+
+
+def collect_rows(sweep: Sweep, keep: str | Path | None = None) -> list[dict[str, Any]]:
     """One row per point: index, parameters, run_id, state, the regime columns
-    (`regime_columns`), then every other scalar of summary.json."""
+    (`regime_columns`), then every other scalar of summary.json.
+
+    ``keep``: an earlier collect CSV. A point that has no run directory here (state pending: the
+    scratch space was purged, or the runs were made on another machine) takes that CSV's row when
+    the row is done and has the same run_id, i.e. the same resolved scene. Its ``source`` column
+    names the file; the rows read from run directories say ``run``.
+    """
+    kept = kept_rows(keep) if keep is not None else {}
     rows = []
     for point in sweep.points:
         st = point_state(sweep, point)
+        head = {"index": point.index, **point.parameters, "run_id": point.run_id}
+        earlier = kept.get(point.run_id) if st.state == "pending" else None
+        if earlier is not None:
+            rows.append({**earlier, **head, "source": str(keep)})
+            continue
         record = st.record or {}
-        row: dict[str, Any] = {"index": point.index, **point.parameters, "run_id": point.run_id,
-                               "state": st.state, "run_directory": str(sweep.run_dir(point)),
+        row: dict[str, Any] = {**head, "state": st.state, "source": "run",
+                               "run_directory": str(sweep.run_dir(point)),
                                "task_exit_code": record.get("exit_code"),
                                "task_wall_time_s": record.get("wall_time_s"),
                                **regime_columns(st.summary)}

@@ -8,6 +8,7 @@ import argparse
 import csv
 import json
 import os
+import shutil
 import signal
 import stat
 import threading
@@ -324,6 +325,31 @@ def test_status_sees_a_held_lock_and_collect_flattens_the_summary(tmp_path, scen
     assert rows[0]["final.x"] == "1.5" and rows[0]["status"] == "end_time"
     assert rows[1]["final.x"] == "" and "list" not in rows[0]  # lists are not scalars
     assert os.path.exists(sweep.manifest_path)
+
+
+def test_collect_keeps_the_done_rows_of_purged_runs(tmp_path, scene, capsys):
+    """`collect --keep CSV`: a point whose run directory is gone takes the earlier CSV's done row
+    (same run_id); a point that ran here, or a row of another run_id, does not."""
+    body = '[parameters]\n"forcing.speed_ratio" = [0.1, 0.2, 0.4]\n'
+    path = write_sweep(tmp_path, scene, body)
+    sweep = load_sweep(path, out=tmp_path / "out")
+    p = sweep.points
+    _fake_run(sweep, p[0], summary={"status": "end_time", "steps": 10, "regime":
+                                    {"regime": "steady"}})
+    out = ["--directory", str(tmp_path / "out")]
+    first = tmp_path / "first.csv"
+    assert main(["collect", str(path), *out, "--out", str(first)]) == 0
+    shutil.rmtree(sweep.run_dir(p[0]))  # scratch purged
+    _fake_run(sweep, p[1], summary={"status": "end_time", "steps": 7})
+    assert main(["collect", str(path), *out, "--keep", str(first)]) == 0
+    assert "1 of them kept" in capsys.readouterr().out
+    rows = list(csv.DictReader((sweep.root / "results.csv").open()))
+    assert [r["state"] for r in rows] == ["done", "done", "pending"]
+    assert [r["source"] for r in rows] == [str(first), "run", "run"]
+    assert rows[0]["steps"] == "10" and rows[0]["regime"] == "steady"
+    assert rows[1]["steps"] == "7"
+    assert main(["collect", str(path), *out, "--keep", str(tmp_path / "none.csv")]) == 2
+    assert "--keep" in capsys.readouterr().err
 
 
 def test_linked_keys_take_their_values_together(tmp_path, scene):
