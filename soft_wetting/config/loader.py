@@ -475,6 +475,10 @@ def _check_kinematics(scene: Scene) -> None:
         raise SceneError(f"solid.kinematics = 'finite' with frame.kind = '{scene.frame.kind}': "
                          "the finite-strain wall is coupled in the lab frame only (allowed: "
                          "frame.kind = 'lab', or solid.kinematics = 'linear')")
+    if scene.solver.solid_factorisation != "fresh":
+        raise SceneError(f"solver.solid_factorisation = '{scene.solver.solid_factorisation}' "
+                         "with solid.kinematics = 'finite': the finite-strain wall's Newton "
+                         "solves factorise their own Jacobians (allowed: 'fresh')")
 
 
 def _check_output(scene: Scene) -> None:

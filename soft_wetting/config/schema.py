@@ -243,6 +243,21 @@ class Solver:
         1e-10, 0.0, 1.0, lo_open=True, hi_open=True,
         doc="reuse: FGMRES relative residual; the answer's difference to the direct solve is "
             "about 10-100× this (an ill-conditioned system)")
+    # Opt-in: "reuse" pays where the solid's matrix is refreshed every step by a frame that
+    # follows the contact line; docs/solid.md, "Reusing the solid's factorisation".
+    solid_factorisation: str = choice(
+        "fresh", ("fresh", "reuse"),
+        doc="fresh: factorise the solid's matrix whenever Δt or V_f changes (direct solve); "
+            "reuse: an older matrix's LU preconditions FGMRES on the new one until it ages")
+    solid_refactor_krylov: int = integer(
+        10, 1, 1000, doc="solid reuse: a solve that needs more FGMRES iterations than this "
+                         "refactorises the next matrix")
+    solid_refactor_dt_ratio: float = num(
+        2.0, 1.0, doc="solid reuse: refactorise when Δt differs from the factorised step's by "
+                      "more than this factor")
+    solid_krylov_rtol: float = num(
+        1e-10, 0.0, 1.0, lo_open=True, hi_open=True,
+        doc="solid reuse: FGMRES relative residual of each solid solve")
 
 
 @dataclass(frozen=True, slots=True)

@@ -47,7 +47,7 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
     from soft_wetting.fluid.scene import build_problem
     from soft_wetting.mesh import tube_from_scene
     from soft_wetting.solid.kelvin_voigt import KelvinVoigtLayer
-    from soft_wetting.solid.scene import solid_parameters
+    from soft_wetting.solid.scene import factorisation_from_scene, solid_parameters
     from soft_wetting.solid.translating import TranslatingLayer
 
     if meshes is None:
@@ -62,15 +62,17 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
                          params=params, scheme=scene.time.scheme,
                          interface_load="force",
                          petsc_options=dict(scene.petsc.get("solid", {})))
+    factorisation = factorisation_from_scene(scene)
     if scene.frame.kind == "translating":
         # V_f of each step is set by the system's FrameMotion before the step
-        solid = TranslatingLayer(**solid_options, frame_velocity=problem.solver.inflow_speed)
+        solid = TranslatingLayer(**solid_options, frame_velocity=problem.solver.inflow_speed,
+                                 factorisation=factorisation)
     elif scene.solid.kinematics == "finite":
         from soft_wetting.solid.finite_strain import FiniteStrainLayer
 
         solid = FiniteStrainLayer(**solid_options)
     else:
-        solid = KelvinVoigtLayer(**solid_options)
+        solid = KelvinVoigtLayer(**solid_options, factorisation=factorisation)
     s_solid = _node_coordinate(solid.interface_coordinates(), 2)
     s_fluid = _node_coordinate(problem.solver.interface_coordinates(), 1)
     force_transfer = LineInterfaceTransfer(s_solid, s_fluid, 2, comm)

@@ -146,6 +146,9 @@ class CoupledSoftWetting:
     def try_step(self, t: float, dt: float) -> StepResult:
         t0 = time.perf_counter()
         factorisations, krylov = self.fluid.factorisations, self.fluid.krylov_iterations_total
+        solid_lu = self.solid.solver
+        solid_factorisations = solid_lu.factorisations
+        solid_krylov = solid_lu.krylov_iterations_total
         self.fluid.dt.value = dt
         self.solid.set_time_step(dt)
         if self.frame is not None:
@@ -183,7 +186,9 @@ class CoupledSoftWetting:
                    "coupling_residual": report.final_residual,
                    "mesh_quality": quality, "max_phase_change": dc,
                    "fluid_factorisations": self.fluid.factorisations - factorisations,
-                   "fluid_krylov_its": self.fluid.krylov_iterations_total - krylov}
+                   "fluid_krylov_its": self.fluid.krylov_iterations_total - krylov,
+                   "solid_factorisations": solid_lu.factorisations - solid_factorisations,
+                   "solid_krylov_its": solid_lu.krylov_iterations_total - solid_krylov}
         # MODEL §13: the next step from the accepted states' v_cl (lab). The contact line drags
         # the phase field through the fluid mesh at v_cl − V_f, and its load through the mesh on
         # which the solid takes its time derivative: the wall material in the lab (v_cl), the

@@ -19,8 +19,8 @@ from mpi4py import MPI
 from soft_wetting.config.loader import fluid_setup
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
+from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.fluid import forms
-from soft_wetting.fluid.factor_reuse import FactorisationSettings
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG

@@ -43,9 +43,9 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from soft_wetting.errors import SolverError
+from soft_wetting.factor_reuse import FactorisationSettings, FactorReuse
 from soft_wetting.fem_spaces import collapse
 from soft_wetting.fluid import forms
-from soft_wetting.fluid.factor_reuse import FactorisationSettings, FactorReuse
 from soft_wetting.fluid.step_cache import LinearisedStepCache
 from soft_wetting.reporting import LOG
 

@@ -28,6 +28,7 @@ from soft_wetting.fem_spaces import collapse
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
+from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
 
@@ -152,7 +153,8 @@ class KelvinVoigtLayer(InterfaceLoadReader):
     def __init__(self, msh, facet_tags, params: SolidParameters | None = None,
                  load: LoadSpec | None = None, scheme: str = "backward_euler",
                  interface_load: str = "traction", petsc_options: dict | None = None,
-                 prefix: str = "sw_solid_") -> None:
+                 prefix: str = "sw_solid_",
+                 factorisation: FactorisationSettings | None = None) -> None:
         if scheme not in SCHEMES:
             raise ValueError(f"time scheme {scheme!r} not in {SCHEMES}")
         if interface_load not in ("traction", "force"):
@@ -192,7 +194,7 @@ class KelvinVoigtLayer(InterfaceLoadReader):
                                       orientation=params.orientation)
         self._iface = self.surface.interface_dofs()
         self._build_forms()
-        self.solver = DirectSolver(self.comm, prefix, petsc_options)
+        self.solver = DirectSolver(self.comm, prefix, petsc_options, factorisation)
         self._A = None
         self._c0_factorised: float | None = None
         self._dt = None
@@ -245,11 +247,12 @@ class KelvinVoigtLayer(InterfaceLoadReader):
         if self._A is not None and self._c0_factorised is not None and math.isclose(
                 effective, self._c0_factorised, rel_tol=1e-12, abs_tol=1e-300):
             return
-        if self._A is not None:
-            self._A.destroy()
-        self._A = fem_petsc.assemble_matrix(self.a_form, bcs=self.bcs)
+        if self._A is None:  # one matrix object: reused factors stay attached to its KSP
+            self._A = fem_petsc.create_matrix(self.a_form)
+        self._A.zeroEntries()
+        fem_petsc.assemble_matrix(self._A, self.a_form, bcs=self.bcs)
         self._A.assemble()
-        self.solver.set_matrix(self._A)
+        self.solver.set_matrix(self._A, dt=1.0 / c0)
         self._c0_factorised = effective
         LOG.debug("solid matrix assembled for η c0 = %g", effective)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from soft_wetting.config.scales import derived_groups
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SceneError
+from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.solid.kelvin_voigt import LoadSpec, SolidParameters
 from soft_wetting.solid.layer_mesh import LayerMeshSpec
 
@@ -31,6 +32,13 @@ def solid_parameters(scene: Scene, *, wall: bool = False) -> SolidParameters:
         viscosity=1.0 if scene.solid.model == "kelvin_voigt" else 0.0,
         surface_tension=scene.solid.surface_tension / (scene.solid.shear_modulus * g.ell),
         **extra)
+
+
+def factorisation_from_scene(scene: Scene) -> FactorisationSettings:
+    """The scene's [solver] solid_* keys: fresh factors for every new matrix, or reused ones."""
+    s = scene.solver
+    return FactorisationSettings(mode=s.solid_factorisation, max_krylov=s.solid_refactor_krylov,
+                                 dt_ratio=s.solid_refactor_dt_ratio, rtol=s.solid_krylov_rtol)
 
 
 def solid_setup(scene: Scene) -> tuple[SolidParameters, LoadSpec, LayerMeshSpec]:

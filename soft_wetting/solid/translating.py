@@ -39,8 +39,12 @@ where it leaves. The wall velocity the fluid sees in the frame is v − V_f e_s
 (:meth:`TranslatingLayer.wall_velocity`), the velocity of the frame mesh on Γ is ∂_t d
 (:meth:`TranslatingLayer.mesh_velocity`); they differ by the tangential V_f ∂_s d, so (u − w)·n = 0.
 
-The matrix depends on (Δt, V_f): it is assembled and factorised again only when one of them changes
-(a frame that follows the contact line refactorises every step; a constant V_f never).
+The matrix depends on (Δt, V_f) and is linear in c₀ (1/Δt for backward Euler) and V_f for one sign
+of V_f: its three parts (`translating_matrix_parts`) are assembled once per sign, and a new step's
+matrix is their weighted sum. It is made again only when c₀ or V_f changes (a frame that follows
+the contact line: every step; a constant V_f at a fixed Δt: never), and then factorised again,
+or, with ``factorisation.mode = "reuse"``, preconditioned by older factors
+(`soft_wetting.solid.linear_solver`).
 """
 
 from __future__ import annotations
@@ -57,6 +61,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
+from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
@@ -80,23 +85,39 @@ def translating_step_forms(kin: forms.Kinematics, trial, test, history_rate, loa
     ∂_t d ≈ rate_coeff·d^{n+1} + history_rate (backward Euler: 1/Δt and −d^n/Δt). ``rate_coeff``,
     ``speed`` = V_f and ``upwind`` = sign(V_f)/4 are Constants, so the forms are compiled once for
     any step and frame velocity: δ V_f = h sign(V_f)/4 is the SUPG weight of
-    `forms.comoving_forms` with δ = h/(4|V_f|).
+    `forms.comoving_forms` with δ = h/(4|V_f|). The bilinear form is
+    ``rest + rate_coeff·rate + speed·advection`` of `translating_matrix_parts`.
+    """
+    rest, rate, advection, L = translating_matrix_parts(
+        kin, trial, test, history_rate, load_vector, eta, upwind, gamma, n, dx, ds_surface, h,
+        surface_form, reference_tension)
+    return rest + rate_coeff * rate + speed * advection, L
+
+
+def translating_matrix_parts(kin: forms.Kinematics, trial, test, history_rate, load_vector, eta,
+                             upwind, gamma, n, dx, ds_surface, h,
+                             surface_form: str = "linearised", reference_tension: bool = True):
+    """The step's bilinear form in the three parts that Δt and V_f weight, and its linear form.
+
+    The form is linear in c₀ and V_f for one sign of V_f (which sets the SUPG weight through
+    ``upwind``): a = rest + c₀·rate + V_f·advection. Assembled once per sign, the parts make a
+    new step's matrix a sum of three (`TranslatingLayer`), instead of an assembly every step.
     """
     d, v, p = trial
     chi, psi, q = test
-    momentum = (forms.elastic_viscous_stress_form(kin, d, v, psi, eta, dx)
-                - p * kin.div(psi) * kin.weight * dx
-                + forms.surface_tension_stiffness(kin, d, psi, n, gamma, ds_surface, surface_form))
     weight_fn = chi - h * upwind * kin.wall_derivative(chi)
-    residual = rate_coeff * d - speed * kin.wall_derivative(d) - v
-    transport = ufl.dot(residual, weight_fn) * kin.weight * dx
-    continuity = -q * kin.div(d) * kin.weight * dx
-    a = momentum + transport + continuity
+    rest = (forms.elastic_viscous_stress_form(kin, d, v, psi, eta, dx)
+            - p * kin.div(psi) * kin.weight * dx
+            + forms.surface_tension_stiffness(kin, d, psi, n, gamma, ds_surface, surface_form)
+            - ufl.dot(v, weight_fn) * kin.weight * dx
+            - q * kin.div(d) * kin.weight * dx)
+    rate = ufl.dot(d, weight_fn) * kin.weight * dx
+    advection = -ufl.dot(kin.wall_derivative(d), weight_fn) * kin.weight * dx
     L = (ufl.dot(load_vector, psi) * kin.weight * ds_surface
          - ufl.dot(history_rate, weight_fn) * kin.weight * dx)
     if reference_tension:
         L += forms.surface_tension_load(kin, psi, n, gamma, ds_surface)
-    return a, L
+    return rest, rate, advection, L
 
 
 def _collapsed(W, sub):
@@ -124,7 +145,8 @@ class TranslatingLayer(InterfaceLoadReader):
     def __init__(self, msh, facet_tags, params: SolidParameters | None = None,
                  load: LoadSpec | None = None, frame_velocity: float = 0.0,
                  scheme: str = "backward_euler", interface_load: str = "traction",
-                 petsc_options: dict | None = None, prefix: str = "sw_solid_") -> None:
+                 petsc_options: dict | None = None, prefix: str = "sw_solid_",
+                 factorisation: FactorisationSettings | None = None) -> None:
         if scheme not in SCHEMES:
             raise ValueError(f"time scheme {scheme!r} not in {SCHEMES}")
         if interface_load not in ("traction", "force"):
@@ -164,11 +186,9 @@ class TranslatingLayer(InterfaceLoadReader):
         self.d_new = fem.Function(self.V0, name="displacement")
         self.v_new = fem.Function(self.V0, name="velocity")
         self._solved: tuple | None = None  # (Δt, V_f, c₀, c₁, c₂) of the last solve
-        # Step constants.
-        self.c0 = fem.Constant(msh, PETSc.ScalarType(1.0))
+        # Step constants (c₀ and V_f weight the matrix parts, `_ensure_matrix`).
         self.c1 = fem.Constant(msh, PETSc.ScalarType(-1.0))
         self.c2 = fem.Constant(msh, PETSc.ScalarType(0.0))
-        self.speed = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.upwind = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.load_centre = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.load_on = fem.Constant(msh, PETSc.ScalarType(0.0))
@@ -179,9 +199,11 @@ class TranslatingLayer(InterfaceLoadReader):
                                       orientation=params.orientation)
         self._iface = self.surface.interface_dofs()
         self._build_forms()
-        self.solver = DirectSolver(self.comm, prefix, petsc_options)
+        self.solver = DirectSolver(self.comm, prefix, petsc_options, factorisation)
         self._A = None
-        self._factorised_for: tuple[float, float] | None = None  # (c₀, V_f)
+        self._factorised_for: tuple[float, float] | None = None  # (c₀, V_f) of the matrix
+        self._parts: tuple | None = None  # (rest, rate, advection) matrices of one sign of V_f
+        self._parts_sign: int | None = None
         self._dt: float | None = None
 
     # ----------------------------------------------------------------------------------------
@@ -199,11 +221,12 @@ class TranslatingLayer(InterfaceLoadReader):
         gamma = fem.Constant(msh, PETSc.ScalarType(self.params.surface_tension))
         eta = fem.Constant(msh, PETSc.ScalarType(self.params.viscosity))
         history = self.c1 * self.d_n + self.c2 * self.d_nm1
-        a, L = translating_step_forms(
+        rest, rate, advection, L = translating_matrix_parts(
             kin, ufl.TrialFunctions(self.W), ufl.TestFunctions(self.W), history, load_vector,
-            eta, self.c0, self.speed, self.upwind, gamma, ufl.FacetNormal(msh), dx, ds_free,
-            ufl.CellDiameter(msh), self.params.surface_form, self.params.reference_tension)
-        self.a_form, self.L_form = fem.form(a), fem.form(L)
+            eta, self.upwind, gamma, ufl.FacetNormal(msh), dx, ds_free, ufl.CellDiameter(msh),
+            self.params.surface_form, self.params.reference_tension)
+        self.matrix_part_forms = tuple(fem.form(f) for f in (rest, rate, advection))
+        self.L_form = fem.form(L)
         self._b = fem_petsc.create_vector(self.W)
 
     @property
@@ -211,7 +234,8 @@ class TranslatingLayer(InterfaceLoadReader):
         """The Dirichlet conditions of the current frame velocity (inflow end by its sign)."""
         return self._bcs[int(np.sign(self._frame_velocity))]
 
-    def _coefficients(self, dt: float) -> tuple[float, float, float]:
+    def rate_coefficients(self, dt: float) -> tuple[float, float, float]:
+        """(c₀, c₁, c₂) of ∂_t d ≈ c₀ d^{n+1} + c₁ d^n + c₂ d^{n−1} for a step Δt from here."""
         if self.scheme == "bdf2" and self.dt_prev is not None:
             w = dt / self.dt_prev
             return (1 + 2 * w) / ((1 + w) * dt), -(1 + w) / dt, w * w / ((1 + w) * dt)
@@ -221,16 +245,37 @@ class TranslatingLayer(InterfaceLoadReader):
         key = (c0, speed)
         if self._A is not None and self._factorised_for == key:
             return
-        self.c0.value = c0
-        self.speed.value = speed
-        self.upwind.value = 0.25 * float(np.sign(speed))
-        if self._A is not None:
-            self._A.destroy()
-        self._A = fem_petsc.assemble_matrix(self.a_form, bcs=self.bcs)
-        self._A.assemble()
-        self.solver.set_matrix(self._A)
+        # a sign change of V_f moves the inflow datum d = 0 and flips the SUPG weight: new parts,
+        # and another matrix structure, which older factors do not precondition
+        sign = int(np.sign(speed))
+        rows_moved = self._parts_sign is not None and self._parts_sign != sign
+        if self._parts_sign != sign:
+            self._assemble_parts(sign)
+        same = PETSc.Mat.Structure.SAME_NONZERO_PATTERN
+        rest, rate, advection = self._parts
+        if self._A is None:  # one matrix object: reused factors stay attached to its KSP
+            self._A = rest.duplicate(copy=True)
+        else:
+            rest.copy(self._A, structure=same)
+        self._A.axpy(c0, rate, structure=same)
+        self._A.axpy(speed, advection, structure=same)
+        self.solver.set_matrix(self._A, dt=1.0 / c0, refactor=rows_moved)
         self._factorised_for = key
-        LOG.debug("translating solid matrix assembled for c0 = %g, V_f = %g", c0, speed)
+        LOG.debug("translating solid matrix for c0 = %g, V_f = %g", c0, speed)
+
+    def _assemble_parts(self, sign: int) -> None:
+        """rest (with the unit diagonal of the Dirichlet rows), rate and advection (zero there)
+        for one sign of V_f; the same sparsity pattern, so their sums need no new pattern."""
+        self.upwind.value = 0.25 * sign
+        bcs = self._bcs[sign]
+        if self._parts is None:
+            self._parts = tuple(fem_petsc.create_matrix(self.matrix_part_forms[0])
+                                for _ in self.matrix_part_forms)
+        for k, (M, form) in enumerate(zip(self._parts, self.matrix_part_forms, strict=True)):
+            M.zeroEntries()
+            fem_petsc.assemble_matrix(M, form, bcs=bcs, diag=1.0 if k == 0 else 0.0)
+            M.assemble()
+        self._parts_sign = sign
 
     # ---------------------------------------------------------------- per-step inputs --------
     @property
@@ -292,7 +337,7 @@ class TranslatingLayer(InterfaceLoadReader):
         lab_centre = self.load.centre(t_new)
         self.load_centre.value = lab_centre - (self._position + speed * dt)
         self.load_on.value = 1.0 if t_new >= self.load.start_time - 1e-12 else 0.0
-        c0, c1, c2 = self._coefficients(dt)
+        c0, c1, c2 = self.rate_coefficients(dt)
         self.c1.value, self.c2.value = c1, c2
         self._ensure_matrix(c0, speed)
         b = self._b
@@ -393,7 +438,8 @@ class TranslatingLayer(InterfaceLoadReader):
         return self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
 
     def destroy(self) -> None:
-        if self._A is not None:
-            self._A.destroy()
+        for M in (self._A, *(self._parts or ())):
+            if M is not None:
+                M.destroy()
         self.solver.destroy()
         self._b.destroy()

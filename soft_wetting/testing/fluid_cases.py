@@ -19,8 +19,8 @@ import soft_wetting._petsc  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
+from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.fluid import forms
-from soft_wetting.fluid.factor_reuse import FactorisationSettings
 from soft_wetting.fluid.observables import max_phase_change
 from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
 from soft_wetting.fluid.timestep import StepController

@@ -57,10 +57,12 @@ print("BUILT", ",".join(mods))
 
 
 # the lab frame, and a translating frame that follows the contact line fed by a reservoir inlet
-# (the smoothed speed, the frame's position and the reservoir's lag are part of the checkpoint)
+# (the smoothed speed, the frame's position and the reservoir's lag are part of the checkpoint),
+# its solid reusing older factors (a restart starts from fresh ones: the linear tolerance apart)
 FRAMES = {"lab": [], "following": ["frame.kind=translating", "frame.velocity=contact_line",
                                    "forcing.inlet=reservoir",
-                                   "forcing.reservoir_radius_over_ell=40"]}
+                                   "forcing.reservoir_radius_over_ell=40",
+                                   "solver.solid_factorisation=reuse"]}
 
 
 @pytest.mark.parametrize("frame", sorted(FRAMES))
@@ -93,7 +95,8 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     a = [numeric(r) for r in rows(mpi_tmp_path / "full" / part_dir.name)]
     b = [numeric(r) for r in rows(part_dir)]
     assert [r["step"] for r in a] == [r["step"] for r in b]
-    # same arrays restored, same factorisations: equal far below the coupling tolerance 1e-6
+    # same arrays restored: equal far below the coupling tolerance 1e-6 (the following frame's
+    # solid factors differ after the restart, which moves the answer by its FGMRES tolerance)
     for ra, rb in zip(a, b, strict=True):
         keys = ("z_cl", "v_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg",
                 *(("frame_velocity", "frame_position", "reservoir_lag_over_ell")

@@ -1,4 +1,4 @@
-"""The fluid step that reuses an older step's LU across steps (`soft_wetting.fluid.factor_reuse`):
+"""The fluid step that reuses an older step's LU across steps (`soft_wetting.factor_reuse`):
 the same answer as fresh factors to the linear tolerance, and the refactorisation triggers."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from soft_wetting.config import load_scene
-from soft_wetting.fluid.factor_reuse import FactorisationSettings, FactorReuse
+from soft_wetting.factor_reuse import FactorisationSettings, FactorReuse
 from soft_wetting.fluid.scene import factorisation_from_scene
 from soft_wetting.testing import fluid_cases
 

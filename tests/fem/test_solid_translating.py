@@ -262,7 +262,8 @@ def test_save_restore_and_coupler_face(comm, scheme):
     np.testing.assert_allclose(face.wall_velocity()[0::2], face.write()[0::2] - 0.4)
     np.testing.assert_allclose(face.wall_velocity()[1::2], face.write()[1::2])
     iface = face.interface_dofs()
-    rate = (face.c0.value * face.interface_displacement() + face.c1.value
+    c0 = face.rate_coefficients(0.1)[0]
+    rate = (c0 * face.interface_displacement() + face.c1.value
             * face.d_n.x.array[iface] + face.c2.value * face.d_nm1.x.array[iface])
     assert (scheme == "bdf2") == (face.c2.value != 0.0)  # the restored dt_prev switches BDF2 on
     np.testing.assert_allclose(face.mesh_velocity(), rate)
@@ -312,3 +313,39 @@ def test_two_ranks_give_the_serial_numbers(comm):
 
 SERIAL_H0 = 0.41447402255699384
 SERIAL_PHI = 0.2482220738168389
+
+
+def test_reused_factors_give_the_fresh_answer(comm):
+    """`solver.solid_factorisation = "reuse"`: a frame whose V_f and Δt change every step, as a
+    following frame's do, gives the fresh-factorisation answer to the linear tolerance, with one
+    factorisation per sign of V_f instead of one per step.
+
+    V_f swings between 0.7 and 1.3 and Δt between 0.02 and 0.025τ (ratio 1.25 < the refactor
+    ratio 2), then V_f turns negative (the inflow datum d = 0 moves to the other end) and positive
+    again: 3 factorisations against 10. Measured on 1 rank at FGMRES rtol 1e-10: max |Δd|/max |d|
+    1.9e-9, max |Δv|/max |v| 2.9e-9, 5–6 iterations per solve with old factors; asserted 5e-9
+    and 8e-9. Keeping the old factors across the sign change would not fail the solve, only
+    the count; refactorising every step would fail the count too.
+    """
+    from soft_wetting.factor_reuse import FactorisationSettings
+
+    msh, tags = layer(comm, h=0.2)
+    speeds = [1.0 + 0.3 * math.sin(0.4 * k) for k in range(8)] + [-0.2, 0.5]
+    states = {}
+    for mode in ("fresh", "reuse"):
+        frame = TranslatingLayer(msh, tags, SolidParameters(), LoadSpec(start=CENTRE, speed=1.0),
+                                 frame_velocity=1.0,
+                                 factorisation=FactorisationSettings(mode=mode, max_krylov=10))
+        iterations = []
+        for k, speed in enumerate(speeds):
+            frame.frame_velocity = speed
+            frame.step(0.025 if k % 3 == 0 else 0.02)
+            iterations.append(frame.solver.krylov_iterations)
+        states[mode] = (frame.d_n.x.array.copy(), frame.v_n.x.array.copy(),
+                        frame.solver.factorisations, iterations)
+        frame.destroy()
+    (d0, v0, n_fresh, _), (d1, v1, n_reuse, its) = states["fresh"], states["reuse"]
+    assert n_fresh == len(speeds) and n_reuse == 3
+    assert 1 <= max(its) <= 10
+    assert global_max(comm, d1 - d0) < 5e-9 * global_max(comm, d0)
+    assert global_max(comm, v1 - v0) < 8e-9 * global_max(comm, v0)

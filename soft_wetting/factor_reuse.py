@@ -1,28 +1,32 @@
-"""When the fluid step factorises its Jacobian afresh, and when an older LU preconditions it.
+"""When a step's matrix is factorised afresh, and when an older LU preconditions it (fluid, solid).
 
-A fresh MUMPS factorisation costs about thirty back-substitutions at the standard mesh, and the
-linearised step's Jacobian changes little from one step to the next (the mesh moves by the wall's
-displacement increment, c and μ by one step: MODEL §13, "Reuse factors across steps"). With
-``mode = "reuse"`` a new step's matrix is assembled as always, but the KSP keeps the factors of an
-older matrix as its preconditioner (PETSc's ``KSPSetReusePreconditioner``) and FGMRES solves the
-current system to a relative residual ``rtol``. The system is ill-conditioned, so ``rtol`` is
-set by the answer's difference to the direct solution (docs/fluid.md, "Reusing the
-factorisation"), not by the residual alone.
+A fresh MUMPS factorisation costs tens of back-substitutions, and a step's matrix changes little
+from one step to the next. The fluid's linearised Jacobian moves with the mesh (the wall's
+displacement increment) and with c and μ by one step (MODEL §13, "Reuse factors across steps");
+the translating solid's moves with Δt and the frame velocity V_f, which a frame following the
+contact line changes every step. With ``mode = "reuse"`` a new step's matrix is assembled as
+always, but the KSP keeps the factors of an older matrix as its preconditioner (PETSc's
+``KSPSetReusePreconditioner``) and FGMRES solves the current system to a relative residual
+``rtol``. The systems are ill-conditioned, so ``rtol`` is set by the answer's difference to the
+direct solution (docs/fluid.md, "Reusing the factorisation"; docs/solid.md, "Reusing the
+solid's factorisation"), not by the residual alone.
 
 The factors are refreshed
 
 * when a solve needed more than ``max_krylov`` iterations (for the next matrix: the old factors
   have aged past paying for themselves);
-* when Δt differs from the factorised step's by more than the factor ``dt_ratio`` (the c/Δt block
-  of the Jacobian scales with it);
+* when Δt differs from the factorised step's by more than the factor ``dt_ratio`` (the 1/Δt block
+  of the matrix scales with it);
 * after `invalidate`: a restart or new initial data make the old factors belong to another
-  trajectory. A mesh move (`set_geometry`, every coupled step) does not: it is the slow change
-  the old factors are meant to absorb;
+  trajectory (the fluid), or the matrix's Dirichlet rows moved (the translating solid's inflow
+  end when V_f changes sign). A mesh move (`set_geometry`, every coupled step) does not: it is
+  the slow change the old factors are meant to absorb;
 * at once, for the same system, when a solve with old factors fails (one retry).
 
-This object is the bookkeeping and the counters; :class:`~soft_wetting.fluid.solver.FluidSolver`
-owns the PETSc objects. ``mode = "fresh"`` is the solver's behaviour without reuse (``preonly``:
-every new matrix is factorised), counted the same way.
+This object is the bookkeeping and the counters; the solvers
+(:class:`~soft_wetting.fluid.solver.FluidSolver`,
+:class:`~soft_wetting.solid.linear_solver.DirectSolver`) own the PETSc objects. ``mode = "fresh"``
+is the behaviour without reuse (``preonly``: every new matrix is factorised), counted the same way.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ GIVE_UP_FACTOR = 3
 
 @dataclass(frozen=True)
 class FactorisationSettings:
-    """The scene's [solver] fluid_* keys (see `soft_wetting.config.schema.Solver`)."""
+    """The scene's [solver] fluid_* or solid_* keys (see `soft_wetting.config.schema.Solver`)."""
 
     mode: str = "fresh"
     max_krylov: int = 20
