@@ -83,10 +83,30 @@ def read_metrics(path: Path) -> list[dict[str, float]]:
 
 
 def run_id_for(scene: Scene) -> str:
-    """A short hash of the resolved scene (without the output section): same physics, same id."""
-    physics = {k: v for k, v in scene_to_dict(scene).items() if k != "output"}
+    """A short hash of the resolved scene (without the output section): same physics, same id.
+
+    Only the entries that differ from the schema's defaults enter it, so that a key added to the
+    schema at its default value (a new option, off by default) leaves every earlier run id, and
+    with it every finished sweep point, as it was; changing a default changes them, as it should.
+    """
+    return f"{scene.name}-{physics_digest(scene_to_dict(scene), scene_to_dict(Scene()))}"
+
+
+def physics_digest(resolved: dict, defaults: dict) -> str:
+    """8 hex digits of the entries of `resolved` (a `scene_to_dict`) not equal to `defaults`'."""
+    physics: dict[str, Any] = {}
+    for key, value in resolved.items():
+        if key == "output":
+            continue
+        base = defaults.get(key)
+        if isinstance(value, dict) and isinstance(base, dict):
+            changed = {k: v for k, v in value.items() if k not in base or base[k] != v}
+            if changed:
+                physics[key] = changed
+        elif value != base:
+            physics[key] = value
     body = json.dumps(physics, sort_keys=True, default=str)
-    return f"{scene.name}-{hashlib.sha1(body.encode()).hexdigest()[:8]}"
+    return hashlib.sha1(body.encode()).hexdigest()[:8]
 
 
 def library_versions() -> dict[str, str]:

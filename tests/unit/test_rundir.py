@@ -5,8 +5,16 @@ import json
 import pytest
 
 from soft_wetting.config import load_scene
+from soft_wetting.config.loader import scene_to_dict
+from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SolverError
-from soft_wetting.io.rundir import MetricsWriter, RunDirectory, atomic_write_text, run_id_for
+from soft_wetting.io.rundir import (
+    MetricsWriter,
+    RunDirectory,
+    atomic_write_text,
+    physics_digest,
+    run_id_for,
+)
 
 
 def test_run_directory_layout_and_roundtrip(mpi_tmp_path, comm):
@@ -32,6 +40,23 @@ def test_run_id_ignores_output_but_not_physics():
     a = load_scene()
     assert run_id_for(a) == run_id_for(load_scene(overrides=["output.fields_every=3"]))
     assert run_id_for(a) != run_id_for(load_scene(overrides=["solid.viscosity=1"]))
+    assert run_id_for(a) != run_id_for(load_scene(overrides=["solver.solid_factorisation=reuse"]))
+
+
+def test_a_new_key_at_its_default_keeps_the_run_ids():
+    """A schema that gains a key (at its default) must not rename finished runs: the digest sees
+    only the entries that differ from the defaults, so a key added to both the scene and the
+    defaults at one value changes nothing, and the same key at another value does."""
+    scene = scene_to_dict(load_scene(overrides=["solid.viscosity=1", "time.dt_over_tau=0.02"]))
+    defaults = scene_to_dict(Scene())
+    before = physics_digest(scene, defaults)
+    grown = {**scene, "solver": {**scene["solver"], "new_option": "off"}}
+    grown_defaults = {**defaults, "solver": {**defaults["solver"], "new_option": "off"},
+                      "new_section": {"x": 1.0}}
+    assert physics_digest(grown, grown_defaults) == before
+    grown["solver"]["new_option"] = "on"
+    assert physics_digest(grown, grown_defaults) != before
+    assert physics_digest({**scene, "output": {"fields_every": 7}}, defaults) == before
 
 
 @pytest.mark.serial
