@@ -26,16 +26,17 @@ def eta_sweep(repo_root):
 
 def test_plan_of_the_phase_diagram_specs(repo_root, eta_sweep):
     gamma = load_sweep(repo_root / "demos" / "sweeps" / "phase_diagram_gamma.toml")
-    for sweep, n_rows in ((gamma, 4), (eta_sweep, 5)):
-        rows = plan_rows(sweep, 128 * GB, 32)
+    planned = {}  # each sweep planned once: a plan estimates every point's mesh
+    for name, sweep, n_rows in (("gamma", gamma, 4), ("eta_s", eta_sweep, 5)):
+        rows = planned[name] = plan_rows(sweep, 128 * GB, 32)
         assert len(rows) >= 20 and len({r[vertical_key(sweep)] for r in rows}) == n_rows
         for r in rows:
             assert r["fluid_dofs"] > 1e5 and r["steps"] > 0 and r["core_h"] > 0, r
             # translating frame, adaptive to dt_max = 0.05 τ over 60 τ
             assert r["steps"] == round(plan.STEPS_PER_DT_MAX * 60 / 0.05)
     # η_s changes no length: one mesh for every row; lower γ is a larger tube in units of ℓ
-    assert len({r["fluid_dofs"] for r in plan_rows(eta_sweep, 128 * GB, 32)}) == 1
-    dofs = [r["fluid_dofs"] for r in plan_rows(gamma, 128 * GB, 32)[::6]]
+    assert len({r["fluid_dofs"] for r in planned["eta_s"]}) == 1
+    dofs = [r["fluid_dofs"] for r in planned["gamma"][::6]]
     assert dofs == sorted(dofs, reverse=True)
 
 
