@@ -24,11 +24,11 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from soft_wetting.errors import SolverError
+from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.fem_spaces import collapse
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
-from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
 

@@ -77,31 +77,18 @@ from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
 
 
-def translating_step_forms(kin: forms.Kinematics, trial, test, history_rate, load_vector, eta,
-                           rate_coeff, speed, upwind, gamma, n, dx, ds_surface, h,
-                           surface_form: str = "linearised", reference_tension: bool = True):
-    """One implicit step of (d, v, p) on the translating reference (module docstring).
-
-    ∂_t d ≈ rate_coeff·d^{n+1} + history_rate (backward Euler: 1/Δt and −d^n/Δt). ``rate_coeff``,
-    ``speed`` = V_f and ``upwind`` = sign(V_f)/4 are Constants, so the forms are compiled once for
-    any step and frame velocity: δ V_f = h sign(V_f)/4 is the SUPG weight of
-    `forms.comoving_forms` with δ = h/(4|V_f|). The bilinear form is
-    ``rest + rate_coeff·rate + speed·advection`` of `translating_matrix_parts`.
-    """
-    rest, rate, advection, L = translating_matrix_parts(
-        kin, trial, test, history_rate, load_vector, eta, upwind, gamma, n, dx, ds_surface, h,
-        surface_form, reference_tension)
-    return rest + rate_coeff * rate + speed * advection, L
-
-
 def translating_matrix_parts(kin: forms.Kinematics, trial, test, history_rate, load_vector, eta,
                              upwind, gamma, n, dx, ds_surface, h,
                              surface_form: str = "linearised", reference_tension: bool = True):
-    """The step's bilinear form in the three parts that Δt and V_f weight, and its linear form.
+    """One implicit step of (d, v, p) on the translating reference (module docstring): its
+    bilinear form in the three parts that Δt and V_f weight, and its linear form.
 
-    The form is linear in c₀ and V_f for one sign of V_f (which sets the SUPG weight through
-    ``upwind``): a = rest + c₀·rate + V_f·advection. Assembled once per sign, the parts make a
-    new step's matrix a sum of three (`TranslatingLayer`), instead of an assembly every step.
+    ∂_t d ≈ c₀·d^{n+1} + history_rate (backward Euler: c₀ = 1/Δt, history −d^n/Δt). The form is
+    linear in c₀ and V_f for one sign of V_f: a = rest + c₀·rate + V_f·advection. ``upwind`` =
+    sign(V_f)/4 is a Constant, so δ V_f = h sign(V_f)/4 is the SUPG weight of
+    `forms.comoving_forms` with δ = h/(4|V_f|), and the forms are compiled once. Assembled once per
+    sign, the parts make a new step's matrix a sum of three (`TranslatingLayer`), instead of an
+    assembly every step.
     """
     d, v, p = trial
     chi, psi, q = test
