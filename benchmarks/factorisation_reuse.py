@@ -23,6 +23,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from soft_wetting.sweep.report import write_csv
+
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "results" / "factorisation_reuse"
 MODES = {"fresh": ["solver.solid_factorisation=fresh", "solver.fluid_factorisation=fresh"],
@@ -100,11 +102,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['fluid_krylov_per_step']:.1f} | {r['step_vs_first']:.2f} | "
               f"{r['solid_vs_first']:.2f} | {r['largest_rel_diff']:.1e} |")
     out = ROOT / "benchmarks" / "results" / f"factorisation_reuse_{args.scene.stem}.csv"
-    with out.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    print(f"written {out}")
+    print(f"written {write_csv(rows, out)}")
     return 0
 
 

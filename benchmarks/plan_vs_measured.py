@@ -20,7 +20,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from soft_wetting.sweep.report import plan_rows
+from soft_wetting.sweep.report import plan_rows, write_csv
 from soft_wetting.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,11 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}: median {statistics.median(errors):+.0%}, median |error| "
               f"{statistics.median(abs(e) for e in errors):.0%} over {len(rows)} points")
     out = ROOT / "benchmarks" / "results" / f"plan_vs_measured_{args.sweep.stem}.csv"
-    with out.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    print(f"written {out}")
+    print(f"written {write_csv(rows, out)}")
     return 0
 
 
