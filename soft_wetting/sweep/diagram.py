@@ -101,6 +101,7 @@ def draw(rows: list[dict[str, Any]], y_key: str, out: str | Path,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     labels = classify_points(rows, y_key)
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
@@ -117,6 +118,14 @@ def draw(rows: list[dict[str, Any]], y_key: str, out: str | Path,
         ax.plot([onset[y] for y in ys], ys, "k--", lw=1.2, label="onset (max of −H′(0))")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # the swept values themselves as ticks, in plain numbers: the default log labels of a
+    # decade or less overlap (3×10⁻¹4×10⁻¹…)
+    for axis, key in ((ax.xaxis, SPEED_KEY), (ax.yaxis, y_key)):
+        values = sorted({v for v in (_number(r.get(key)) for r in rows)
+                         if math.isfinite(v) and v > 0})
+        if values:
+            axis.set_ticks(values, labels=[f"{v:g}" for v in values])
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("V̄ = v̄ / v_ℓ")
     ax.set_ylabel(y_key)
     if title:
