@@ -19,10 +19,10 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import subprocess
 import sys
 from pathlib import Path
 
+from soft_wetting.io.launch import timed_run
 from soft_wetting.sweep.report import write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,19 +34,10 @@ COMPARED = ("z_cl", "phi_iso_deg", "phi_ridge_tip_deg", "ridge_height_over_ell")
 
 
 def run(scene: Path, mode: str, ranks: int, end_time: float, extra: list[str]) -> Path:
-    name = f"{scene.stem}_{mode.replace(' ', '_')}_{ranks}ranks"
-    mpiexec = str(Path(sys.executable).with_name("mpiexec"))
     sets = [*extra, *MODES[mode], f"time.end_time_over_tau={end_time!r}",
-            "time.stop_rule=end_time", f'output.run_id="{name}"', "output.fields_every=0",
-            "output.checkpoint_every=0", "output.figures=false"]
-    cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "soft_wetting", "run", str(scene),
-           "--out", str(RUNS)]
-    for s in sets:
-        cmd += ["--set", s]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed:\n{done.stderr[-3000:]}")
-    return RUNS / name
+            "time.stop_rule=end_time"]
+    return timed_run(scene, sets, RUNS, f"{scene.stem}_{mode.replace(' ', '_')}_{ranks}ranks",
+                     ranks)
 
 
 def row(run_dir: Path, mode: str, ranks: int) -> dict:

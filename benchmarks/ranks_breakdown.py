@@ -15,11 +15,12 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
+
+from soft_wetting.io.launch import timed_run
+from soft_wetting.sweep.report import write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "results" / "ranks_breakdown"
@@ -27,20 +28,9 @@ RUNS = ROOT / "results" / "ranks_breakdown"
 
 def run(scene: Path, ranks: int, steps: int, dt: float) -> Path:
     """Run the scene on `ranks` ranks for `steps` steps of `dt` τ; its run directory."""
-    name = f"{scene.stem}_{ranks}ranks"
-    mpiexec = str(Path(sys.executable).with_name("mpiexec"))
     sets = [f"time.dt_over_tau={dt!r}", f"time.dt_max_over_tau={dt!r}", "time.adaptive=true",
-            f"time.end_time_over_tau={steps * dt!r}", "time.stop_rule=end_time",
-            f'output.run_id="{name}"', "output.fields_every=0", "output.checkpoint_every=0",
-            "output.figures=false"]
-    cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "soft_wetting", "run", str(scene),
-           "--out", str(RUNS)]
-    for s in sets:
-        cmd += ["--set", s]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed:\n{done.stderr[-3000:]}")
-    return RUNS / name
+            f"time.end_time_over_tau={steps * dt!r}", "time.stop_rule=end_time"]
+    return timed_run(scene, sets, RUNS, f"{scene.stem}_{ranks}ranks", ranks)
 
 
 def row(run_dir: Path, ranks: int) -> dict:
@@ -74,11 +64,7 @@ def main(argv: list[str] | None = None) -> None:
     for r in rows:
         print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
     out = ROOT / "benchmarks" / "results" / f"ranks_breakdown_{args.scene.stem}.csv"
-    with open(out, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols)
-        w.writeheader()
-        w.writerows(rows)
-    print(f"wrote {out.relative_to(ROOT)}")
+    print(f"wrote {write_csv(rows, out)}")
 
 
 if __name__ == "__main__":

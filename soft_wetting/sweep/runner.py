@@ -11,7 +11,6 @@ from __future__ import annotations
 import errno
 import json
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -24,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from soft_wetting.errors import SceneError
+from soft_wetting.io.launch import mpiexec
 from soft_wetting.io.rundir import atomic_write_json
 from soft_wetting.reporting import LOG
 from soft_wetting.sweep.spec import Point, Sweep
@@ -53,17 +53,6 @@ class Outcome:
     message: str = ""
 
 
-def _mpiexec() -> str:
-    beside = Path(sys.executable).parent / "mpiexec"
-    if beside.exists():
-        return str(beside)
-    found = shutil.which("mpiexec")
-    if found is None:
-        raise SceneError("sweep: run.ranks > 1 needs mpiexec (not beside the Python interpreter "
-                         "nor on PATH); or set run.launcher = 'srun' under Slurm")
-    return found
-
-
 def point_command(sweep: Sweep, point: Point, restart: bool,
                   python: str | None = None) -> list[str]:
     """The command line that runs (or validates) one point."""
@@ -76,7 +65,7 @@ def point_command(sweep: Sweep, point: Point, restart: bool,
     if restart:
         cmd.append("--restart")
     if sweep.run.ranks > 1:
-        launcher = ([_mpiexec(), "-n"] if sweep.run.launcher == "mpiexec" else ["srun", "-n"])
+        launcher = ([mpiexec(), "-n"] if sweep.run.launcher == "mpiexec" else ["srun", "-n"])
         cmd = [*launcher, str(sweep.run.ranks), *cmd]
     return cmd
 
