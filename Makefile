@@ -55,17 +55,19 @@ demo-stick-slip: setup
 	$(PY) demos/paper/fig2_phi_vs_position.py $(SS_OUT)/stick_slip-* --out $(SS_OUT)/figures
 	$(PY) demos/paper/fig3_phase_portraits.py $(SS_OUT)/stick_slip-* --out $(SS_OUT)/figures
 
-# Figs. 2-4 from the nine Fig. 4 points on the reservoir-fed demo tube, 2 points at a time
-# (each until settled; a finished point is skipped, a stopped one continues). PF_SET passes
-# overrides to every point, e.g. PF_SET="--set mesh.contact_line_size_over_ell=0.08"
-PF_SWEEP := demos/sweeps/fig4_stick_slip.toml
-PF_RUNS  := results/sweeps/fig4_stick_slip/runs
-PF_OUT   := results/paper_figures
+# Figs. 2-4 from the nine Fig. 4 points on the reservoir-fed demo tube, as many points at a time
+# as the sweep's [run] jobs (each until settled; a finished point is skipped, a stopped one
+# continues). PF_SET passes overrides to every point, e.g.
+# PF_SET="--set mesh.contact_line_size_over_ell=0.08"; at the paper's parameters (≈ 3 h on 2
+# cores, docs/paper.md): make paper-figures PF_SWEEP=demos/sweeps/fig4_paper_channel.toml
+PF_SWEEP ?= demos/sweeps/fig4_stick_slip.toml
+PF_RUNS  := results/sweeps/$(basename $(notdir $(PF_SWEEP)))/runs
+PF_OUT   ?= results/paper_figures/$(basename $(notdir $(PF_SWEEP)))
 PF_SET   ?=
 
 paper-figures: setup
 	$(SW) sweep plan $(PF_SWEEP) $(PF_SET)
-	$(SW) sweep run $(PF_SWEEP) --jobs 2 $(PF_SET)
+	$(SW) sweep run $(PF_SWEEP) $(PF_SET)
 	$(SW) sweep status $(PF_SWEEP) $(PF_SET)
 	$(PY) demos/paper/fig2_phi_vs_position.py $(PF_RUNS)/* --out $(PF_OUT)
 	$(PY) demos/paper/fig3_phase_portraits.py $(PF_RUNS)/* --out $(PF_OUT)
