@@ -15,7 +15,8 @@ Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
   factorisation each step dominates both), fitted to coupled runs on this machine (2 ranks,
   `docs/paper_scene.md`, which also states the error on cases the fit did not see). The time has
   one law per frame: a lab step re-couples a meniscus that crosses wall material every step
-  (several coupling iterations), a settled translating step converges in one.
+  (several coupling iterations), a settled translating step converges in one. A translating
+  solid that reuses its factors scales the translating law by a measured ratio.
 """
 
 from __future__ import annotations
@@ -43,6 +44,10 @@ STEP_EXP = 0.88
 # so the law is their power line (docs/paper_scene.md "Cost model")
 STEP_COEF_TRANSLATING = 0.97 / 41_783.0**1.10
 STEP_EXP_TRANSLATING = 1.10
+# with `solver.solid_factorisation = "reuse"` the translating step costs this fraction of the
+# fresh one: 1.64 against 2.54 s per step, the two runs of benchmarks/factorisation_reuse.py on
+# paper_channel.toml (docs/solid.md "Reusing the solid's factorisation")
+SOLID_REUSE_STEP_FACTOR = 0.65
 CALIBRATED_RANKS = 2
 # Only this fraction of the machine's memory is planned for: the OS and other users need the rest,
 # and the memory model is good to about ±6 % (docs/paper_scene.md).
@@ -155,6 +160,8 @@ def estimate(scene, ranks: int = CALIBRATED_RANKS) -> CostEstimate | None:
     coef, exp = ((STEP_COEF_TRANSLATING, STEP_EXP_TRANSLATING) if translating
                  else (STEP_COEF, STEP_EXP))
     seconds = coef * n_f**exp * CALIBRATED_RANKS / ranks
+    if translating and scene.solver.solid_factorisation == "reuse":
+        seconds *= SOLID_REUSE_STEP_FACTOR
     return CostEstimate(fluid=fluid, solid=solid, memory_bytes=memory, seconds_per_step=seconds,
                         ranks=ranks, solid_vectors=2 if translating else 1)
 

@@ -11,6 +11,7 @@ import pytest
 from soft_wetting.config import load_scene, scene_warnings
 from soft_wetting.mesh.sizing import MeshSizes, SizeField, scene_sizes, tube_size_field
 from soft_wetting.plan_cost import (
+    SOLID_REUSE_STEP_FACTOR,
     DomainCheck,
     Machine,
     cost_warnings,
@@ -161,3 +162,16 @@ def test_validate_warns_when_the_meniscus_bulges_out_of_its_band():
     # the sweep adds cells: the estimate grows with it (0.24 M → 0.68 M fluid dofs at 13°)
     swept, unswept = estimate(load_scene(point)), estimate(load_scene(point, [flat]))
     assert swept.fluid_dofs > 2.5 * unswept.fluid_dofs
+
+
+def test_a_solid_that_reuses_its_factors_plans_cheaper_steps_in_the_translating_frame():
+    channel = SCENES / "paper_channel.toml"
+    reuse = estimate(load_scene(channel))  # the scene reuses the solid's factors
+    fresh = estimate(load_scene(channel, ["solver.solid_factorisation=fresh"]))
+    assert reuse.fluid_dofs == fresh.fluid_dofs
+    assert reuse.seconds_per_step == pytest.approx(SOLID_REUSE_STEP_FACTOR
+                                                   * fresh.seconds_per_step)
+    lab = ["frame.kind=lab", "mesh.refine_travel_over_ell=3"]  # no measured ratio in the lab
+    lab_reuse = estimate(load_scene(channel, lab))
+    lab_fresh = estimate(load_scene(channel, [*lab, "solver.solid_factorisation=fresh"]))
+    assert lab_reuse.seconds_per_step == lab_fresh.seconds_per_step
