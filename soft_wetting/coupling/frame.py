@@ -35,10 +35,12 @@ class FrameMotion:
 
     ``mode``: "mean" (V_f = ``mean_speed``), "contact_line" (follows the contact line over
     ``follow_time``), or "fixed" (V_f = ``mean_speed`` whatever the scene's V̄: a test's frame,
-    e.g. V_f = 0 to compare the translating solid with the lab-frame one).
+    e.g. V_f = 0 to compare the translating solid with the lab-frame one). ``initial_speed``:
+    the contact line's speed at the start, where V_f and ṽ of "contact_line" begin (None: V̄).
     """
 
-    def __init__(self, mode: str, mean_speed: float, home: float, follow_time: float = 0.2):
+    def __init__(self, mode: str, mean_speed: float, home: float, follow_time: float = 0.2,
+                 initial_speed: float | None = None):
         if mode not in FRAME_VELOCITIES:
             raise ValueError(f"frame velocity {mode!r} not in {FRAME_VELOCITIES}")
         if not follow_time > 0:
@@ -47,10 +49,16 @@ class FrameMotion:
         self.mean_speed = float(mean_speed)
         self.follow_time = float(follow_time)
         self.home = float(home)
-        self._velocity = self.mean_speed
+        # "contact_line" starts from the contact line's own speed where it is known (at rest
+        # behind a reservoir that first takes up the flux); started at V̄ instead, the frame
+        # would run ahead of a pinned contact line, which then crosses the mesh at −V̄ and the
+        # contact-line step rule cuts the first steps to 0.1·h/V̄
+        start = (self.mean_speed if mode != "contact_line" or initial_speed is None
+                 else float(initial_speed))
+        self._velocity = start
         self._last_velocity = math.nan  # the V_f of the last accepted step
         self._position = 0.0
-        self._smoothed = self.mean_speed  # ṽ
+        self._smoothed = start  # ṽ
         self._last: tuple[float, float] | None = None  # (t, lab z_cl) of the last accepted state
 
     @property

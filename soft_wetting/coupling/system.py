@@ -121,9 +121,13 @@ class CoupledSoftWetting:
         self.writers = None
         self.frame: FrameMotion | None = None
         if scene.frame.kind == "translating":
+            # behind a reservoir the contact line starts at rest (the reservoir takes up the
+            # flux first); an imposed flux moves it at ≈ V̄ from the first steps
+            at_rest = scene.forcing.inlet == "reservoir"
             self.frame = FrameMotion(scene.frame.velocity, self.fluid.inflow_speed,
                                      home=self._contact_line_in_mesh(),
-                                     follow_time=scene.frame.follow_time_over_tau)
+                                     follow_time=scene.frame.follow_time_over_tau,
+                                     initial_speed=0.0 if at_rest else None)
             self.frame.start(self.fluid.t, self.frame.home)
         self.reservoir = reservoir_from_scene(scene)
 

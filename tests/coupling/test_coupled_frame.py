@@ -160,6 +160,23 @@ def test_the_following_frame_keeps_a_stick_slip_contact_line_near_home():
     assert excursion["follow"] < 0.6 * excursion["mean"]
 
 
+def test_a_frame_started_at_rest_keeps_a_pinned_contact_line_home():
+    """Behind a reservoir the contact line is pinned at first; a frame started at V̄ runs ahead
+    of it and drags it back through the mesh (what cut the first steps of the V̄ = 10 reservoir
+    point to 0.1·h/V̄); one started at rest does not move."""
+    pinned = lambda t: 6.0  # noqa: E731
+    at_mean = FrameMotion("contact_line", 10.0, home=6.0, follow_time=0.2)
+    at_rest = FrameMotion("contact_line", 10.0, home=6.0, follow_time=0.2, initial_speed=0.0)
+    drift = {name: np.abs(path(f, pinned, dt=0.01)[:, 2] - 6.0).max()
+             for name, f in (("mean", at_mean), ("rest", at_rest))}
+    # the drift obeys ë + 2ė/T + e/T² = 0 from ė(0) = −V̄ (critically damped): its largest
+    # excursion is V̄·T/e = 0.736ℓ (0.755ℓ with steps of T/20)
+    assert drift["mean"] == pytest.approx(10.0 * 0.2 / math.e, rel=0.05)
+    assert drift["rest"] == 0.0 and at_rest.velocity == 0.0
+    # "mean" ignores it: that frame moves at V̄ by definition
+    assert FrameMotion("mean", 2.0, home=6.0, initial_speed=0.0).velocity == 2.0
+
+
 def test_a_checkpointed_frame_continues_the_same_way():
     a = FrameMotion("contact_line", 1.0, home=6.0, follow_time=0.2)
     path(a, lambda t: 6.0 + 0.7 * t + 0.1 * math.sin(5 * t))
