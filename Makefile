@@ -58,8 +58,9 @@ demo-stick-slip: setup
 # Figs. 2-4 from the nine Fig. 4 points on the reservoir-fed demo tube, as many points at a time
 # as the sweep's [run] jobs (each until settled; a finished point is skipped, a stopped one
 # continues). PF_SET passes overrides to every point, e.g.
-# PF_SET="--set mesh.contact_line_size_over_ell=0.08"; at the paper's parameters (≈ 3 h on 2
-# cores, docs/paper.md): make paper-figures PF_SWEEP=demos/sweeps/fig4_paper_channel.toml
+# PF_SET="--set mesh.contact_line_size_over_ell=0.08"; at the paper's parameters (`sweep plan`:
+# ≤ 4.9 h on 2 cores; six of its points took 1.6 h, docs/paper.md):
+# make paper-figures PF_SWEEP=demos/sweeps/fig4_paper_channel.toml
 PF_SWEEP ?= demos/sweeps/fig4_stick_slip.toml
 PF_RUNS  := results/sweeps/$(basename $(notdir $(PF_SWEEP)))/runs
 PF_OUT   ?= results/paper_figures/$(basename $(notdir $(PF_SWEEP)))

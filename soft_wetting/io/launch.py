@@ -31,10 +31,9 @@ def mpiexec() -> str:
     return found
 
 
-def run_command(scene: Path, sets: list[str], out: Path, ranks: int = 1,
-                python: str | None = None) -> list[str]:
+def run_command(scene: Path, sets: list[str], out: Path, ranks: int = 1) -> list[str]:
     """``[mpiexec -n RANKS] python -m soft_wetting run SCENE --set ... --out OUT``."""
-    cmd = [python or sys.executable, "-m", "soft_wetting", "run", str(scene)]
+    cmd = [sys.executable, "-m", "soft_wetting", "run", str(scene)]
     for s in sets:
         cmd += ["--set", s]
     cmd += ["--out", str(out)]
