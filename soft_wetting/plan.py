@@ -116,5 +116,8 @@ def _inlet(scene: Scene) -> str:
     axi = scene.geometry.kind == "axisymmetric"
     k = stiffness(g.radius_over_ell, fo.reservoir_radius_over_ell, g.gamma_ratio, axi)
     damping = column_damping_time(g.radius_over_ell, g.length_over_ell, g.eta_ratio, k, axi)
+    start = (f"; starts stiff, as across {fo.reservoir_start_radius_over_ell:g} ℓ, until the "
+             "inflow reaches 0.99 V̄" if fo.reservoir_start_radius_over_ell > 0 else "")
     return (f"reservoir (a meniscus across R_eff = {fo.reservoir_radius_over_ell:g} ℓ; "
-            f"p_in = {k:.4g}·lag; the tube's flow resistance damps it over {damping:.3g} τ)")
+            f"p_in = {k:.4g}·lag; the tube's flow resistance damps it over {damping:.3g} τ"
+            f"{start})")

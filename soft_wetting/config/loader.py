@@ -447,6 +447,12 @@ def _check_reservoir(scene: Scene, ell: float) -> None:
         raise SceneError(f"forcing.reservoir_radius_over_ell = {shown}: with forcing.inlet = "
                          f"'reservoir' it must exceed twice the tube radius, allowed "
                          f"({2.0 * radius:.4g}, inf)")
+    start = fo.reservoir_start_radius_over_ell
+    if start != 0.0 and not 2.0 * radius < start < given:
+        raise SceneError(f"forcing.reservoir_start_radius_over_ell = {start:g}: a stiff start "
+                         f"must exceed twice the tube radius and stay below "
+                         f"forcing.reservoir_radius_over_ell = {given:g}, allowed "
+                         f"({2.0 * radius:.4g}, {given:g}), or 0 for none")
 
 
 def _check_stop_rule(scene: Scene) -> None:
@@ -559,6 +565,10 @@ def scene_warnings(scene: Scene) -> list[str]:
                    f"{scene.forcing.reservoir_radius_over_ell:g} is not used: forcing.inlet = "
                    "'flux' imposes the inflow profile (set forcing.inlet = 'reservoir' to feed "
                    "the tube from the reservoir)")
+    if scene.forcing.inlet == "flux" and scene.forcing.reservoir_start_radius_over_ell != 0.0:
+        out.append(f"forcing.reservoir_start_radius_over_ell = "
+                   f"{scene.forcing.reservoir_start_radius_over_ell:g} is not used: forcing.inlet "
+                   "= 'flux' has no reservoir to start stiff")
     # in a translating frame the meniscus stays in its band (up to its stick-slip excursions)
     lab = scene.frame.kind == "lab"
     if scene.fluid.model == "two_phase" and g.speed_ratio > 0 and lab:

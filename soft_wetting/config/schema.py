@@ -120,6 +120,12 @@ class Forcing:
     reservoir_radius_over_ell: float | None = opt_num(
         0.0, lo_open=True, doc="inlet = 'reservoir': R_eff/ℓ, the tube radius whose meniscus "
                                "compliance the reservoir imitates (more than twice the radius)")
+    reservoir_start_radius_over_ell: float = num(
+        0.0, 0.0, doc="inlet = 'reservoir': a stiff start, R_start/ℓ: the reservoir fills as a "
+                      "meniscus across R_start (more than twice the radius, less than "
+                      "reservoir_radius_over_ell) until the inflow first reaches 0.99 V̄, then "
+                      "softens to R_eff at the same pressure (soft_wetting.fluid.reservoir); "
+                      "it shortens the slow filling at low V̄. 0: soft from the start")
     load_width: float = num(4.75e-6, 0.0, lo_open=True, unit="m",
                             doc="gaussian load: standard deviation")
     load_pressure: float = num(0.0, unit="Pa", doc="uniform load: pressure on the free surface")

@@ -244,6 +244,8 @@ class CoupledSoftWetting:
         if self.reservoir is not None:
             out.update(reservoir_lag_over_ell=self.reservoir.lag,
                        inlet_pressure=self.reservoir.pressure)
+            if self.reservoir.has_stiff_start:
+                out["reservoir_starting"] = float(self.reservoir.starting)
         step = 0.4 * self.eps  # 4th-order central difference: no jumps as z_cl crosses edges
         z_top, h_top = ridge_maximum(s, H)
         out.update(phi_ridge_tip_deg=math.nan, ridge_lag_over_ell=math.nan,

@@ -132,6 +132,8 @@ class RigidWallFluid:
             if self.reservoir is not None:
                 row.update(reservoir_lag_over_ell=self.reservoir.lag,
                            inlet_pressure=self.reservoir.pressure)
+                if self.reservoir.has_stiff_start:
+                    row["reservoir_starting"] = float(self.reservoir.starting)
             self._observed = row
         return dict(self._observed)
 

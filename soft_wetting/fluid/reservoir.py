@@ -34,11 +34,26 @@ smooth out (`column_damping_time`; validate prints it).
 The update is explicit in p_in (p_in of a step from the accepted lag; the lag from the step's
 inflow once accepted), which keeps every step linear; it is stable while the reservoir is
 softer than the narrow meniscus (R_eff > 2R_s) and Δt ≪ R_eff/(dv_cl/dφ).
+
+A stiff start (`forcing.reservoir_start_radius_over_ell` = R_start): started empty, the lag
+fills towards its steady value L_ss = p_ss/K as e^(−t/T) with T = L_ss/V̄ ∝ 1/K, tens of τ
+at low speed (≈ 24τ at V̄ = 0.3 on the paper channel), where nothing but the filling happens.
+The steady pressure p_ss does not depend on K (a steady meniscus fed at V̄ keeps its volume),
+so the reservoir may start as stiff as a meniscus across R_start < R_eff, which fills over
+T·K/K_start, and soften to K once the lab inflow first reaches `START_ENDS_AT`·V̄, keeping
+p_in (the lag becomes p_in/K). What is left of the filling then is the last 1 % of the
+inflow, which relaxes over the soft T: 5× inside the settled rule's 5 % band
+(docs/regimes.md), and a rotation error of at most that 1 % (φ grows slower than V̄ along the
+model's braking branch). A limit cycle forgets its start; the stiff start only changes the
+transient before the first slip.
 """
 
 from __future__ import annotations
 
 import math
+
+# the stiff start ends when the lab inflow first reaches this fraction of V̄ (module docstring)
+START_ENDS_AT = 0.99
 
 
 def stiffness(radius: float, equivalent_radius: float, surface_tension: float,
@@ -64,14 +79,36 @@ class Reservoir:
     """The lag L of the contact line behind the imposed flux, and the inlet pressure K·L it makes.
 
     ``mean_speed``: V̄, the imposed flux over the narrow tube's cross-section. ``stiffness``: K.
+    ``start_stiffness``: K_start > K for a stiff start (module docstring), None for none.
     """
 
-    def __init__(self, mean_speed: float, stiffness: float):
-        if not (math.isfinite(stiffness) and stiffness > 0):
-            raise ValueError(f"reservoir stiffness must be positive and finite, got {stiffness}")
+    def __init__(self, mean_speed: float, stiffness: float, start_stiffness: float | None = None):
+        for name, k in (("stiffness", stiffness), ("start stiffness", start_stiffness)):
+            if k is not None and not (math.isfinite(k) and k > 0):
+                raise ValueError(f"reservoir {name} must be positive and finite, got {k}")
+        if start_stiffness is not None and not start_stiffness > stiffness:
+            raise ValueError(f"the reservoir's start stiffness {start_stiffness:g} must exceed "
+                             f"its stiffness {stiffness:g} (a stiffer start, then softer)")
         self.mean_speed = float(mean_speed)
-        self.stiffness = float(stiffness)
+        self._soft = float(stiffness)
+        self._start = None if start_stiffness is None else float(start_stiffness)
+        self._starting = start_stiffness is not None
         self._lag = 0.0
+
+    @property
+    def stiffness(self) -> float:
+        """K now: the start stiffness until the stiff start has ended, then the reservoir's own."""
+        return self._start if self._starting else self._soft
+
+    @property
+    def has_stiff_start(self) -> bool:
+        """True if the reservoir was built to start stiff (whether or not that start has ended)."""
+        return self._start is not None
+
+    @property
+    def starting(self) -> bool:
+        """True while the stiff start lasts."""
+        return self._starting
 
     @property
     def lag(self) -> float:
@@ -84,16 +121,23 @@ class Reservoir:
         return self.stiffness * self._lag
 
     def accepted(self, dt: float, lab_inflow_speed: float) -> None:
-        """Book an accepted step of Δt whose lab mean inflow speed was `lab_inflow_speed`."""
+        """Book an accepted step of Δt whose lab mean inflow speed was `lab_inflow_speed`; end
+        the stiff start, at an unchanged pressure, once that inflow reaches START_ENDS_AT·V̄."""
         if not math.isfinite(lab_inflow_speed):
             raise ValueError(f"the inflow speed is {lab_inflow_speed}")
         self._lag += dt * (self.mean_speed - lab_inflow_speed)
+        if self._starting and lab_inflow_speed >= START_ENDS_AT * self.mean_speed:
+            pressure = self.pressure
+            self._starting = False
+            self._lag = pressure / self._soft
 
     def state(self) -> dict:
-        return {"lag": self._lag}
+        return {"lag": self._lag, "starting": self._starting}
 
     def restore(self, state: dict) -> None:
         self._lag = float(state["lag"])
+        # a checkpoint from before the stiff start existed was soft throughout
+        self._starting = bool(state.get("starting", False)) and self._start is not None
 
 
 def reservoir_from_scene(scene) -> Reservoir | None:
@@ -103,6 +147,10 @@ def reservoir_from_scene(scene) -> Reservoir | None:
     from soft_wetting.config.scales import derived_groups
 
     groups = derived_groups(scene)
+    axisymmetric = scene.geometry.kind == "axisymmetric"
     k = stiffness(groups.radius_over_ell, scene.forcing.reservoir_radius_over_ell,
-                  groups.gamma_ratio, scene.geometry.kind == "axisymmetric")
-    return Reservoir(groups.speed_ratio, k)
+                  groups.gamma_ratio, axisymmetric)
+    start = scene.forcing.reservoir_start_radius_over_ell
+    k_start = (stiffness(groups.radius_over_ell, start, groups.gamma_ratio, axisymmetric)
+               if start > 0 else None)
+    return Reservoir(groups.speed_ratio, k, k_start)

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from soft_wetting.fluid.reservoir import Reservoir, stiffness
+from soft_wetting.fluid.reservoir import START_ENDS_AT, Reservoir, stiffness
 
 
 def cap_volume(radius: float, phi: float, axisymmetric: bool) -> float:
@@ -85,3 +85,79 @@ def test_spring_windows_finds_the_wide_tubes_rate_in_a_record_made_with_it():
         assert w["phi_iso_deg_mean"] == pytest.approx(0.8 * w["phi_cap_deg_mean"], rel=1e-9)
     with pytest.raises(ValueError, match="outside the record"):
         spring_windows(rows, R_s, R_eff, speed, gamma, True, [(1.0, 3.0)])
+
+
+def fill(res: Reservoir, mobility: float, dt: float, steps: int) -> list[tuple[float, float, float]]:
+    """A meniscus whose contact line (and inflow) moves at v = mobility·p_in, fed through `res`:
+    the first-order filling of the module docstring. Rows (t, inflow, p_in) after each step."""
+    rows, t = [], 0.0
+    for _ in range(steps):
+        inflow = mobility * res.pressure
+        res.accepted(dt, inflow)
+        t += dt
+        rows.append((t, inflow, res.pressure))
+    return rows
+
+
+def first_time_within(rows, speed: float, fraction: float) -> float:
+    return next(t for t, inflow, _ in rows if inflow >= fraction * speed)
+
+
+def test_a_stiff_start_fills_in_the_stiff_time_and_ends_at_the_soft_reservoirs_pressure():
+    """Soft: the inflow reaches 98 % of V̄ after T·ln 50 with T = 1/(K·mobility); started 6×
+    stiffer it gets there in about a sixth of that (the last 1 % after the switch relaxes over the
+    soft T, so the time to 99.5 % shows the switch was not early), the pressure does not jump at
+    the switch, and both settle at the same p_ss = V̄/mobility."""
+    speed, mobility, soft_k = 0.3, 2.0, 0.01
+    dt, steps = 0.01, 40000  # T_soft = 50, run 8 T_soft
+    soft = fill(Reservoir(speed, soft_k), mobility, dt, steps)
+    stiff_res = Reservoir(speed, soft_k, start_stiffness=6.0 * soft_k)
+    stiff = fill(stiff_res, mobility, dt, steps)
+    t_soft, t_stiff = (first_time_within(r, speed, 0.98) for r in (soft, stiff))
+    assert t_soft == pytest.approx(math.log(50.0) / (soft_k * mobility), rel=0.01)
+    assert t_stiff == pytest.approx(t_soft / 6.0, rel=0.02)
+    assert not stiff_res.starting and stiff_res.stiffness == soft_k
+    switch = next(i for i, (_, inflow, _) in enumerate(stiff) if inflow >= START_ENDS_AT * speed)
+    jump = stiff[switch][2] - stiff[switch - 1][2]
+    assert abs(jump) < 2.0 * abs(stiff[switch - 1][2] - stiff[switch - 2][2])
+    # after the switch the remaining 1 % relaxes over the soft time: 99.5 % at ≈ T_soft·ln 2 later
+    t_switch = stiff[switch][0]
+    t_half = first_time_within(stiff, speed, 0.995) - t_switch
+    assert t_half == pytest.approx(math.log(2.0) / (soft_k * mobility), rel=0.05)
+    for rows in (soft, stiff):
+        assert rows[-1][2] == pytest.approx(speed / mobility, rel=1e-3)
+
+
+def test_a_stiff_start_survives_a_restart_and_must_be_stiffer():
+    res = Reservoir(1.0, 0.5, start_stiffness=2.0)
+    res.accepted(0.1, 0.0)
+    assert res.starting and res.pressure == pytest.approx(0.2)
+    again = Reservoir(1.0, 0.5, start_stiffness=2.0)
+    again.restore(res.state())
+    assert again.starting and again.pressure == res.pressure
+    res.accepted(0.1, 1.0)  # the inflow has reached V̄: soft from now on, at the same pressure
+    assert not res.starting and res.pressure == pytest.approx(0.2) and res.lag == pytest.approx(0.4)
+    again.restore(res.state())
+    assert not again.starting and again.pressure == pytest.approx(0.2)
+    old = Reservoir(1.0, 0.5, start_stiffness=2.0)
+    old.restore({"lag": 0.4})  # a checkpoint written before stiff starts existed: soft
+    assert not old.starting and old.pressure == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="must exceed its stiffness"):
+        Reservoir(1.0, 0.5, start_stiffness=0.5)
+
+
+def test_the_scene_builds_the_stiff_start_it_names():
+    """forcing.reservoir_start_radius_over_ell reaches the reservoir: K_start/K is
+    (R_eff − R_s)/(R_start − R_s) (module docstring's K), and 0 builds none."""
+    from soft_wetting.config.loader import load_scene
+    from soft_wetting.config.scales import derived_groups
+    from soft_wetting.fluid.reservoir import reservoir_from_scene
+
+    sets = ["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100"]
+    soft = reservoir_from_scene(load_scene(overrides=sets))
+    assert not soft.has_stiff_start and not soft.starting
+    started = reservoir_from_scene(load_scene(
+        overrides=[*sets, "forcing.reservoir_start_radius_over_ell=60"]))
+    r_s = derived_groups(load_scene(overrides=sets)).radius_over_ell
+    assert started.starting and started.has_stiff_start
+    assert started.stiffness / soft.stiffness == pytest.approx((100 - r_s) / (60 - r_s))

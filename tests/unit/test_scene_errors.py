@@ -146,6 +146,14 @@ BAD = [
      ["forcing.reservoir_radius_over_ell = 40", "(52.63, inf)"]),
     ([*SOLID_ONLY, "forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100"],
      ["forcing.inlet = 'reservoir'", "allowed here: 'flux'"]),
+    (["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100",
+      "forcing.reservoir_start_radius_over_ell=40"],
+     ["forcing.reservoir_start_radius_over_ell = 40", "(52.63, 100)", "or 0 for none"]),
+    (["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100",
+      "forcing.reservoir_start_radius_over_ell=100"],
+     ["forcing.reservoir_start_radius_over_ell = 100", "(52.63, 100)"]),
+    (["forcing.reservoir_start_radius_over_ell=-1"],
+     ["forcing.reservoir_start_radius_over_ell", "-1"]),
     (["forcing.inlet=pump"], ["forcing.inlet", "pump", "flux", "reservoir"]),
 ]
 
@@ -180,6 +188,8 @@ GOOD = [
     ["mesh.contact_line_size_over_ell=0.00125", "mesh.interface_size_over_ell=0.00125"],
     [*DROP, "geometry.length=2e-5", "geometry.radius=2e-5"],
     ["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=52.7"],
+    ["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100",
+     "forcing.reservoir_start_radius_over_ell=52.7"],
 ]
 
 
@@ -315,3 +325,6 @@ def test_a_reservoir_radius_without_the_reservoir_inlet_is_warned_about_not_refu
     fed = load_scene(overrides=["forcing.reservoir_radius_over_ell=100",
                                 "forcing.inlet=reservoir"])
     assert not [w for w in scene_warnings(fed) if "reservoir" in w]
+    started = load_scene(overrides=["forcing.reservoir_start_radius_over_ell=60"])
+    (unused,) = [w for w in scene_warnings(started) if "reservoir" in w]
+    assert "forcing.reservoir_start_radius_over_ell = 60 is not used" in unused
