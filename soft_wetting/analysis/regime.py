@@ -19,6 +19,11 @@ The rule, whose numbers `docs/regimes.md` argues (they are the fields of `Rule`)
    the last one within `repeat` in period and in the extrema of every signal, their swing
    exceeds the band and their period 2 T_cell. The first repeatable cycle ends the transient.
 4. Anything else (still decaying, drifting, irregular, too short to tell) is unsettled.
+5. A reservoir's stiff start (`forcing.reservoir_start_radius_over_ell`; rows with
+   `reservoir_starting` = 1) is a transient by construction: the record is judged from the row
+   where it ended, and a run still in it is unsettled. Without this a slow point fills to within
+   the band's 5 % of V̄ under the stiff spring and stops there, 2.5 % short (V̄ = 0.1 on the
+   paper channel, docs/paper.md).
 
 Relative means against a scale: |mean|, at least V̄ for v_cl (its mean in any settled state) and
 `angle_floor_deg` for angles (a rotation near zero would make any wiggle a large ratio).
@@ -107,6 +112,17 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
     record when unsettled.
     """
     keys = SIGNALS if keys is None else keys
+    starting = [r.get("reservoir_starting", 0.0) == 1.0 for r in rows]
+    if any(starting):
+        after = [r for r, s in zip(rows, starting, strict=True) if not s]
+        if not after or starting[-1]:
+            t = [r.get("t_over_tau", math.nan) for r in rows]
+            return {"regime": "unsettled", "signals": "", "cell_period_over_tau":
+                    cell_period(h_cl, v_bar), "t_end_over_tau": float(np.nanmax(t)),
+                    "transient_end_over_tau": math.nan,
+                    "reason": "the reservoir's stiff start has not ended (the inflow has not "
+                              "reached 0.99 V̄ yet)"}
+        rows = after
     raw = {k: _series(rows, k) for k in keys}
     raw = {k: s for k, s in raw.items() if s[0].size >= 2}
     period_cell = cell_period(h_cl, v_bar)

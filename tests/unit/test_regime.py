@@ -227,3 +227,22 @@ def test_a_plateau_below_the_imposed_speed_is_a_spring_still_filling_not_steady(
     at_speed = classify(record(t, np.full_like(t, 0.098), phi_iso_deg=np.full_like(t, 2.4)),
                         0.12, 0.1)
     assert at_speed["regime"] == "steady"  # within the 5 % band of V̄
+
+
+def test_a_reservoirs_stiff_start_is_transient_whatever_the_signals_do():
+    """The flat record at 0.98 V̄ that is steady above is unsettled while its rows say the
+    reservoir is still in its stiff start, and steady over the rows after it ended, whose window
+    the statistics then cover (V̄ = 0.1 on the paper channel stopped at 0.975 V̄ before this).
+    After the start 10τ remain: more than the smoothing's cell period 1.2τ and the 3.6τ span."""
+    t = np.arange(0.0, 16.0, 0.02)
+    flat = dict(phi_iso_deg=np.full_like(t, 2.4))
+    still = record(t, np.full_like(t, 0.098), **flat, reservoir_starting=np.ones_like(t))
+    out = classify(still, 0.12, 0.1)
+    assert out["regime"] == "unsettled" and "stiff start has not ended" in out["reason"]
+    ended = record(t, np.where(t < 6.0, 0.098, 0.1), **flat,
+                   reservoir_starting=(t < 6.0).astype(float))
+    out = classify(ended, 0.12, 0.1)
+    assert out["regime"] == "steady" and out["window_start_over_tau"] >= 6.0
+    assert out["v_cl_mean"] == pytest.approx(0.1)
+    never = record(t, np.full_like(t, 0.1), **flat, reservoir_starting=np.zeros_like(t))
+    assert classify(never, 0.12, 0.1)["regime"] == "steady"  # soft from the start
