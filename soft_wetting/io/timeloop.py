@@ -20,7 +20,10 @@ on a cluster needs and what no physics module should re-implement:
   restarted trajectory is the uninterrupted one;
 - the loop books its own wall time by stage (`LOOP_STAGES`: the trial steps with their retries,
   accepting, observing, output), returned as ``loop_seconds``, so that a driver can say where a
-  run's time went.
+  run's time went; across restarts the stages, ``loop_wall_time_s`` and the rows' `wall_time_s`
+  continue from the checkpoint's, so they are the cost of the whole record (the steps after the
+  last checkpoint of a killed segment are redone and counted once), and
+  ``segment_wall_time_s`` is this process's alone.
 Simulated times are in units of τ throughout.
 """
 
@@ -158,9 +161,14 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
     tc, oc = scene.time, scene.output
     checkpointer = Checkpointer(rundir.checkpoint_dir, comm)
     loop = LoopState(dt=tc.dt_over_tau)
+    before = 0.0  # the loop's wall time in the segments before this restart (the record's cost)
     if restart:
         loop.step, loop.t, state = checkpointer.load()
         loop.dt = float(state["loop"]["dt"])
+        before = float(state["loop"].get("wall_time_s", 0.0))  # older checkpoints: unknown, 0
+        for stage, seconds in state["loop"].get("seconds", {}).items():
+            if stage in loop.seconds:
+                loop.seconds[stage] = float(seconds)
         stepper.restore_state(state["system"])
         _truncate_metrics(rundir, loop.step, comm)
         LOG.info("restart from step %d, t = %.6g τ", loop.step, loop.t)
@@ -177,8 +185,9 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
 
     def checkpoint() -> None:
         t0 = wallclock.perf_counter()
-        checkpointer.save(loop.step, loop.t, {"loop": {"dt": loop.dt},
-                                              "system": stepper.save_state()})
+        loop_state = {"dt": loop.dt, "wall_time_s": before + t0 - started,
+                      "seconds": dict(loop.seconds)}
+        checkpointer.save(loop.step, loop.t, {"loop": loop_state, "system": stepper.save_state()})
         loop.booked("output", t0)
 
     if not restart:
@@ -202,7 +211,7 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
             obs = stepper.observables()
             t0 = loop.booked("observables", t0)
             row = {"step": loop.step, "t_over_tau": loop.t, "dt_over_tau": dt, **result.metrics,
-                   **obs, "wall_time_s": t0 - started}
+                   **obs, "wall_time_s": before + t0 - started}
             metrics.append(row)
             loop.booked("output", t0)
             if settled:
@@ -255,8 +264,9 @@ def run_time_loop(stepper: Stepper, scene: Scene, rundir: RunDirectory, comm,
         stepper.write_fields(loop.t)
     LOG.info("finished (%s) after %d steps, t = %.6g τ, %d retries", status, loop.step, loop.t,
              loop.retries)
+    segment = wallclock.perf_counter() - started
     return {"status": status, "steps": loop.step, "t_over_tau": loop.t, "retries": loop.retries,
-            "loop_wall_time_s": wallclock.perf_counter() - started,
+            "loop_wall_time_s": before + segment, "segment_wall_time_s": segment,
             "loop_seconds": dict(loop.seconds), "final": stepper.observables(),
             "ranks": comm.size}
 

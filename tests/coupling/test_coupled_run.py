@@ -57,11 +57,13 @@ print("BUILT", ",".join(mods))
 
 
 # the lab frame, and a translating frame that follows the contact line fed by a reservoir inlet
-# (the smoothed speed, the frame's position and the reservoir's lag are part of the checkpoint),
+# (the smoothed speed, the frame's position, the reservoir's lag and its stiff start are part of
+# the checkpoint),
 # its solid reusing older factors (a restart starts from fresh ones: the linear tolerance apart)
 FRAMES = {"lab": [], "following": ["frame.kind=translating", "frame.velocity=contact_line",
                                    "forcing.inlet=reservoir",
                                    "forcing.reservoir_radius_over_ell=40",
+                                   "forcing.reservoir_start_radius_over_ell=20",
                                    "solver.solid_factorisation=reuse"]}
 
 
@@ -92,6 +94,13 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     assert min(parts.values()) >= 0.0, parts
     assert parts["fluid solve"] > 0 and parts["solid solve"] > 0 and parts["output"] > 0
     assert sum(parts.values()) == pytest.approx(full["loop_wall_time_s"], rel=1e-9)
+    # the restarted run's cost is the whole record's: its first segment's and its own
+    assert second["loop_wall_time_s"] > second["segment_wall_time_s"] > 0.0
+    assert full["loop_wall_time_s"] == full["segment_wall_time_s"]
+    walls = [float(r["wall_time_s"]) for r in rows(part_dir)]
+    assert walls == sorted(walls), "the rows' wall time restarts at 0 after the restart"
+    assert sum(second["time_breakdown_s"].values()) == pytest.approx(second["loop_wall_time_s"],
+                                                                      rel=0.05)
     a = [numeric(r) for r in rows(mpi_tmp_path / "full" / part_dir.name)]
     b = [numeric(r) for r in rows(part_dir)]
     assert [r["step"] for r in a] == [r["step"] for r in b]
