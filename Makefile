@@ -59,7 +59,7 @@ demo-stick-slip: setup
 # as the sweep's [run] jobs (each until settled; a finished point is skipped, a stopped one
 # continues). PF_SET passes overrides to every point, e.g.
 # PF_SET="--set mesh.contact_line_size_over_ell=0.08"; at the paper's parameters (`sweep plan`:
-# ≤ 4.9 h on 2 cores; six of its points took 1.6 h, docs/paper.md):
+# ≤ 3.4 h on 2 cores; its eight points took 1.95 h, docs/paper.md):
 # make paper-figures PF_SWEEP=demos/sweeps/fig4_paper_channel.toml
 PF_SWEEP ?= demos/sweeps/fig4_stick_slip.toml
 PF_RUNS  := results/sweeps/$(basename $(notdir $(PF_SWEEP)))/runs
