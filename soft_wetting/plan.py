@@ -7,6 +7,8 @@ another constitutive law; inertia, gravity and solid surface tension are switche
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 from soft_wetting.config.schema import Scene
@@ -110,7 +112,7 @@ def _inlet(scene: Scene) -> str:
     if fo.inlet != "reservoir":
         return "flux"
     from soft_wetting.config.scales import derived_groups
-    from soft_wetting.fluid.reservoir import column_damping_time, stiffness
+    from soft_wetting.fluid.reservoir import column_damping_time, scene_fill_time, stiffness
 
     g = derived_groups(scene)
     axi = scene.geometry.kind == "axisymmetric"
@@ -118,6 +120,8 @@ def _inlet(scene: Scene) -> str:
     damping = column_damping_time(g.radius_over_ell, g.length_over_ell, g.eta_ratio, k, axi)
     start = (f"; starts stiff, as across {fo.reservoir_start_radius_over_ell:g} ℓ, until the "
              "inflow reaches 0.99 V̄" if fo.reservoir_start_radius_over_ell > 0 else "")
+    fill = scene_fill_time(scene)
+    filling = f"; fills over ≈ {fill:.3g} τ" if fill is not None and math.isfinite(fill) else ""
     return (f"reservoir (a meniscus across R_eff = {fo.reservoir_radius_over_ell:g} ℓ; "
             f"p_in = {k:.4g}·lag; the tube's flow resistance damps it over {damping:.3g} τ"
-            f"{start})")
+            f"{start}{filling})")

@@ -565,6 +565,18 @@ def scene_warnings(scene: Scene) -> list[str]:
                    f"{scene.forcing.reservoir_radius_over_ell:g} is not used: forcing.inlet = "
                    "'flux' imposes the inflow profile (set forcing.inlet = 'reservoir' to feed "
                    "the tube from the reservoir)")
+    fo = scene.forcing
+    if fo.inlet == "reservoir" and fo.reservoir_start_radius_over_ell == 0.0:
+        from soft_wetting.fluid.reservoir import scene_fill_time
+
+        fill = scene_fill_time(scene)
+        end = scene.time.end_time_over_tau
+        if fill is not None and 3.0 * fill > end:
+            out.append(f"forcing.speed_ratio = {g.speed_ratio:g}: the reservoir fills over "
+                       f"≈ {fill:.3g} τ (an estimate that runs low), more than a third of "
+                       f"time.end_time_over_tau = {end:g}, so the run may end still filling: set "
+                       "forcing.reservoir_start_radius_over_ell (e.g. 2.5× the tube radius in ℓ) "
+                       "to start it stiff (soft_wetting/fluid/reservoir.py)")
     if scene.forcing.inlet == "flux" and scene.forcing.reservoir_start_radius_over_ell != 0.0:
         out.append(f"forcing.reservoir_start_radius_over_ell = "
                    f"{scene.forcing.reservoir_start_radius_over_ell:g} is not used: forcing.inlet "

@@ -75,6 +75,39 @@ def column_damping_time(radius: float, length: float, viscosity: float, stiffnes
     return c_p * viscosity * length / (radius**2 * stiffness_)
 
 
+def fill_time(rotation: float, radius: float, stiffness_: float, speed: float,
+              surface_tension: float, axisymmetric: bool) -> float:
+    """T = L_ss/V̄ (τ): how long an empty reservoir of `stiffness_` takes to fill, at its start
+    rate V̄, to the lag of a steady meniscus whose contact line is rotated by `rotation` (rad):
+    L_ss = kγφ/(R_s K). The filling approaches L_ss as e^(−t/T) while the contact line's own
+    response is fast. It leaves out the column's pressure drop and any rotation of the meniscus
+    beyond the contact line's, so it is low: 17.6τ with the model's tip rotation against ≈ 24τ
+    measured at V̄ = 0.3 on the paper channel (docs/paper.md, "Fig. 4 at the paper's
+    parameters"). inf for V̄ ≤ 0."""
+    if not speed > 0:
+        return math.inf
+    k = 2.0 if axisymmetric else 1.0
+    return k * surface_tension * rotation / (radius * stiffness_ * speed)
+
+
+def scene_fill_time(scene) -> float | None:
+    """`fill_time` of the scene's reservoir with the plane-strain model's tip rotation at V̄,
+    under the stiffness it starts with (None: no reservoir, or no model at α_s = 0)."""
+    reservoir = reservoir_from_scene(scene)
+    if reservoir is None:
+        return None
+    from soft_wetting.analytic.reference import coupled_rotations
+    from soft_wetting.config.scales import derived_groups
+
+    g = derived_groups(scene)
+    model = coupled_rotations(g.speed_ratio, g.alpha_s, g.eps_over_ell, g.gamma_ratio)
+    if "analytic_phi_tip_deg" not in model:
+        return None
+    return fill_time(math.radians(model["analytic_phi_tip_deg"]), g.radius_over_ell,
+                     reservoir.stiffness, g.speed_ratio, g.gamma_ratio,
+                     scene.geometry.kind == "axisymmetric")
+
+
 class Reservoir:
     """The lag L of the contact line behind the imposed flux, and the inlet pressure K·L it makes.
 

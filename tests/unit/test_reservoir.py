@@ -161,3 +161,40 @@ def test_the_scene_builds_the_stiff_start_it_names():
     r_s = derived_groups(load_scene(overrides=sets)).radius_over_ell
     assert started.starting and started.has_stiff_start
     assert started.stiffness / soft.stiffness == pytest.approx((100 - r_s) / (60 - r_s))
+
+
+def test_the_fill_time_is_the_steady_lag_over_the_mean_speed():
+    """fill_time = L_ss/V̄ with L_ss = kγφ/(R_s K): for the first-order filling above (v = m·p),
+    whose steady pressure is V̄/m, it is 1/(m K), the e-folding time of the filling."""
+    from soft_wetting.fluid.reservoir import fill_time
+
+    speed, mobility, k_soft, gamma, r_s = 0.3, 2.0, 0.01, 1.3, 5.0
+    for axisymmetric, k in ((True, 2.0), (False, 1.0)):
+        phi = (speed / mobility) * r_s / (k * gamma)  # the rotation whose Laplace pressure is p_ss
+        T = fill_time(phi, r_s, k_soft, speed, gamma, axisymmetric)
+        assert T == pytest.approx(1.0 / (mobility * k_soft), rel=1e-12)
+    rows = fill(Reservoir(speed, k_soft), mobility, 0.01, 20000)
+    assert first_time_within(rows, speed, 1.0 - math.exp(-1.0)) == pytest.approx(T, rel=0.01)
+    assert fill_time(0.1, r_s, k_soft, 0.0, gamma, True) == math.inf
+
+
+def test_validate_warns_when_a_soft_reservoir_would_still_be_filling_at_the_end():
+    """A third of end_time as the bound: V̄ = 0.1 on the default tube fills over ≈ 11τ (the model's
+    rotation), so 20τ is warned about, 60τ is not, and a stiff start is never."""
+    from soft_wetting.config.loader import load_scene, scene_warnings
+    from soft_wetting.fluid.reservoir import scene_fill_time
+
+    sets = ["forcing.inlet=reservoir", "forcing.reservoir_radius_over_ell=100",
+            "forcing.speed_ratio=0.1"]
+    short = load_scene(overrides=[*sets, "time.end_time_over_tau=20"])
+    fill = scene_fill_time(short)
+    assert 20.0 / 3.0 < fill < 20.0
+    (warned,) = [w for w in scene_warnings(short) if "fills over" in w]
+    assert "time.end_time_over_tau = 20" in warned
+    assert "forcing.reservoir_start_radius_over_ell" in warned
+    assert not [w for w in scene_warnings(load_scene(overrides=[*sets, "time.end_time_over_tau=60"]))
+                if "fills over" in w]
+    stiff = load_scene(overrides=[*sets, "time.end_time_over_tau=20",
+                                  "forcing.reservoir_start_radius_over_ell=60"])
+    assert not [w for w in scene_warnings(stiff) if "fills over" in w]
+    assert scene_fill_time(stiff) < fill / 2  # the start's stiffness: 2.2× the soft one

@@ -324,7 +324,7 @@ def test_a_reservoir_radius_without_the_reservoir_inlet_is_warned_about_not_refu
     assert "forcing.reservoir_radius_over_ell = 100 is not used" in unused
     fed = load_scene(overrides=["forcing.reservoir_radius_over_ell=100",
                                 "forcing.inlet=reservoir"])
-    assert not [w for w in scene_warnings(fed) if "reservoir" in w]
+    assert not [w for w in scene_warnings(fed) if "is not used" in w]
     started = load_scene(overrides=["forcing.reservoir_start_radius_over_ell=60"])
     (unused,) = [w for w in scene_warnings(started) if "reservoir" in w]
     assert "forcing.reservoir_start_radius_over_ell = 60 is not used" in unused
