@@ -8,7 +8,6 @@ another constitutive law; inertia, gravity and solid surface tension are switche
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 from soft_wetting.config.schema import Scene

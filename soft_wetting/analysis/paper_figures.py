@@ -380,7 +380,8 @@ def fig4_phi_vs_speed(runs: list[Run], out_dir: str | Path, measure: str = DEFAU
     ax.set_title(title + ("\nno stick-slip run: nothing shaded" if shaded is None else ""),
                  fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)  # below: no data hidden
+    # below the axes: inside, it hid points (the paper channel's V̄ = 10, the φ_iso maxima)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     fig.tight_layout()
     return _save(plt, fig, Figure(out / "fig4_phi_vs_speed.png", out / "fig4_phi_vs_speed.csv",
                                   notes, shaded, all_groups), SPEED_COLUMNS, speed_table(runs))

@@ -41,11 +41,12 @@ at low speed (≈ 24τ at V̄ = 0.3 on the paper channel), where nothing but the
 The steady pressure p_ss does not depend on K (a steady meniscus fed at V̄ keeps its volume),
 so the reservoir may start as stiff as a meniscus across R_start < R_eff, which fills over
 T·K/K_start, and soften to K once the lab inflow first reaches `START_ENDS_AT`·V̄, keeping
-p_in (the lag becomes p_in/K). What is left of the filling then is the last 1 % of the
-inflow, which relaxes over the soft T: 5× inside the settled rule's 5 % band
-(docs/regimes.md), and a rotation error of at most that 1 % (φ grows slower than V̄ along the
-model's braking branch). A limit cycle forgets its start; the stiff start only changes the
-transient before the first slip.
+p_in (the lag becomes p_in/K). What is left of the filling then relaxes over the soft T: the
+last 1 % of the inflow, or 1.6–1.8 % of V̄ in v_cl (V̄ = 0.1 and 0.3 on the paper channel:
+the contact line lags the inflow), inside the settled rule's 5 % band (docs/regimes.md), and
+a rotation error of at most that (φ grows slower than V̄ along the model's braking branch).
+A limit cycle forgets its start; the stiff start only changes the transient before the first
+slip.
 """
 
 from __future__ import annotations

@@ -87,7 +87,7 @@ def test_spring_windows_finds_the_wide_tubes_rate_in_a_record_made_with_it():
         spring_windows(rows, R_s, R_eff, speed, gamma, True, [(1.0, 3.0)])
 
 
-def fill(res: Reservoir, mobility: float, dt: float, steps: int) -> list[tuple[float, float, float]]:
+def fill(res: Reservoir, mobility: float, dt: float, steps: int) -> list[tuple[float, ...]]:
     """A meniscus whose contact line (and inflow) moves at v = mobility·p_in, fed through `res`:
     the first-order filling of the module docstring. Rows (t, inflow, p_in) after each step."""
     rows, t = [], 0.0
@@ -192,8 +192,8 @@ def test_validate_warns_when_a_soft_reservoir_would_still_be_filling_at_the_end(
     (warned,) = [w for w in scene_warnings(short) if "fills over" in w]
     assert "time.end_time_over_tau = 20" in warned
     assert "forcing.reservoir_start_radius_over_ell" in warned
-    assert not [w for w in scene_warnings(load_scene(overrides=[*sets, "time.end_time_over_tau=60"]))
-                if "fills over" in w]
+    long = load_scene(overrides=[*sets, "time.end_time_over_tau=60"])
+    assert not [w for w in scene_warnings(long) if "fills over" in w]
     stiff = load_scene(overrides=[*sets, "time.end_time_over_tau=20",
                                   "forcing.reservoir_start_radius_over_ell=60"])
     assert not [w for w in scene_warnings(stiff) if "fills over" in w]
