@@ -227,7 +227,7 @@ def cmd_plot(args) -> int:
     sweep = _load(args)
     out = Path(args.out) if args.out else sweep.root / "phase_diagram.png"
     rows = collect_rows(sweep, keep=args.keep)
-    path = plot_sweep(sweep, rows, out)
+    path = plot_sweep(sweep, rows, out, args.vertical)
     print(f"written {path} ({sum(r['state'] == 'done' for r in rows)} of {len(rows)} points "
           "done)")
     return 0
@@ -316,6 +316,9 @@ def add_sweep_commands(sub) -> None:
     _common(p)
     p.add_argument("--out", default=None, metavar="FILE",
                    help="figure (default: <sweep folder>/phase_diagram.png)")
+    p.add_argument("--vertical", default=None, metavar="KEY",
+                   help="the swept key on the vertical axis (default: the one other than the "
+                        "speed, or a single zip table's first key after it)")
     _keep(p)
     p.set_defaults(func=cmd_plot)
 

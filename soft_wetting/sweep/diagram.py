@@ -29,14 +29,26 @@ STYLE = {
 }
 
 
-def vertical_key(sweep: Sweep) -> str:
-    """The swept key other than the speed (the first of a linked group)."""
-    keys = [linked_keys(k)[0] for k in sweep.parameters if SPEED_KEY not in linked_keys(k)]
-    if SPEED_KEY not in [k for group in sweep.parameters for k in linked_keys(group)]:
+def vertical_key(sweep: Sweep, key: str | None = None) -> str:
+    """The swept key other than the speed: `key` if given (it must be swept), else the first of
+    the one group that does not hold the speed, or, in a sweep that is one zip table holding the
+    speed (the reservoir diagrams, whose tube lengths follow both axes), that table's first key
+    other than the speed."""
+    groups = [linked_keys(k) for k in sweep.parameters]
+    if SPEED_KEY not in [k for group in groups for k in group]:
         raise ValueError(f"sweep '{sweep.name}' does not sweep {SPEED_KEY}")
+    if key is not None:
+        allowed = [k for group in groups for k in group if k != SPEED_KEY]
+        if key not in allowed:
+            raise ValueError(f"--vertical {key}: not a swept key of sweep '{sweep.name}' "
+                             f"(allowed: {', '.join(allowed)})")
+        return key
+    keys = [group[0] for group in groups if SPEED_KEY not in group]
+    if not keys and len(groups) == 1:
+        keys = [k for k in groups[0] if k != SPEED_KEY][:1]
     if len(keys) != 1:
         raise ValueError(f"sweep '{sweep.name}': a phase diagram needs one swept key besides "
-                         f"{SPEED_KEY}, got {keys}")
+                         f"{SPEED_KEY}, got {keys} (name one with --vertical)")
     return keys[0]
 
 
@@ -139,7 +151,9 @@ def draw(rows: list[dict[str, Any]], y_key: str, out: str | Path,
     return out
 
 
-def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path) -> Path:
-    """`sweep plot`: the collected rows of `sweep` with the analytical onset line."""
-    y_key = vertical_key(sweep)
+def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
+               vertical: str | None = None) -> Path:
+    """`sweep plot`: the collected rows of `sweep` with the analytical onset line; `vertical`
+    names the vertical axis's key (`vertical_key`)."""
+    y_key = vertical_key(sweep, vertical)
     return draw(rows, y_key, out, onset_speeds(sweep, y_key), sweep.description or sweep.name)

@@ -164,3 +164,15 @@ def test_onset_line_of_the_specs(eta_sweep):
     speeds = onset_speeds(eta_sweep, "solid.viscosity")
     # η_s changes nothing the analytical model sees: the maximum of −H′(0) at the paper's α_s
     assert len(speeds) == 5 and all(abs(v - 0.86) < 0.01 for v in speeds.values())
+
+
+def test_the_vertical_axis_of_a_single_zip_table_is_its_first_key_after_the_speed(repo_root):
+    """The reservoir diagrams are one zip table (their tube lengths follow both axes): γ is the
+    vertical axis of Fig. 5a's; --vertical names another swept key, and an unswept one is refused
+    with the allowed keys."""
+    gamma = load_sweep(repo_root / "demos" / "sweeps" / "phase_diagram_gamma_reservoir.toml")
+    assert vertical_key(gamma) == "fluid.surface_tension"
+    assert vertical_key(gamma, "solid.surface_tension") == "solid.surface_tension"
+    with pytest.raises(ValueError, match=r"--vertical solid\.viscosity: not a swept key.*"
+                                         r"allowed: fluid\.surface_tension"):
+        vertical_key(gamma, "solid.viscosity")
