@@ -560,12 +560,15 @@ def scene_warnings(scene: Scene) -> list[str]:
     out = []
     g = derived_groups(scene)
     m = scene.mesh
-    if scene.forcing.inlet == "flux" and scene.forcing.reservoir_radius_over_ell is not None:
-        out.append(f"forcing.reservoir_radius_over_ell = "
-                   f"{scene.forcing.reservoir_radius_over_ell:g} is not used: forcing.inlet = "
-                   "'flux' imposes the inflow profile (set forcing.inlet = 'reservoir' to feed "
-                   "the tube from the reservoir)")
     fo = scene.forcing
+    if fo.inlet == "flux" and fo.reservoir_radius_over_ell is not None:
+        out.append(f"forcing.reservoir_radius_over_ell = {fo.reservoir_radius_over_ell:g} is not "
+                   "used: forcing.inlet = 'flux' imposes the inflow profile (set forcing.inlet = "
+                   "'reservoir' to feed the tube from the reservoir)")
+    if fo.inlet == "flux" and fo.reservoir_start_radius_over_ell != 0.0:
+        out.append(f"forcing.reservoir_start_radius_over_ell = "
+                   f"{fo.reservoir_start_radius_over_ell:g} is not used: forcing.inlet = 'flux' "
+                   "has no reservoir to start stiff")
     if fo.inlet == "reservoir" and fo.reservoir_start_radius_over_ell == 0.0:
         from soft_wetting.fluid.reservoir import scene_fill_time
 
@@ -577,10 +580,6 @@ def scene_warnings(scene: Scene) -> list[str]:
                        f"time.end_time_over_tau = {end:g}, so the run may end still filling: set "
                        "forcing.reservoir_start_radius_over_ell (e.g. 2.5× the tube radius in ℓ) "
                        "to start it stiff (soft_wetting/fluid/reservoir.py)")
-    if scene.forcing.inlet == "flux" and scene.forcing.reservoir_start_radius_over_ell != 0.0:
-        out.append(f"forcing.reservoir_start_radius_over_ell = "
-                   f"{scene.forcing.reservoir_start_radius_over_ell:g} is not used: forcing.inlet "
-                   "= 'flux' has no reservoir to start stiff")
     # in a translating frame the meniscus stays in its band (up to its stick-slip excursions)
     lab = scene.frame.kind == "lab"
     if scene.fluid.model == "two_phase" and g.speed_ratio > 0 and lab:
