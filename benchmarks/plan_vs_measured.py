@@ -43,7 +43,7 @@ def compare(sweep_path: Path, collected: Path) -> list[dict]:
         if got is None or "steps" not in planned:
             continue
         steps, wall = _number(got.get("steps")), _number(got.get("wall_time_s"))
-        plan_wall = planned["wall_h"] * 3600.0
+        plan_wall = planned["steps"] * planned["s_per_step"]
         rows.append({**{k: planned[k] for k in planned if k not in ("note",)},
                      "steps_measured": steps, "wall_s_planned": plan_wall,
                      "wall_s_measured": wall,
@@ -62,12 +62,12 @@ def main(argv: list[str] | None = None) -> int:
     if not rows:
         sys.exit(f"{args.collected}: no done point of {args.sweep} with a plan")
     keys = [k for k in rows[0] if "." in k]  # the swept parameters
-    print("| " + " | ".join([*keys, "regime", "steps plan", "steps run", "error",
+    print("| " + " | ".join([*keys, "regime plan", "regime", "steps plan", "steps run", "error",
                              "wall plan [s]", "wall run [s]", "error"]) + " |")
-    print("|" + "---|" * (len(keys) + 7))
+    print("|" + "---|" * (len(keys) + 8))
     for r in rows:
         print("| " + " | ".join([*(f"{r[k]:g}" if isinstance(r[k], float) else str(r[k])
-                                   for k in keys), r["regime"],
+                                   for k in keys), r["regime_expected"], r["regime"],
                                  f"{r['steps']}", f"{r['steps_measured']:.0f}",
                                  f"{r['steps_error']:+.0%}", f"{r['wall_s_planned']:.0f}",
                                  f"{r['wall_s_measured']:.0f}", f"{r['wall_error']:+.0%}"])

@@ -56,6 +56,7 @@ __all__ = [
     "profile",
     "profile_result",
     "profile_si",
+    "pressure_step_rotation",
     "profiles",
     "ridge_transform",
     "rotation",
@@ -514,6 +515,31 @@ def profile(xi: np.ndarray | Sequence[float], V: float, alpha_s: float = PAPER_A
     if np.ndim(V) != 0:
         raise ValueError("profile takes one speed; use profiles() for several")
     return profiles(xi, [float(V)], alpha_s, eps_over_ell, gamma_ratio, **kwargs)[0]
+
+
+def pressure_step_rotation(V: float, pressure_over_g0: float,
+                           params: RidgeParameters | None = None, which: str = "tip") -> float:
+    """The rotation (rad) that a pressure step at the contact line adds to the model's: the
+    wetted side ξ < 0 pushed onto the wall by `pressure_over_g0` (Δp/G0) more than the other.
+
+    The model loads the wall with the interface's pull alone. In a channel or tube the liquid
+    behind a pushed meniscus is at the Laplace pressure above the fluid ahead, and that pressure
+    presses the wetted wall down. The step is a superposition of line loads, so the slope it
+    makes at ξ is Δp times the height G(ξ) that a unit line load makes there (reciprocity):
+    −H′_step(0) = −(Δp/G0)·G(0)/ℓ for the tip, and −(Δp/G0)·∫Tₙ G dξ/ℓ for φ_w, where G is the
+    model's ridge per unit γ (the step taken as smooth as the interface's traction). A positive
+    Δp lowers the wall behind the contact line, so it reduces the rotation.
+    """
+    p = params if params is not None else RidgeParameters()
+    if which not in ("tip", "interface"):
+        raise ValueError("which must be 'tip' or 'interface'")
+    _check_speeds(np.atleast_1d(float(V)))
+    rules = _rules(p, float(V))
+    Q, w = rules.fine_nodes, rules.fine_weights
+    unit = ridge_transform(Q, V, p) / p.gamma_ratio
+    if which == "interface":
+        unit = unit * p.hat(Q)
+    return -pressure_over_g0 * float(unit.real @ w) / math.pi
 
 
 # --------------------------------------------------------------------------------------------

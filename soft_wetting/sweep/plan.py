@@ -3,10 +3,20 @@
 The model (docs/sweeps.md "Cost model", where its error on runs it did not see is tabled):
 
 - dofs and memory: `soft_wetting.plan_cost.estimate` of the point's scene;
-- steps: adaptive runs take ≈ `STEPS_PER_DT_MAX` · end/dt_max steps (steady motion in the
-  translating frame runs at dt_max; the transient's smaller first steps add a few per cent), fixed
-  steps end/dt. The end is `time.end_time_over_tau`: with `stop_rule = "settled"` the run may end
-  earlier, so this is an upper bound;
+- steps to the end time: adaptive runs take ≈ `STEPS_PER_DT_MAX` · end/dt_max steps (steady
+  motion in the translating frame runs at dt_max; the transient's smaller first steps add a few
+  per cent), fixed steps end/dt;
+- the regime it expects, and the steps it will take: with `stop_rule = "settled"` a run ends when
+  its regime is settled, and the two regimes cost differently. Below the analytical onset (the
+  speed of the maximum of −H′(0), as `sweep plot` draws it) times `SLIP_ONSET_OVER_ANALYTIC`
+  (the measured onset lies later) and above `SLIP_RETURN` the point is expected steady: it
+  settles after `STEADY_STEPS_FACTOR` of the end-time count. Between them it is expected to
+  slip: every slip is resolved by the contact-line step rule in short steps, and
+  it takes `SLIP_STEPS_FACTOR` of the count (both medians of measured points, docs/sweeps.md
+  "Regime-aware steps", `benchmarks/plan_regime_factors.py`). Other stop rules run to the end;
+- the most steps it may take, for the Slurm limit: a point at or above the onset may slip
+  whatever the expected return (a row slipped at V̄ = 5), so it gets `SLIP_STEPS_FACTOR_MAX` of
+  the count, the largest measured; a point below the onset the count itself;
 - wall seconds per step: plan_cost's time per step, which has its own law for the translating
   frame (fitted on long translating runs); in the lab frame `STEP_TIME_FACTOR` · plan_cost's, as
   plan_cost's lab law comes from short runs at Δt = 0.005τ whose coupling needs more iterations
@@ -38,6 +48,16 @@ STEPS_PER_DT_MAX = 1.03
 STEP_TIME_FACTOR = 0.196
 # the Slurm limit of a task: the plan times this plus this, so a point the model underestimates
 # by up to a third still ends inside it
+# steps / the end-time count: medians over the settled points of the two reservoir phase
+# diagrams (33 steady, 14 stick-slip; `benchmarks/plan_regime_factors.py`), and the largest one
+STEADY_STEPS_FACTOR = 0.56
+SLIP_STEPS_FACTOR = 1.32
+SLIP_STEPS_FACTOR_MAX = 2.5
+# the measured window: in every row of both diagrams the last steady speed below it was V̄ = 1,
+# the first slipping one 1.5 or 2 (1.2 and 1.8 × the analytical onset), the last slipping one 3,
+# and five of six rows were steady again at 5
+SLIP_ONSET_OVER_ANALYTIC = 1.5
+SLIP_RETURN = 4.0
 LIMIT_FACTOR = 1.5
 LIMIT_MARGIN_S = 600.0
 LIMIT_ROUND_S = 600.0  # limits rounded up to 10 minutes: few distinct sbatch calls
@@ -52,10 +72,17 @@ class PointPlan:
     memory_bytes: float
     steps: float
     seconds_per_step: float
+    regime: str = "steady"
+    steps_max: float = 0.0
 
     @property
     def wall_s(self) -> float:
         return self.steps * self.seconds_per_step
+
+    @property
+    def wall_max_s(self) -> float:
+        """The most it may take (`steps_max`), what the Slurm limit is set from."""
+        return max(self.steps_max, self.steps) * self.seconds_per_step
 
     @property
     def core_hours(self) -> float:
@@ -84,6 +111,45 @@ def expected_steps(scene) -> float:
     return math.ceil(tc.end_time_over_tau / tc.dt_over_tau * (1 - 1e-12))
 
 
+_ONSETS: dict[tuple[float, float, float], float | None] = {}
+
+
+def onset_speed(scene) -> float | None:
+    """V̄ of the maximum of −H′(0) at the scene's α_s, ε/ℓ and γ/γ_s (None: no solid, or no
+    maximum in the model's range); once per distinct triple, as rows share it."""
+    from soft_wetting.analytic import ridge
+    from soft_wetting.config.scales import derived_groups
+
+    g = derived_groups(scene)
+    key = (g.alpha_s, g.eps_over_ell, g.gamma_ratio)
+    if key not in _ONSETS:
+        try:
+            params = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell,
+                                           gamma_ratio=g.gamma_ratio)
+            _ONSETS[key] = ridge.maximum_rotation(params, "tip")[0]
+        except (ValueError, ZeroDivisionError):
+            _ONSETS[key] = None
+    return _ONSETS[key]
+
+
+def expected_regime(scene) -> tuple[str, float, float]:
+    """(regime, steps, most steps) of a point before it runs (module docstring)."""
+    count = expected_steps(scene)
+    if scene.time.stop_rule != "settled":
+        return "to end_time", count, count
+    from soft_wetting.config.scales import derived_groups
+
+    onset = onset_speed(scene)
+    speed = derived_groups(scene).speed_ratio
+    if onset is None or not speed >= onset:
+        return "steady", STEADY_STEPS_FACTOR * count, count
+    if speed < SLIP_ONSET_OVER_ANALYTIC * onset:
+        return "steady", STEADY_STEPS_FACTOR * count, SLIP_STEPS_FACTOR_MAX * count
+    if speed <= SLIP_RETURN:
+        return "stick_slip", SLIP_STEPS_FACTOR * count, SLIP_STEPS_FACTOR_MAX * count
+    return "fast_steady", STEADY_STEPS_FACTOR * count, SLIP_STEPS_FACTOR_MAX * count
+
+
 def recommended_ranks(scene, memory_per_node: float, cores_per_node: int) -> int:
     """1, or the smallest power of two whose memory share per rank fits one core's share."""
     per_core = plan_cost.MEMORY_HEADROOM * memory_per_node / max(cores_per_node, 1)
@@ -101,9 +167,10 @@ def plan_point(point: Point, ranks: int) -> PointPlan | None:
     est = estimate(point.scene, ranks)
     if est is None:
         return None
+    regime, steps, steps_max = expected_regime(point.scene)
     return PointPlan(index=point.index, ranks=ranks, fluid_dofs=est.fluid_dofs,
                      solid_dofs=est.solid_dofs, memory_bytes=est.memory_bytes,
-                     steps=expected_steps(point.scene),
+                     steps=steps, regime=regime, steps_max=steps_max,
                      seconds_per_step=est.seconds_per_step * (
                          1.0 if point.scene.frame.kind == "translating" else STEP_TIME_FACTOR))
 
@@ -155,12 +222,12 @@ def slurm_time(seconds: float) -> str:
 
 
 def task_limit_s(plan: PointPlan, scene, site_max_s: float | None) -> float:
-    """A task's Slurm limit: LIMIT_FACTOR × planned + LIMIT_MARGIN_S, rounded up.
+    """A task's Slurm limit: LIMIT_FACTOR × the most it may take + LIMIT_MARGIN_S, rounded up.
 
     Never more than the scene's `time.wall_time_limit` plus the margin (the run ends itself there,
     with a checkpoint, and the next submission continues it) nor than the site's `[slurm] time`.
     """
-    limit = LIMIT_FACTOR * plan.wall_s + LIMIT_MARGIN_S
+    limit = LIMIT_FACTOR * plan.wall_max_s + LIMIT_MARGIN_S
     wall_limit = scene.time.wall_time_limit
     if wall_limit is not None and math.isfinite(wall_limit) and wall_limit > 0:
         limit = min(limit, wall_limit + LIMIT_MARGIN_S)

@@ -124,7 +124,8 @@ def plan_rows(sweep: Sweep, memory_per_node: float, cores_per_node: int) -> list
                        memory_gb=round(pp.memory_bytes / 1e9, 2), ranks=pp.ranks,
                        ranks_recommended=plan.recommended_ranks(point.scene, memory_per_node,
                                                                 cores_per_node),
-                       steps=round(pp.steps), s_per_step=round(pp.seconds_per_step, 3),
+                       regime_expected=pp.regime, steps=round(pp.steps),
+                       steps_max=round(pp.steps_max), s_per_step=round(pp.seconds_per_step, 3),
                        wall_h=round(pp.wall_s / 3600, 2), core_h=round(pp.core_hours, 2),
                        slurm_time=plan.slurm_time(plan.task_limit_s(pp, point.scene, site)))
         rows.append(row)
@@ -151,14 +152,18 @@ def plan_summary(sweep: Sweep, nodes: int, cores_per_node: int,
     return lines + [
         f"sweep '{sweep.name}': {len(plans)} of {len(sweep.points)} points planned, "
         f"{sum(p.steps for p in plans):,.0f} steps, {total:,.1f} core-hours on "
-        f"{sweep.run.ranks} rank(s) per point (steps to end_time: an upper bound with "
-        "stop_rule = settled)",
+        f"{sweep.run.ranks} rank(s) per point (steps of the expected regime; at most "
+        f"{sum(max(p.steps_max, p.steps) for p in plans):,.0f}: steps_max, the Slurm limits' "
+        "base)",
         f"wall time on {nodes} node(s) × {cores_per_node} cores: {wall / 3600:,.1f} h "
         f"(longest point {max(p.wall_s for p in plans) / 3600:,.1f} h)",
         f"ranks per point recommended: {ranks} (1 unless a point's memory exceeds "
         f"{plan.plan_cost.MEMORY_HEADROOM:.0%} of a core's share of "
         f"{memory_per_node / 1e9:.3g} GB per node)",
-        f"model: steps ≈ {plan.STEPS_PER_DT_MAX:g}·end/dt_max (adaptive), s per step ≈ "
+        f"model: steps ≈ {plan.STEPS_PER_DT_MAX:g}·end/dt_max (adaptive) × "
+        f"{plan.STEADY_STEPS_FACTOR:g} (steady) or × {plan.SLIP_STEPS_FACTOR:g} (stick-slip: "
+        f"{plan.SLIP_ONSET_OVER_ANALYTIC:g} × the analytical onset < V̄ ≤ {plan.SLIP_RETURN:g}) "
+        "with stop_rule = settled, s per step ≈ "
         f"plan_cost's (translating frame) or {plan.STEP_TIME_FACTOR:g} × plan_cost's (lab "
         "frame) (docs/sweeps.md \"Cost model\")",
     ]

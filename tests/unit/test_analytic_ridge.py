@@ -276,6 +276,33 @@ def test_thick_layer_profile_is_relative_to_origin():
     assert h[0] == pytest.approx(h[2], abs=1e-13) and h[0] < 0.0
 
 
+def test_pressure_step_rotation_is_the_step_load_integrated_directly():
+    """The reciprocity shortcut against the step load's own transform, −iΔp T̂ₙ/Q, integrated
+    with scipy's adaptive quadrature: −H′(0) = (1/π)∫ Q Im Ĥ dQ = −(Δp/π)∫ Re(T̂ₙ/D) dQ."""
+    from scipy import integrate
+
+    a, eps, dp = ridge.PAPER_ALPHA_S, ridge.PAPER_EPS_OVER_ELL, 0.0064
+    for V in (0.1, 1.0):
+        def integrand(Q, weighted):
+            d = Q * Q + 2.0 * Q * (1.0 - 1j * V * Q) / ridge.layer_kernel(np.array([Q / a]))[0]
+            h = ridge.traction_hat(np.array([Q]), eps)[0]
+            step = -1j * dp * h / Q  # the smoothed step −Δp Θ(−ξ), transformed
+            return Q * ((step * (h if weighted else 1.0)) / d).imag
+
+        for which, weighted in (("tip", False), ("interface", True)):
+            direct = sum(integrate.quad(integrand, lo, hi, args=(weighted,), limit=400)[0]
+                         for lo, hi in ((0, 1e-2), (1e-2, 1), (1, 10), (10, 100), (100, 2e3)))
+            got = ridge.pressure_step_rotation(V, dp, P(), which)
+            assert got == pytest.approx(direct / math.pi, rel=1e-6), (V, which)
+            # an overpressure on the wetted side lowers the wall behind the line: less rotation
+            assert got < 0.0
+    # linear in Δp, and at the tip Δp times the ridge's height at the contact line
+    assert ridge.pressure_step_rotation(0.3, 0.02) == pytest.approx(
+        -0.02 * ridge.profile([0.0], 0.3)[0], rel=1e-9)
+    with pytest.raises(ValueError, match="which"):
+        ridge.pressure_step_rotation(0.3, 0.01, which="apex")
+
+
 def test_si_wrappers():
     si = ridge.SIParameters()
     assert si.ell == pytest.approx(38e-6)

@@ -4,6 +4,7 @@ of `collect` and the phase diagram of `sweep plot` (docs/sweeps.md)."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 
 import pytest
@@ -32,8 +33,14 @@ def test_plan_of_the_phase_diagram_specs(repo_root, eta_sweep):
         assert len(rows) >= 20 and len({r[vertical_key(sweep)] for r in rows}) == n_rows
         for r in rows:
             assert r["fluid_dofs"] > 1e5 and r["steps"] > 0 and r["core_h"] > 0, r
-            # translating frame, adaptive to dt_max = 0.05 τ over 60 τ
-            assert r["steps"] == round(plan.STEPS_PER_DT_MAX * 60 / 0.05)
+            # translating frame, adaptive to dt_max = 0.05 τ over 60 τ, stopped when settled:
+            # the expected regime's share of that count; the most a slip may take is the limit's
+            count = plan.STEPS_PER_DT_MAX * 60 / 0.05
+            factor = {"steady": plan.STEADY_STEPS_FACTOR, "fast_steady": plan.STEADY_STEPS_FACTOR,
+                      "stick_slip": plan.SLIP_STEPS_FACTOR}[r["regime_expected"]]
+            assert r["steps"] == round(factor * count)
+            slow = r["forcing.speed_ratio"] < 0.8  # below every row's analytical onset
+            assert r["steps_max"] == round(count if slow else plan.SLIP_STEPS_FACTOR_MAX * count)
     # η_s changes no length: one mesh for every row; lower γ is a larger tube in units of ℓ
     assert len({r["fluid_dofs"] for r in planned["eta_s"]}) == 1
     dofs = [r["fluid_dofs"] for r in planned["gamma"][::6]]
@@ -59,6 +66,32 @@ def test_plan_cli_sum_and_nodes(repo_root, capsys):
     assert "--nodes = 0: allowed (0, inf)" in capsys.readouterr().err
 
 
+def test_the_expected_regime_follows_the_measured_window(eta_sweep):
+    point = eta_sweep.points[0]
+    onset = plan.onset_speed(point.scene)
+    assert 0.8 < onset < 0.9  # the maximum of −H′(0) at the paper's α_s, ε/ℓ, γ/γ_s
+
+    def at(speed, stop_rule="settled"):
+        scene = dataclasses.replace(point.scene, forcing=dataclasses.replace(
+            point.scene.forcing, speed_ratio=speed), time=dataclasses.replace(
+            point.scene.time, stop_rule=stop_rule))
+        return plan.expected_regime(scene)
+
+    count = plan.expected_steps(point.scene)
+    # below the onset: steady, and it cannot slip, so the count is its most
+    assert at(0.5 * onset) == ("steady", plan.STEADY_STEPS_FACTOR * count, count)
+    # past the analytical onset but before the measured one: expected steady, may slip
+    assert at(1.2 * onset) == ("steady", plan.STEADY_STEPS_FACTOR * count,
+                               plan.SLIP_STEPS_FACTOR_MAX * count)
+    assert at(2.0) == ("stick_slip", plan.SLIP_STEPS_FACTOR * count,
+                       plan.SLIP_STEPS_FACTOR_MAX * count)
+    assert at(plan.SLIP_RETURN)[0] == "stick_slip"
+    assert at(10.0) == ("fast_steady", plan.STEADY_STEPS_FACTOR * count,
+                        plan.SLIP_STEPS_FACTOR_MAX * count)
+    # a run to its end time takes the count whatever its regime
+    assert at(2.0, "end_time") == ("to end_time", count, count)
+
+
 def test_makespan_and_ranks_rule(eta_sweep):
     assert plan.makespan([4.0, 3.0, 2.0, 1.0], 2) == 5.0  # longest first: 4+1, 3+2
     assert plan.makespan([5.0, 1.0], 4) == 5.0
@@ -73,7 +106,14 @@ def test_makespan_and_ranks_rule(eta_sweep):
 def test_slurm_limits_from_the_plan(repo_root, eta_sweep, tmp_path, capsys):
     pp = plan.plan_point(eta_sweep.points[0], 1)
     limit = plan.task_limit_s(pp, eta_sweep.points[0].scene, None)
-    assert limit >= 1.5 * pp.wall_s + 600 and limit < 1.5 * pp.wall_s + 1200
+    assert limit >= 1.5 * pp.wall_max_s + 600 and limit < 1.5 * pp.wall_max_s + 1200
+    # the limit is set from the most a point may take, never from less than its plan
+    assert pp.wall_max_s >= pp.wall_s
+    slipping = next(plan.plan_point(p, 1) for p in eta_sweep.points
+                    if p.scene.forcing.speed_ratio == 3.0)
+    assert slipping.regime == "stick_slip"
+    assert slipping.wall_max_s == pytest.approx(
+        plan.SLIP_STEPS_FACTOR_MAX / plan.SLIP_STEPS_FACTOR * slipping.wall_s)
     # capped by the scene's wall_time_limit + the margin, and by the site's maximum
     assert plan.task_limit_s(pp, eta_sweep.points[0].scene.__class__(), 3600.0) <= 3600.0
     assert plan.slurm_seconds("1-02:03:04") == 93784 and plan.slurm_seconds("90") == 5400
@@ -85,7 +125,12 @@ def test_slurm_limits_from_the_plan(repo_root, eta_sweep, tmp_path, capsys):
                  "--directory", str(tmp_path), "--dry-run"]) == 0
     out = capsys.readouterr().out
     limit_text = plan.slurm_time(limit)
-    assert f"sbatch --array=0-29%32 --time={limit_text} slurm_array.sh" in out
+    # V̄ = 0.3 and 0.6 (the first two of each row of six) are below the onset and cannot slip;
+    # the faster points get the longer limit of a possible slip
+    slow = "0-1,6-7,12-13,18-19,24-25"
+    assert f"sbatch --array={slow}%32 --time={limit_text} slurm_array.sh" in out
+    fast = next(line for line in out.splitlines() if line.startswith("sbatch --array=2-5,"))
+    assert plan.slurm_seconds(fast.split("--time=")[1].split()[0]) > limit
     # a validate sweep has no plan: the script's [slurm] time alone
     assert plan.task_limits(load_sweep(repo_root / "demos" / "sweeps" / "tiny.toml"), [0]) is None
 
