@@ -46,8 +46,6 @@ from soft_wetting.sweep.spec import Point, Sweep
 # dt_max = 0.05 τ, 789.8 s on 2 ranks for plan_cost's 6.53 s per step at its 41783 fluid dofs
 STEPS_PER_DT_MAX = 1.03
 STEP_TIME_FACTOR = 0.196
-# the Slurm limit of a task: the plan times this plus this, so a point the model underestimates
-# by up to a third still ends inside it
 # steps / the end-time count: medians over the settled points of the two reservoir phase
 # diagrams (33 steady, 14 stick-slip; `benchmarks/plan_regime_factors.py`), and the largest one
 STEADY_STEPS_FACTOR = 0.56
@@ -58,6 +56,8 @@ SLIP_STEPS_FACTOR_MAX = 2.5
 # and five of six rows were steady again at 5
 SLIP_ONSET_OVER_ANALYTIC = 1.5
 SLIP_RETURN = 4.0
+# the Slurm limit of a task: the most it may take times this plus this, so a point whose seconds
+# per step the model underestimates by up to a third still ends inside it
 LIMIT_FACTOR = 1.5
 LIMIT_MARGIN_S = 600.0
 LIMIT_ROUND_S = 600.0  # limits rounded up to 10 minutes: few distinct sbatch calls
