@@ -8,8 +8,10 @@ how often the regime the plan expects (`plan.expected_regime`) is the one measur
 table and writes ``benchmarks/results/plan_regime_factors.csv``.
 
     .venv/bin/python benchmarks/plan_regime_factors.py \\
-        demos/sweeps/phase_diagram_eta_s_reservoir.toml docs/figures/phase_diagram/eta_s_reservoir.csv \\
-        demos/sweeps/phase_diagram_gamma_reservoir.toml docs/figures/phase_diagram/gamma_reservoir.csv
+        demos/sweeps/phase_diagram_eta_s_reservoir.toml \\
+        docs/figures/phase_diagram/eta_s_reservoir.csv \\
+        demos/sweeps/phase_diagram_gamma_reservoir.toml \\
+        docs/figures/phase_diagram/gamma_reservoir.csv
 """
 
 from __future__ import annotations

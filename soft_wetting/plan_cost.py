@@ -16,7 +16,8 @@ Nothing here loads gmsh or dolfinx, so `validate` can print it in a second.
   `docs/paper_scene.md`, which also states the error on cases the fit did not see). The time has
   one law per frame: a lab step re-couples a meniscus that crosses wall material every step
   (several coupling iterations), a settled translating step converges in one. A translating
-  solid that reuses its factors scales the translating law by a measured ratio.
+  solid that reuses its factors scales the translating law by a measured ratio. Other rank
+  counts scale the 2-rank law by the measured speed-up (`speed_up`): small points hardly gain.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ GMSH_CELL_FACTOR = 1.05
 # Peak resident memory summed over the ranks of a coupled run ≈ MEM_PER_RANK·ranks +
 # MEM_PER_DOF·N_f bytes; wall seconds per coupled step on 2 ranks ≈ STEP_COEF·N_f^STEP_EXP
 # (least squares on 4 runs of 11 k–245 k fluid dofs, checked on two of ≈ 1 M; docs/paper_scene.md
-# "Cost model"; other rank counts are scaled as ideal, which was not measured).
+# "Cost model"; other rank counts by the measured speed-up, `SPEED_UP_2_RANKS`).
 MEM_PER_RANK = 0.24e9
 MEM_PER_DOF = 6.65e3
 STEP_COEF = 5.6e-4
@@ -49,6 +50,11 @@ STEP_EXP_TRANSLATING = 1.10
 # paper_channel.toml (docs/solid.md "Reusing the solid's factorisation")
 SOLID_REUSE_STEP_FACTOR = 0.65
 CALIBRATED_RANKS = 2
+# Measured speed-up of a coupled step on 2 ranks against 1, by fluid dofs: the median later step
+# of `benchmarks/ranks_breakdown.py` on the quiet machine (the demo tube, the matched α_s = 0.05
+# tube, the 10ℓ channel at dt 0.05τ; the paper point at 0.005τ). Small points hardly scale:
+# the solid solve does not, and the fluid's LU has little to share.
+SPEED_UP_2_RANKS = ((11_094, 1.10), (68_044, 1.30), (108_017, 1.53), (662_247, 1.75))
 # Only this fraction of the machine's memory is planned for: the OS and other users need the rest,
 # and the memory model is good to about ±6 % (docs/paper_scene.md).
 MEMORY_HEADROOM = 0.8
@@ -159,11 +165,21 @@ def estimate(scene, ranks: int = CALIBRATED_RANKS) -> CostEstimate | None:
     translating = scene.frame.kind == "translating"
     coef, exp = ((STEP_COEF_TRANSLATING, STEP_EXP_TRANSLATING) if translating
                  else (STEP_COEF, STEP_EXP))
-    seconds = coef * n_f**exp * CALIBRATED_RANKS / ranks
+    seconds = coef * n_f**exp * speed_up(n_f, CALIBRATED_RANKS) / speed_up(n_f, ranks)
     if translating and scene.solver.solid_factorisation == "reuse":
         seconds *= SOLID_REUSE_STEP_FACTOR
     return CostEstimate(fluid=fluid, solid=solid, memory_bytes=memory, seconds_per_step=seconds,
                         ranks=ranks, solid_vectors=2 if translating else 1)
+
+
+def speed_up(fluid_dofs: float, ranks: int) -> float:
+    """A coupled step's speed-up on `ranks` ranks against 1: `SPEED_UP_2_RANKS` interpolated in
+    log dofs (held at its ends) for 2; beyond 2 ranks ideal from there (not measured)."""
+    if ranks <= 1:
+        return 1.0
+    dofs, gains = zip(*SPEED_UP_2_RANKS, strict=True)
+    two = float(np.interp(math.log(max(fluid_dofs, 1.0)), np.log(dofs), gains))
+    return two * ranks / 2.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -142,7 +142,7 @@ def draw(rows: list[dict[str, Any]], y_key: str, out: str | Path,
     ax.set_xlabel("V̄ = v̄ / v_ℓ")
     ax.set_ylabel(y_key)
     if title:
-        ax.set_title(textwrap.fill(title, 80), fontsize=9)  # a sweep's description can be long
+        ax.set_title(textwrap.fill(title, 64), fontsize=9)  # a sweep's description can be long
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     out = Path(out)

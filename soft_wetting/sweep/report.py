@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import statistics
 from pathlib import Path
 from typing import Any
 
@@ -160,6 +161,7 @@ def plan_summary(sweep: Sweep, nodes: int, cores_per_node: int,
         f"ranks per point recommended: {ranks} (1 unless a point's memory exceeds "
         f"{plan.plan_cost.MEMORY_HEADROOM:.0%} of a core's share of "
         f"{memory_per_node / 1e9:.3g} GB per node)",
+        _ranks_line(plans),
         f"model: steps ≈ {plan.STEPS_PER_DT_MAX:g}·end/dt_max (adaptive) × "
         f"{plan.STEADY_STEPS_FACTOR:g} (steady) or × {plan.SLIP_STEPS_FACTOR:g} (stick-slip: "
         f"{plan.SLIP_ONSET_OVER_ANALYTIC:g} × the analytical onset < V̄ ≤ {plan.SLIP_RETURN:g}) "
@@ -167,6 +169,16 @@ def plan_summary(sweep: Sweep, nodes: int, cores_per_node: int,
         f"plan_cost's (translating frame) or {plan.STEP_TIME_FACTOR:g} × plan_cost's (lab "
         "frame) (docs/sweeps.md \"Cost model\")",
     ]
+
+
+def _ranks_line(plans: list[plan.PointPlan]) -> str:
+    """Why many 1-rank points beat fewer wide ones: the measured 2-rank speed-up at the sweep's
+    median point."""
+    dofs = statistics.median(p.fluid_dofs for p in plans)
+    gain = plan.plan_cost.speed_up(dofs, 2)
+    return (f"at the median point's {dofs:,.0f} fluid dofs a 2-rank point runs {gain:.2f}× "
+            f"faster (measured, plan_cost.SPEED_UP_2_RANKS): two 1-rank points side by side "
+            f"finish the sweep {2 / gain:.2f}× sooner than 2-rank points one after another")
 
 
 def columns(rows: list[dict[str, Any]]) -> list[str]:

@@ -283,8 +283,9 @@ def test_pressure_step_rotation_is_the_step_load_integrated_directly():
 
     a, eps, dp = ridge.PAPER_ALPHA_S, ridge.PAPER_EPS_OVER_ELL, 0.0064
     for V in (0.1, 1.0):
-        def integrand(Q, weighted):
-            d = Q * Q + 2.0 * Q * (1.0 - 1j * V * Q) / ridge.layer_kernel(np.array([Q / a]))[0]
+        def integrand(Q, weighted, V=V):
+            kernel = ridge.layer_kernel(np.array([Q / a]))[0]
+            d = Q * Q + 2.0 * Q * (1.0 - 1j * V * Q) / kernel
             h = ridge.traction_hat(np.array([Q]), eps)[0]
             step = -1j * dp * h / Q  # the smoothed step −Δp Θ(−ξ), transformed
             return Q * ((step * (h if weighted else 1.0)) / d).imag

@@ -12,6 +12,7 @@ from soft_wetting.config import load_scene, scene_warnings
 from soft_wetting.mesh.sizing import MeshSizes, SizeField, scene_sizes, tube_size_field
 from soft_wetting.plan_cost import (
     SOLID_REUSE_STEP_FACTOR,
+    SPEED_UP_2_RANKS,
     DomainCheck,
     Machine,
     cost_warnings,
@@ -19,6 +20,7 @@ from soft_wetting.plan_cost import (
     domain_warnings,
     estimate,
     ideal_cells,
+    speed_up,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -175,3 +177,21 @@ def test_a_solid_that_reuses_its_factors_plans_cheaper_steps_in_the_translating_
     lab_reuse = estimate(load_scene(channel, lab))
     lab_fresh = estimate(load_scene(channel, [*lab, "solver.solid_factorisation=fresh"]))
     assert lab_reuse.seconds_per_step == lab_fresh.seconds_per_step
+
+
+def test_other_rank_counts_scale_by_the_measured_speed_up():
+    assert speed_up(5e4, 1) == 1.0
+    # the measured points, held at the ends, interpolated in log dofs between them
+    for dofs, gain in SPEED_UP_2_RANKS:
+        assert speed_up(dofs, 2) == pytest.approx(gain)
+    assert speed_up(1e3, 2) == pytest.approx(SPEED_UP_2_RANKS[0][1])
+    assert speed_up(1e7, 2) == pytest.approx(SPEED_UP_2_RANKS[-1][1])
+    (n0, s0), (n1, s1) = SPEED_UP_2_RANKS[:2]
+    assert speed_up(math.sqrt(n0 * n1), 2) == pytest.approx(0.5 * (s0 + s1))
+    assert speed_up(5e4, 8) == pytest.approx(4 * speed_up(5e4, 2))  # ideal beyond 2 ranks
+    # so a small point is barely faster on 2 ranks: two 1-rank points side by side do more
+    scene = load_scene(SCENES / "stick_slip.toml")
+    one, two = estimate(scene, 1), estimate(scene, 2)
+    assert one.seconds_per_step / two.seconds_per_step == pytest.approx(
+        speed_up(one.fluid_dofs, 2))
+    assert one.seconds_per_step < 1.35 * two.seconds_per_step
