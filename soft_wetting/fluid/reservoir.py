@@ -40,8 +40,11 @@ fills towards its steady value L_ss = p_ss/K as e^(−t/T) with T = L_ss/V̄ ∝
 at low speed (≈ 24τ at V̄ = 0.3 on the paper channel), where nothing but the filling happens.
 The steady pressure p_ss does not depend on K (a steady meniscus fed at V̄ keeps its volume),
 so the reservoir may start as stiff as a meniscus across R_start < R_eff, which fills over
-T·K/K_start, and soften to K once the lab inflow first reaches `START_ENDS_AT`·V̄, keeping
-p_in (the lag becomes p_in/K). What is left of the filling then relaxes over the soft T: the
+T·K/K_start, and soften to K once the lab inflow first reaches `START_ENDS_AT`·V̄ while the
+reservoir is filling (lag > 0), keeping p_in (the lag becomes p_in/K). The condition on the lag
+matters at the first steps: a phase field that relaxes from its initial profile can push the
+column out faster than V̄ (v_cl 0.48 at the first step of the paper channel at ε/ℓ = 0.0625, the
+lag going negative), and that burst must not end a start that has not begun to fill. What is left of the filling then relaxes over the soft T: the
 last 1 % of the inflow, or 1.6–1.8 % of V̄ in v_cl (V̄ = 0.1 and 0.3 on the paper channel:
 the contact line lags the inflow), inside the settled rule's 5 % band (docs/regimes.md), and
 a rotation error of at most that (φ grows slower than V̄ along the model's braking branch).
@@ -156,11 +159,13 @@ class Reservoir:
 
     def accepted(self, dt: float, lab_inflow_speed: float) -> None:
         """Book an accepted step of Δt whose lab mean inflow speed was `lab_inflow_speed`; end
-        the stiff start, at an unchanged pressure, once that inflow reaches START_ENDS_AT·V̄."""
+        the stiff start, at an unchanged pressure, once that inflow reaches START_ENDS_AT·V̄
+        with the reservoir filling (lag > 0; module docstring)."""
         if not math.isfinite(lab_inflow_speed):
             raise ValueError(f"the inflow speed is {lab_inflow_speed}")
         self._lag += dt * (self.mean_speed - lab_inflow_speed)
-        if self._starting and lab_inflow_speed >= START_ENDS_AT * self.mean_speed:
+        if (self._starting and self._lag > 0.0
+                and lab_inflow_speed >= START_ENDS_AT * self.mean_speed):
             pressure = self.pressure
             self._starting = False
             self._lag = pressure / self._soft

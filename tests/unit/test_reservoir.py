@@ -146,6 +146,20 @@ def test_a_stiff_start_survives_a_restart_and_must_be_stiffer():
         Reservoir(1.0, 0.5, start_stiffness=0.5)
 
 
+def test_a_burst_out_of_the_column_before_filling_does_not_end_the_stiff_start():
+    """A phase field relaxing from its initial profile can push the column out faster than V̄
+    at the first steps (the lag goes negative): the start goes on until the reservoir, filling,
+    lets the inflow reach V̄ (measured: v_cl 0.48 at the first step at ε/ℓ = 0.0625)."""
+    res = Reservoir(0.1, 0.5, start_stiffness=2.0)
+    res.accepted(0.005, 0.48)  # the burst: inflow 4.8 V̄, lag < 0
+    assert res.lag < 0.0 and res.starting
+    res.accepted(0.05, 0.0)  # then the column is held back and the reservoir fills
+    assert res.lag > 0.0 and res.starting and res.stiffness == 2.0
+    filled = res.pressure
+    res.accepted(0.01, 0.1)  # the inflow reaches V̄ while filling: soft, at the same pressure
+    assert not res.starting and res.stiffness == 0.5 and res.pressure == pytest.approx(filled)
+
+
 def test_the_scene_builds_the_stiff_start_it_names():
     """forcing.reservoir_start_radius_over_ell reaches the reservoir: K_start/K is
     (R_eff − R_s)/(R_start − R_s) (module docstring's K), and 0 builds none."""
