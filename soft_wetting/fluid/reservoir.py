@@ -44,12 +44,12 @@ T·K/K_start, and soften to K once the lab inflow first reaches `START_ENDS_AT`�
 reservoir is filling (lag > 0), keeping p_in (the lag becomes p_in/K). The condition on the lag
 matters at the first steps: a phase field that relaxes from its initial profile can push the
 column out faster than V̄ (v_cl 0.48 at the first step of the paper channel at ε/ℓ = 0.0625, the
-lag going negative), and that burst must not end a start that has not begun to fill. What is left of the filling then relaxes over the soft T: the
-last 1 % of the inflow, or 1.6–1.8 % of V̄ in v_cl (V̄ = 0.1 and 0.3 on the paper channel:
-the contact line lags the inflow), inside the settled rule's 5 % band (docs/regimes.md), and
-a rotation error of at most that (φ grows slower than V̄ along the model's braking branch).
-A limit cycle forgets its start; the stiff start only changes the transient before the first
-slip.
+lag going negative), and that burst must not end a start that has not begun to fill. What is
+left of the filling then relaxes over the soft T: the last 1 % of the inflow, or 1.6–1.8 % of V̄
+in v_cl (V̄ = 0.1 and 0.3 on the paper channel: the contact line lags the inflow), inside the
+settled rule's 5 % band (docs/regimes.md), and a rotation error of at most that (φ grows slower
+than V̄ along the model's braking branch). A limit cycle forgets its start; the stiff start only
+changes the transient before the first slip.
 """
 
 from __future__ import annotations
