@@ -31,7 +31,8 @@ STYLE = {
 
 
 def vertical_key(sweep: Sweep, key: str | None = None) -> str:
-    """The swept key other than the speed: `key` if given (it must be swept), else the first of
+    """The swept key other than the speed: `key` if given (a swept key, or a number of the scene
+    that the sweep keeps fixed: a one-row sweep drawn as the row it extends), else the first of
     the one group that does not hold the speed, or, in a sweep that is one zip table holding the
     speed (the reservoir diagrams, whose tube lengths follow both axes), that table's first key
     other than the speed."""
@@ -40,9 +41,10 @@ def vertical_key(sweep: Sweep, key: str | None = None) -> str:
         raise ValueError(f"sweep '{sweep.name}' does not sweep {SPEED_KEY}")
     if key is not None:
         allowed = [k for group in groups for k in group if k != SPEED_KEY]
-        if key not in allowed:
-            raise ValueError(f"--vertical {key}: not a swept key of sweep '{sweep.name}' "
-                             f"(allowed: {', '.join(allowed)})")
+        if key not in allowed and (not sweep.points
+                                   or _scene_value(sweep.points[0].scene, key) is None):
+            raise ValueError(f"--vertical {key}: neither a swept key of sweep '{sweep.name}' "
+                             f"(allowed: {', '.join(allowed)}) nor a number of its scene")
         return key
     keys = [group[0] for group in groups if SPEED_KEY not in group]
     if not keys and len(groups) == 1:
@@ -51,6 +53,23 @@ def vertical_key(sweep: Sweep, key: str | None = None) -> str:
         raise ValueError(f"sweep '{sweep.name}': a phase diagram needs one swept key besides "
                          f"{SPEED_KEY}, got {keys} (name one with --vertical)")
     return keys[0]
+
+
+def _scene_value(scene: Any, key: str) -> float | None:
+    """The number a dotted scene key holds (`solid.viscosity`), None when it names none."""
+    value = scene
+    for part in key.split("."):
+        value = getattr(value, part, None)
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) \
+        else None
+
+
+def _value(point: Any, key: str) -> float:
+    """A point's value of `key`: its parameter, or its scene's when the sweep keeps it fixed."""
+    if key in point.parameters:
+        return _number(point.parameters[key])
+    value = _scene_value(point.scene, key)
+    return math.nan if value is None else value
 
 
 def _number(value: Any) -> float:
@@ -97,7 +116,7 @@ def onset_speeds(sweep: Sweep, y_key: str) -> dict[float, float]:
 
     out: dict[float, float] = {}
     for point in sweep.points:
-        y = _number(point.parameters.get(y_key))
+        y = _value(point, y_key)
         if y in out:
             continue
         g = derived_groups(point.scene)
@@ -126,7 +145,10 @@ def draw(rows: list[dict[str, Any]], y_key: str, out: str | Path,
         xs, ys = zip(*pts, strict=True)
         kw = {"c": face} if marker == "x" else {"facecolors": face, "edgecolors": edge}
         ax.scatter(xs, ys, s=70, marker=marker, label=text, zorder=3, **kw)
-    if onset:
+    if len(onset or {}) == 1:  # one row: a line through it (a polyline of one point is none)
+        ax.axvline(next(iter(onset.values())), color="k", ls="--", lw=1.2,
+                   label="onset (max of −H′(0))")
+    elif onset:
         ys = sorted(onset)
         ax.plot([onset[y] for y in ys], ys, "k--", lw=1.2, label="onset (max of −H′(0))")
     ax.set_xscale("log")
@@ -157,4 +179,7 @@ def plot_sweep(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
     """`sweep plot`: the collected rows of `sweep` with the analytical onset line; `vertical`
     names the vertical axis's key (`vertical_key`)."""
     y_key = vertical_key(sweep, vertical)
+    points = {p.index: p for p in sweep.points}
+    rows = [r if y_key in r or _number(r.get("index")) not in points
+            else {**r, y_key: _value(points[int(_number(r["index"]))], y_key)} for r in rows]
     return draw(rows, y_key, out, onset_speeds(sweep, y_key), sweep.description or sweep.name)

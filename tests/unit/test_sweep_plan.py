@@ -218,6 +218,21 @@ def test_the_vertical_axis_of_a_single_zip_table_is_its_first_key_after_the_spee
     gamma = load_sweep(repo_root / "demos" / "sweeps" / "phase_diagram_gamma_reservoir.toml")
     assert vertical_key(gamma) == "fluid.surface_tension"
     assert vertical_key(gamma, "solid.surface_tension") == "solid.surface_tension"
-    with pytest.raises(ValueError, match=r"--vertical solid\.viscosity: not a swept key.*"
+    with pytest.raises(ValueError, match=r"--vertical solid\.colour: neither a swept key.*"
                                          r"allowed: fluid\.surface_tension"):
-        vertical_key(gamma, "solid.viscosity")
+        vertical_key(gamma, "solid.colour")
+    # a number the sweep keeps fixed: a one-row sweep is drawn as the row it extends
+    assert vertical_key(gamma, "solid.viscosity") == "solid.viscosity"
+
+
+def test_a_one_row_sweep_is_drawn_at_the_fixed_value_it_names(repo_root, tmp_path):
+    from soft_wetting.sweep.diagram import onset_speeds, plot_sweep
+
+    matched = load_sweep(repo_root / "demos" / "sweeps"
+                         / "phase_diagram_eta_s_reservoir_matched.toml")
+    rows = [{"index": p.index, **p.parameters, "state": "done",
+             "regime": "stick_slip" if p.parameters["forcing.speed_ratio"] > 1 else "steady"}
+            for p in matched.points]
+    out = plot_sweep(matched, rows, tmp_path / "row.png", "solid.viscosity")
+    assert out.stat().st_size > 0
+    assert list(onset_speeds(matched, "solid.viscosity")) == [1.0]  # one row, at η_s = 1
