@@ -85,8 +85,11 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     comm.barrier()
     second = run_scene(scene, out=mpi_tmp_path / "part", restart=True, comm=comm)
     assert second["steps"] == full["steps"] == 4
-    if comm.rank == 0:  # a 0.2τ record is too short to tell (docs/regimes.md)
-        assert full["regime"]["regime"] == "unsettled" and "record" in full["regime"]["reason"]
+    if comm.rank == 0:  # a 0.2τ record is too short to tell (docs/regimes.md), and the
+        # reservoir is still in its stiff start: its first step pushes the column out faster
+        # than V̄ (the lag goes negative), which must not end a start that has not filled
+        assert full["regime"]["regime"] == "unsettled"
+        assert ("stiff start" if frame == "following" else "record") in full["regime"]["reason"]
     # where the time went: every part booked once (none negative, which a part counted twice
     # in the modules' nested timers would make), the parts adding up to the loop's wall time
     parts = full["time_breakdown_s"]
