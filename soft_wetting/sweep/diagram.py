@@ -110,19 +110,19 @@ def classify_points(rows: list[dict[str, Any]], y_key: str,
 
 
 def onset_speeds(sweep: Sweep, y_key: str) -> dict[float, float]:
-    """Each row's analytical onset V̄: the maximum of −H′(0) at its α_s, ε/ℓ, γ/γ_s."""
-    from soft_wetting.analytic import ridge
-    from soft_wetting.config.scales import derived_groups
+    """Each row's analytical onset V̄: the maximum of −H′(0) at its α_s, ε/ℓ, γ/γ_s
+    (`plan.onset_speed`, which the plan's expected regime uses too; a row without one has no
+    line)."""
+    from soft_wetting.sweep.plan import onset_speed
 
     out: dict[float, float] = {}
     for point in sweep.points:
         y = _value(point, y_key)
         if y in out:
             continue
-        g = derived_groups(point.scene)
-        params = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell,
-                                       gamma_ratio=g.gamma_ratio)
-        out[y] = ridge.maximum_rotation(params, "tip")[0]
+        speed = onset_speed(point.scene)
+        if speed is not None:
+            out[y] = speed
     return out
 
 
