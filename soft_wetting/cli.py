@@ -114,7 +114,7 @@ def cmd_study(args) -> int:
     table = study.write_csv(rows, out / "study.csv")
     figure = study.draw(rows, out / "study.png",
                         f"{scene.name}: study of {args.vary} ({args.levels} levels)")
-    print("\n".join([*study.describe(rows), f"wrote {table}"]
+    print("\n".join([*study.describe(rows), *study.limits(rows), f"wrote {table}"]
                     + ([f"wrote {figure}"] if figure else [])))
     return 0
 

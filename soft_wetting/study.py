@@ -6,8 +6,11 @@ finer in the varied control only. A level whose summary.json says it finished is
 one that stopped with a checkpoint continues from it, so a study is restartable. Then it writes
 ``study.csv``: per level the setting, the dofs, steps and wall time, each rotation measure and the
 ridge height over the last `window` τ, and each measure's error against the finest level and,
-for a coupled run at a speed, against the plane-strain model (MODEL §5.4); and ``study.png``,
-the error against the wall time (log-log), the price of each digit.
+for a coupled run at a speed, against the plane-strain model (MODEL §5.4), and, where the three
+finest levels converge, the Richardson limit with its observed order and each level's error
+against it (`soft_wetting.analysis.convergence`); and ``study.png``, the error against the wall
+time (log-log), the price of each digit. `ladder_table` makes the same table from any run
+directories (a ladder run by hand or by a sweep, and other runs measured against its limit).
 
 The ladders (factor per level):
 - mesh: the contact-line, meniscus (and its far size) and wall cells × 1/√2;
@@ -25,6 +28,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from soft_wetting.analysis.convergence import extrapolate
 from soft_wetting.config.loader import with_overrides
 from soft_wetting.config.schema import Scene
 from soft_wetting.errors import SceneError
@@ -201,6 +205,7 @@ def level_row(run: Path, window: float, with_model: bool = True) -> dict:
     late = late_window(rows, window) if rows else []
     for key in MEASURES:
         row[key] = finite_stats([r.get(key, math.nan) for r in late])[0]
+    row["v_cl"] = finite_stats([r.get("v_cl", math.nan) for r in late])[0]
     model = _model(run) if with_model and (run / "scene.toml").is_file() else {}
     for key in MEASURES:
         row[f"{key}_model"] = model.get(key, math.nan)
@@ -210,19 +215,50 @@ def level_row(run: Path, window: float, with_model: bool = True) -> dict:
 def study_table(out: Path, levels: list[Level], window: float,
                 with_model: bool = True) -> list[dict]:
     """The rows of study.csv: each level's row with its errors against the finest level (the
-    last that has a value of the measure) and against the model."""
+    last that has a value of the measure), the ladder's Richardson limit and the model."""
+    runs = [(lv.setting, lv.value, Path(out) / lv.run_id) for lv in levels]
+    return ladder_table(runs, window, with_model)
+
+
+def ladder_table(ladder_runs: list[tuple[str, float, Path]], window: float,
+                 with_model: bool = True, others: list[tuple[str, Path]] = ()) -> list[dict]:
+    """The study table of run directories: `ladder_runs` (setting, value, run), coarse to fine,
+    are the ladder (the finest is the reference, the three finest give the limit); `others`
+    (label, run) are runs with other settings (a preset, a variant), measured against the same
+    finest level and limit without entering them. Rows: the ladder's, then the others' (level
+    −1, value NaN)."""
     rows = []
-    for lv in levels:
-        row = {"setting": lv.setting, "value": lv.value, "level": lv.index}
-        row.update(level_row(Path(out) / lv.run_id, window, with_model))
+    for index, (setting, value, run) in enumerate(ladder_runs):
+        row = {"setting": setting, "value": float(value), "level": index}
+        row.update(level_row(Path(run), window, with_model))
+        rows.append(row)
+    ladder_rows = list(rows)
+    for label, run in others:
+        row = {"setting": label, "value": math.nan, "level": -1}
+        row.update(level_row(Path(run), window, with_model))
         rows.append(row)
     for key in MEASURES:
-        finite = [r[key] for r in rows if math.isfinite(r[key])]
+        finite = [r[key] for r in ladder_rows if math.isfinite(r[key])]
         ref = finite[-1] if finite else math.nan
+        limit = extrapolate([r["value"] for r in ladder_rows], [r[key] for r in ladder_rows])
         for r in rows:
             r[f"err_{key}_vs_finest"] = _rel(r[key], ref)
             r[f"err_{key}_vs_model"] = _rel(r[key], r[f"{key}_model"])
+            r[f"{key}_limit"] = limit.limit
+            r[f"{key}_order"] = limit.order
+            r[f"err_{key}_vs_limit"] = _rel(r[key], limit.limit)
     return rows
+
+
+def limits(rows: list[dict]) -> list[str]:
+    """One line per measure: the ladder's Richardson limit and order, or that it has none."""
+    lines = []
+    ladder_rows = [r for r in rows if r["level"] >= 0]
+    for key in MEASURES:
+        e = extrapolate([r["value"] for r in ladder_rows], [r[key] for r in ladder_rows])
+        lines.append(f"{LABELS[key]}: limit {e.limit:.4g} ± {e.error_bar:.2g} (order {e.order:.2f})"
+                     if e.converging else f"{LABELS[key]}: no limit ({e.reason})")
+    return lines
 
 
 def write_csv(rows: list[dict], path: Path) -> Path:
@@ -240,8 +276,8 @@ LABELS = {"phi_iso_deg": "φ_iso", "phi_force_deg": "φ_F", "phi_ridge_tip_deg":
 
 
 def draw(rows: list[dict], path: Path, title: str) -> Path | None:
-    """|error| against the wall time, log-log: against the finest level (solid), against the
-    model (dashed). None when there is nothing to draw."""
+    """|error| against the wall time, log-log: against the finest level (solid), the ladder's
+    Richardson limit (dotted), the model (dashed). None when there is nothing to draw."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -251,10 +287,10 @@ def draw(rows: list[dict], path: Path, title: str) -> Path | None:
     drawn = False
     for i, key in enumerate(MEASURES):
         colour = f"C{i}"
-        for ref, style in (("finest", "o-"), ("model", "s--")):
+        for ref, style in (("finest", "o-"), ("limit", "^:"), ("model", "s--")):
             pts = [(r["wall_time_s"], abs(r[f"err_{key}_vs_{ref}"])) for r in rows]
-            pts = [(t, e) for t, e in pts if math.isfinite(t) and t > 0 and math.isfinite(e)
-                   and e > 0]
+            pts = sorted((t, e) for t, e in pts if math.isfinite(t) and t > 0
+                         and math.isfinite(e) and e > 0)  # by cost: a ladder and its presets
             if pts:
                 ax.loglog(*zip(*pts, strict=True), style, color=colour, ms=4,
                           label=f"{LABELS[key]} vs {ref}")

@@ -145,3 +145,38 @@ def test_the_cli_refuses_an_unknown_vary_with_status_2():
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert "--vary = 'time'" in out.stderr and "mesh, dt, coupling, eps" in out.stderr
+
+
+def test_the_table_has_the_ladders_richardson_limit_and_measures_other_runs_against_it(tmp_path):
+    """φ = 1 + 2h² on the mesh ladder (h_cl 0.12, 0.085, 0.06): the limit is 1 at order 2 and
+    each level's error against it is 2h²; a run outside the ladder (a preset) gets errors
+    against the same limit without entering it; the CLI's limit lines say the same."""
+    scene = load_scene(overrides=["forcing.speed_ratio=0.1"])
+    levels = study.ladder(scene, "mesh", 3)
+    for lv, wall in zip(levels, (10.0, 25.0, 60.0), strict=True):
+        write_level(tmp_path, lv.run_id, 1.0 + 2.0 * lv.value**2, wall, lv.value)
+    preset = write_level(tmp_path, "preset", 1.1, 5.0, 0.12)
+    runs = [(lv.setting, lv.value, tmp_path / lv.run_id) for lv in levels]
+    rows = study.ladder_table(runs, window=0.5, with_model=False, others=[("draft", preset)])
+    assert [r["level"] for r in rows] == [0, 1, 2, -1] and rows[3]["setting"] == "draft"
+    for r, lv in zip(rows, levels, strict=False):
+        assert r["phi_iso_deg_limit"] == pytest.approx(1.0, abs=1e-9)
+        assert r["phi_iso_deg_order"] == pytest.approx(2.0, rel=1e-6)
+        assert r["err_phi_iso_deg_vs_limit"] == pytest.approx(2.0 * lv.value**2, rel=1e-6)
+        assert r["err_phi_ridge_tip_deg_vs_limit"] == pytest.approx(2.0 * lv.value**2, rel=1e-6)
+    assert rows[3]["err_phi_iso_deg_vs_limit"] == pytest.approx(0.1, rel=1e-6)
+    assert rows[3]["err_phi_iso_deg_vs_finest"] == pytest.approx(1.1 / rows[2]["phi_iso_deg"] - 1)
+    lines = study.limits(rows)
+    assert lines[0].startswith("φ_iso: limit 1 ± ") and "(order 2.00)" in lines[0]
+    assert study.draw(rows, tmp_path / "study.png", "t").is_file()
+
+
+def test_a_ladder_that_oscillates_has_no_limit_and_says_why(tmp_path):
+    scene = load_scene(overrides=["forcing.speed_ratio=0.1"])
+    levels = study.ladder(scene, "mesh", 3)
+    for lv, phi in zip(levels, (1.0, 1.2, 1.1), strict=True):
+        write_level(tmp_path, lv.run_id, phi, 10.0, lv.value)
+    rows = study.study_table(tmp_path, levels, window=0.5, with_model=False)
+    assert math.isnan(rows[0]["phi_iso_deg_limit"])
+    assert math.isnan(rows[1]["err_phi_iso_deg_vs_limit"])
+    assert "no limit (the differences change sign" in study.limits(rows)[0]

@@ -1,0 +1,118 @@
+"""A ladder of coupled runs that already ran (by hand or by a sweep): the Richardson limit, each
+run's error against it and against the model, and the price of each digit.
+
+    .venv/bin/python benchmarks/coupled_convergence.py --name v01_h \\
+        --ladder RUN_h07 RUN_h05 RUN_h035 [--control mesh.contact_line_size_over_ell] \\
+        [--other draft=RUN ...] [--window 1]
+
+`soft-wetting study` runs its own ladder; this script makes the same table
+(`soft_wetting.study.ladder_table`) from run directories given on the command line, so that the
+paper channel's records (sweep points with `--set`) can be measured the same way. The control's
+value of each ladder run is read from its `scene.toml` (`--control SECTION.KEY`); the three
+finest give the observed order and the limit (`soft_wetting.analysis.convergence`). `--other`
+runs (a preset, a variant) are measured against that limit without entering it. Besides the
+study's columns each row has the plane-strain model at the run's own contact-line speed
+(`<measure>_model_at_vcl`, `err_<measure>_vs_model_at_vcl`): slow points settle a few per cent
+below V̄, and the model's slope there is steep.
+
+Writes ``benchmarks/results/coupled_convergence_<name>.csv`` and
+``docs/figures/coupled_convergence_<name>.png`` (|error| against the time loop's wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from soft_wetting import study  # noqa: E402
+
+CSV_DIR = ROOT / "benchmarks" / "results"
+FIGURES = ROOT / "docs" / "figures"
+
+
+def control_value(run: Path, control: str) -> float:
+    section, _, key = control.partition(".")
+    scene = tomllib.loads((run / "scene.toml").read_text())
+    try:
+        return float(scene[section][key])
+    except KeyError:
+        raise SystemExit(f"{run}/scene.toml has no {control}") from None
+
+
+def model_at_contact_line(run: Path, v_cl: float) -> dict[str, float]:
+    """φ_w and −H′(0) of the plane-strain model at the run's α_s, ε/ℓ and its own v_cl."""
+    import json
+
+    from soft_wetting.analytic import ridge
+
+    summary = json.loads((run / "summary.json").read_text())
+    if not (math.isfinite(v_cl) and v_cl > 0):
+        return {}
+    a, e = summary["alpha_s"], summary["eps_over_ell"]
+    phi_w = math.degrees(float(ridge.interface_rotation(v_cl, a, e)))
+    return {"phi_iso_deg": phi_w, "phi_force_deg": phi_w,
+            "phi_ridge_tip_deg": math.degrees(float(ridge.rotation(v_cl, a, e)))}
+
+
+def table_lines(rows: list[dict]) -> list[str]:
+    head = ("setting | value | dofs | steps | loop s | φ_iso | φ_F | tip | H/ℓ | v_cl | "
+            "vs limit: φ_iso / φ_F / tip | vs model at v_cl: φ_iso / φ_F / tip")
+    lines = [head]
+    pct = lambda x: f"{100 * x:+.1f} %" if math.isfinite(x) else "–"  # noqa: E731
+    for r in rows:
+        lim = " / ".join(pct(r[f"err_{k}_vs_limit"]) for k in study.MEASURES[:3])
+        mod = " / ".join(pct(r.get(f"err_{k}_vs_model_at_vcl", math.nan))
+                         for k in study.MEASURES[:3])
+        lines.append(f"{r['setting']} | {r['value']:.4g} | {r['dofs']:.0f} | {r['steps']} | "
+                     f"{r['wall_time_s']:.0f} | {r['phi_iso_deg']:.4f} | {r['phi_force_deg']:.4f}"
+                     f" | {r['phi_ridge_tip_deg']:.4f} | {r['ridge_height_over_ell']:.4f} | "
+                     f"{r['v_cl']:.4g} | {lim} | {mod}")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--ladder", nargs="+", type=Path, required=True, metavar="RUN",
+                    help="run directories of the ladder (any order: sorted by the control)")
+    ap.add_argument("--control", default="mesh.contact_line_size_over_ell",
+                    help="the scene key the ladder varies (default: the contact-line cells)")
+    ap.add_argument("--other", action="append", default=[], metavar="LABEL=RUN",
+                    help="a run outside the ladder, measured against its limit")
+    ap.add_argument("--window", type=float, default=1.0, help="τ averaged at the end (1)")
+    ap.add_argument("--name", required=True, help="names the CSV and the figure")
+    args = ap.parse_args(argv)
+
+    for run in args.ladder:
+        if not (run / "summary.json").is_file():
+            raise SystemExit(f"{run}: no summary.json (not a finished run directory)")
+    ladder = sorted(((args.control, control_value(run, args.control), run)
+                     for run in args.ladder), key=lambda x: -x[1])
+    others = []
+    for text in args.other:
+        label, sep, run = text.partition("=")
+        if not sep or not Path(run, "summary.json").is_file():
+            raise SystemExit(f"--other {text!r}: give LABEL=RUN_DIRECTORY of a finished run")
+        others.append((label, Path(run)))
+    rows = study.ladder_table(ladder, args.window, others=others)
+    for row, (_, run) in zip(rows, [(s, r) for s, _, r in ladder] + others, strict=True):
+        model = model_at_contact_line(Path(run), row["v_cl"])
+        for key in study.MEASURES[:3]:
+            row[f"{key}_model_at_vcl"] = model.get(key, math.nan)
+            row[f"err_{key}_vs_model_at_vcl"] = study._rel(row[key], model.get(key, math.nan))
+        row["run"] = str(run)
+    csv_path = study.write_csv(rows, CSV_DIR / f"coupled_convergence_{args.name}.csv")
+    figure = study.draw(rows, FIGURES / f"coupled_convergence_{args.name}.png",
+                        f"{args.name}: {args.control} ladder")
+    print("\n".join([*table_lines(rows), *study.limits(rows), f"wrote {csv_path}",
+                     f"wrote {figure}" if figure else "no figure"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
