@@ -8,6 +8,10 @@ records the wall time of the step and of its fluid solves, the factorisations an
 iterations (the system's `fluid_factorisations`/`fluid_krylov_its` metrics) and the coupling
 iterations. The summary is over the steps after `--startup`, and gives the relative difference of
 the final fluid state of reuse to that of fresh (the same trajectory to the linear tolerance).
+The fluid solve is split by the solver's own timers into assembly and linear solves; the fresh
+step's assembly share is the floor of any reuse that assembles the current step's matrix
+("assembly floor": its fluid solve cannot drop below that fraction of the fresh one; a
+matrix-free Krylov solve would trade the assembly for one residual-sized assembly per iteration).
 
     .venv/bin/python benchmarks/fluid_reuse.py --speeds 0.1 1 --steps 20
     .venv/bin/python benchmarks/fluid_reuse.py --h-cl 0.12 --speeds 1 --steps 6   # quick
@@ -54,12 +58,14 @@ def run(comm, h_cl: float, speed: float, dt: float, mode: str, steps: int, extra
     rows, t = [], 0.0
     for n in range(1, steps + 1):
         fluid_before, wall = system.timings["fluid solve"], time.perf_counter()
+        parts_before = fluid_parts()
         result = system.try_step(t, dt)
         system.accept()
         t += dt
+        parts = {k: v - parts_before[k] for k, v in fluid_parts().items()}
         rows.append({"h_cl_over_ell": h_cl, "speed_ratio": speed, "dt_over_tau": dt,
                      "mode": mode, "step": n, "step_s": time.perf_counter() - wall,
-                     "fluid_solve_s": system.timings["fluid solve"] - fluid_before,
+                     "fluid_solve_s": system.timings["fluid solve"] - fluid_before, **parts,
                      **{k: result.metrics[k] for k in ("coupling_iterations",
                                                        "fluid_factorisations",
                                                        "fluid_krylov_its")}})
@@ -70,11 +76,27 @@ def run(comm, h_cl: float, speed: float, dt: float, mode: str, steps: int, extra
     return rows, state, dofs
 
 
+def fluid_parts() -> dict[str, float]:
+    """The fluid solver's own timers so far (`soft_wetting.fluid.solver`): the assembly of the
+    matrix and right-hand sides, and the linear solves (with fresh factors: the factorisation and
+    the back-substitutions; with reused ones: FGMRES)."""
+    from dolfinx.common import timing
+
+    out = {}
+    for key, name in (("fluid_assemble_s", "sw: fluid assemble"),
+                      ("fluid_linear_s", "sw: fluid solve")):
+        try:
+            out[key] = timing(name)[1].total_seconds()
+        except RuntimeError:  # not started yet
+            out[key] = 0.0
+    return out
+
+
 def summary(rows: list[dict], startup: int) -> dict:
     kept = [r for r in rows if r["step"] > startup]
     mean = {k: float(np.mean([r[k] for r in kept])) for k in
-            ("step_s", "fluid_solve_s", "coupling_iterations", "fluid_factorisations",
-             "fluid_krylov_its")}
+            ("step_s", "fluid_solve_s", "fluid_assemble_s", "fluid_linear_s",
+             "coupling_iterations", "fluid_factorisations", "fluid_krylov_its")}
     return {k: rows[0][k] for k in ("h_cl_over_ell", "speed_ratio", "dt_over_tau", "mode")} | {
         "steps_measured": len(kept), **mean,
         "krylov_its_max": max(r["fluid_krylov_its"] for r in kept)}
@@ -105,6 +127,8 @@ def main() -> None:
         table[-1]["state_rel_diff"] = float(np.sqrt(squares[0] / squares[1]))
         table[-1]["step_over_fresh"] = table[-1]["step_s"] / table[-2]["step_s"]
         table[-1]["fluid_over_fresh"] = table[-1]["fluid_solve_s"] / table[-2]["fluid_solve_s"]
+        # what a reuse that assembles the current matrix cannot avoid
+        table[-1]["assembly_floor"] = table[-2]["fluid_assemble_s"] / table[-2]["fluid_solve_s"]
     if comm.rank != 0:
         return
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -116,16 +140,20 @@ def main() -> None:
             writer.writeheader()
             writer.writerows(data)
     print("| V̄ | Δt/τ | fluid dofs | mode | coupling its | factorisations/step | FGMRES its/step "
-          "(max) | fluid solve [s] | step [s] | step / fresh | final state vs fresh |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "(max) | fluid solve [s] | of it: assembly / linear [s] | step [s] | step / fresh | "
+          "fluid / fresh (assembly floor) | final state vs fresh |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in table:
         ratio = f"{r['step_over_fresh']:.2f}" if "step_over_fresh" in r else "1"
         diff = f"{r['state_rel_diff']:.1e}" if "state_rel_diff" in r else "-"
+        fluid = (f"{r['fluid_over_fresh']:.2f} ({r['assembly_floor']:.2f})"
+                 if "fluid_over_fresh" in r else "1")
         print(f"| {r['speed_ratio']:g} | {r['dt_over_tau']:g} | {r['fluid_dofs']} | "
               f"{r['mode']} | {r['coupling_iterations']:.1f} | "
               f"{r['fluid_factorisations']:.2f} | {r['fluid_krylov_its']:.1f} "
-              f"({r['krylov_its_max']}) | {r['fluid_solve_s']:.3f} | {r['step_s']:.3f} | "
-              f"{ratio} | {diff} |")
+              f"({r['krylov_its_max']}) | {r['fluid_solve_s']:.3f} | "
+              f"{r['fluid_assemble_s']:.3f} / {r['fluid_linear_s']:.3f} | {r['step_s']:.3f} | "
+              f"{ratio} | {fluid} | {diff} |")
 
 
 if __name__ == "__main__":
