@@ -360,7 +360,14 @@ def test_static_ridge_finite_against_linear(comm):
 # ------------------------------------------------------------------------------- 5. restart
 def test_restore_state_reproduces_the_step(comm):
     """Kelvin–Voigt, BDF2, a moving load: step, save, two more steps; restore, the same two
-    steps again: identical displacement and velocity (the Newton path starts from the state)."""
+    steps again: the same displacement and velocity (the Newton path starts from the state).
+
+    Equal to round-off, not bitwise: on 2 ranks MUMPS schedules its parallel factorisation by
+    the load of the machine, so a repeated solve may sum in another order. Measured under load
+    (a fresh-clone CI beside a 2-rank run): 5.5e-17 absolute, 9e-14 of max|d|. A restore that
+    takes d_n, d_{n−1} or t from the later state instead differs by ≥ 0.19 of max|d| (measured
+    serially, one key at a time; a stale Newton start w by 7e-13, since Newton converges from
+    either). The tolerance, 1e-11 of max|d|, is 100× the round-off and far below a lost state."""
     msh, tags, centre = small_layer(comm, h=0.2)
     model = FiniteStrainLayer(msh, tags, SolidParameters(),
                               LoadSpec(kind="phase_field", start=centre, speed=0.5,
@@ -374,10 +381,12 @@ def test_restore_state_reproduces_the_step(comm):
     model.restore_state(state)
     for _ in range(2):
         model.step(0.2)
-    np.testing.assert_array_equal(model.d_n.x.array, first[0])
-    np.testing.assert_array_equal(model.v_n.x.array, first[1])
+    d_scale = np.abs(first[0]).max()
+    v_scale = np.abs(first[1]).max()
+    np.testing.assert_allclose(model.d_n.x.array, first[0], rtol=0, atol=1e-11 * d_scale)
+    np.testing.assert_allclose(model.v_n.x.array, first[1], rtol=0, atol=1e-11 * v_scale)
     assert model.t == first[2]
-    assert np.abs(first[0]).max() > 1e-3
+    assert d_scale > 1e-3
     model.destroy()
 
 
