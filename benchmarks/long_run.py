@@ -2,7 +2,7 @@
 
     mpiexec -n 2 .venv/bin/python benchmarks/long_run.py run --frame translating --speed 1 --end 30
     mpiexec -n 2 .venv/bin/python benchmarks/long_run.py run --frame lab --speed 1 --end 4
-    .venv/bin/python benchmarks/long_run.py analyse [--window 1]
+    .venv/bin/python benchmarks/long_run.py analyse [--window 1] [--runs GLOB --tag _T]
 
 `run` drives one coupled run (`soft_wetting.run.run_scene`) of the long-run tube
 (`soft_wetting.testing.cases.long_tube`: R = 10ℓ, h_s = 5ℓ, 0.1ℓ cells within 3ℓ of the contact
@@ -123,7 +123,7 @@ def analyse_run(run: Path, window: float, cost_window: float) -> dict | None:
 
 def cmd_analyse(args: argparse.Namespace) -> None:
     results = [r for r in (analyse_run(p, args.window, args.cost_window)
-                           for p in sorted(RUNS.glob("*")) if p.is_dir()) if r]
+                           for p in sorted(RUNS.glob(args.runs)) if p.is_dir()) if r]
     if not results:
         sys.exit(f"no runs in {RUNS}")
     cols = ("run", "fluid_dofs", "ranks", "t_end_over_tau", "steps", "wall_time_s",
@@ -133,17 +133,18 @@ def cmd_analyse(args: argparse.Namespace) -> None:
     print(" | ".join(cols))
     for r in results:
         print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
-    CSV_OUT.parent.mkdir(parents=True, exist_ok=True)
-    with open(CSV_OUT, "w", newline="") as fh:
+    csv_out = CSV_OUT.with_name(f"{CSV_OUT.stem}{args.tag}.csv")
+    csv_out.parent.mkdir(parents=True, exist_ok=True)
+    with open(csv_out, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(results[0]))
         w.writeheader()
         w.writerows(results)
-    print(f"wrote {CSV_OUT.relative_to(ROOT)}")
+    print(f"wrote {csv_out.relative_to(ROOT)}")
     if args.plot:
-        draw(results)
+        draw(results, args.tag)
 
 
-def draw(results: list[dict]) -> None:
+def draw(results: list[dict], tag: str = "") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -172,7 +173,7 @@ def draw(results: list[dict]) -> None:
         axes[2].legend(fontsize=6, ncol=2)
         axes[0].set_title(f"long runs at V̄ = {speed:g}: lab frame against translating frame")
         fig.tight_layout()
-        path = FIGURES / f"long_run_v{speed:g}.png"
+        path = FIGURES / f"long_run_v{speed:g}{tag}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         print(f"wrote {path.relative_to(ROOT)}")
@@ -267,6 +268,8 @@ def main(argv: list[str] | None = None) -> None:
     ana.add_argument("--window", type=float, default=1.0, help="late-mean window [τ]")
     ana.add_argument("--cost-window", type=float, default=5.0, help="cost window [τ]")
     ana.add_argument("--no-plot", dest="plot", action="store_false")
+    ana.add_argument("--runs", default="*", help="only the run directories matching this glob")
+    ana.add_argument("--tag", default="", help="suffix of the CSV and the figures' names")
     prof = sub.add_parser("profiles", help="ridge profiles: translating runs against lab runs")
     prof.add_argument("runs", nargs="+", help="run directories with ridge_profiles.csv")
     args = parser.parse_args(argv)
