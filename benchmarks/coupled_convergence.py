@@ -45,21 +45,6 @@ def control_value(run: Path, control: str) -> float:
         raise SystemExit(f"{run}/scene.toml has no {control}") from None
 
 
-def model_at_contact_line(run: Path, v_cl: float) -> dict[str, float]:
-    """φ_w and −H′(0) of the plane-strain model at the run's α_s, ε/ℓ and its own v_cl."""
-    import json
-
-    from soft_wetting.analytic import ridge
-
-    summary = json.loads((run / "summary.json").read_text())
-    if not (math.isfinite(v_cl) and v_cl > 0):
-        return {}
-    a, e = summary["alpha_s"], summary["eps_over_ell"]
-    phi_w = math.degrees(float(ridge.interface_rotation(v_cl, a, e)))
-    return {"phi_iso_deg": phi_w, "phi_force_deg": phi_w,
-            "phi_ridge_tip_deg": math.degrees(float(ridge.rotation(v_cl, a, e)))}
-
-
 def table_lines(rows: list[dict]) -> list[str]:
     head = ("setting | value | dofs | steps | loop s | φ_iso | φ_F | tip | H/ℓ | v_cl | "
             "vs limit: φ_iso / φ_F / tip | vs model at v_cl: φ_iso / φ_F / tip")
@@ -101,10 +86,12 @@ def main(argv: list[str] | None = None) -> int:
         others.append((label, Path(run)))
     rows = study.ladder_table(ladder, args.window, others=others)
     for row, (_, run) in zip(rows, [(s, r) for s, _, r in ladder] + others, strict=True):
-        model = model_at_contact_line(Path(run), row["v_cl"])
+        v_cl = row["v_cl"]
+        model = study.model_values(Path(run), v_cl) if math.isfinite(v_cl) and v_cl > 0 else {}
         for key in study.MEASURES[:3]:
             row[f"{key}_model_at_vcl"] = model.get(key, math.nan)
-            row[f"err_{key}_vs_model_at_vcl"] = study._rel(row[key], model.get(key, math.nan))
+            row[f"err_{key}_vs_model_at_vcl"] = study.relative_error(row[key],
+                                                                      model.get(key, math.nan))
         row["run"] = str(run)
     csv_path = study.write_csv(rows, CSV_DIR / f"coupled_convergence_{args.name}.csv")
     figure = study.draw(rows, FIGURES / f"coupled_convergence_{args.name}.png",

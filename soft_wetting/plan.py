@@ -111,14 +111,20 @@ def _inlet(scene: Scene) -> str:
     if fo.inlet != "reservoir":
         return "flux"
     from soft_wetting.config.scales import derived_groups
-    from soft_wetting.fluid.reservoir import column_damping_time, scene_fill_time, stiffness
+    from soft_wetting.fluid.reservoir import (
+        START_ENDS_AT,
+        START_ENDS_AT_CONTACT_LINE,
+        column_damping_time,
+        scene_fill_time,
+        stiffness,
+    )
 
     g = derived_groups(scene)
     axi = scene.geometry.kind == "axisymmetric"
     k = stiffness(g.radius_over_ell, fo.reservoir_radius_over_ell, g.gamma_ratio, axi)
     damping = column_damping_time(g.radius_over_ell, g.length_over_ell, g.eta_ratio, k, axi)
     start = (f"; starts stiff, as across {fo.reservoir_start_radius_over_ell:g} ℓ, until the "
-             "inflow reaches 0.99 V̄ and v_cl 0.95 V̄"
+             f"inflow reaches {START_ENDS_AT:g} V̄ and v_cl {START_ENDS_AT_CONTACT_LINE:g} V̄"
              if fo.reservoir_start_radius_over_ell > 0 else "")
     fill = scene_fill_time(scene)
     filling = f"; fills over ≈ {fill:.3g} τ" if fill is not None and math.isfinite(fill) else ""

@@ -151,15 +151,16 @@ def run_study(scene: Scene, vary: str, levels: int, out: Path, comm=None) -> lis
     return ladder_
 
 
-def _rel(value: float, ref: float) -> float:
+def relative_error(value: float, ref: float) -> float:
     """(value − ref)/|ref|; NaN where either is not a number or the reference is 0."""
     if not (math.isfinite(value) and math.isfinite(ref)) or ref == 0.0:
         return math.nan
     return (value - ref) / abs(ref)
 
 
-def _model(run: Path) -> dict[str, float]:
-    """The plane-strain model's φ_w, tip rotation and ridge height for a coupled run at a speed."""
+def model_values(run: Path, speed: float | None = None) -> dict[str, float]:
+    """The plane-strain model's φ_w, tip rotation and ridge height for a coupled run at a speed,
+    at the run's α_s and ε/ℓ; `speed` (V) replaces the scene's V̄ (e.g. the run's own v_cl)."""
     from soft_wetting.config import load_scene
     from soft_wetting.config.scales import derived_groups
     from soft_wetting.plan import physics_plan
@@ -172,7 +173,7 @@ def _model(run: Path) -> dict[str, float]:
 
     from soft_wetting.analytic import ridge
 
-    V, a, e = g.speed_ratio, g.alpha_s, g.eps_over_ell
+    V, a, e = (g.speed_ratio if speed is None else speed), g.alpha_s, g.eps_over_ell
     phi_w = math.degrees(float(ridge.interface_rotation(V, a, e)))
     xi = np.linspace(-1.0, 1.0, 2001)
     return {"phi_iso_deg": phi_w, "phi_force_deg": phi_w,
@@ -206,7 +207,7 @@ def level_row(run: Path, window: float, with_model: bool = True) -> dict:
     for key in MEASURES:
         row[key] = finite_stats([r.get(key, math.nan) for r in late])[0]
     row["v_cl"] = finite_stats([r.get("v_cl", math.nan) for r in late])[0]
-    model = _model(run) if with_model and (run / "scene.toml").is_file() else {}
+    model = model_values(run) if with_model and (run / "scene.toml").is_file() else {}
     for key in MEASURES:
         row[f"{key}_model"] = model.get(key, math.nan)
     return row
@@ -237,25 +238,31 @@ def ladder_table(ladder_runs: list[tuple[str, float, Path]], window: float,
         row = {"setting": label, "value": math.nan, "level": -1}
         row.update(level_row(Path(run), window, with_model))
         rows.append(row)
+    extrapolations = ladder_limits(ladder_rows)
     for key in MEASURES:
         finite = [r[key] for r in ladder_rows if math.isfinite(r[key])]
         ref = finite[-1] if finite else math.nan
-        limit = extrapolate([r["value"] for r in ladder_rows], [r[key] for r in ladder_rows])
+        limit = extrapolations[key]
         for r in rows:
-            r[f"err_{key}_vs_finest"] = _rel(r[key], ref)
-            r[f"err_{key}_vs_model"] = _rel(r[key], r[f"{key}_model"])
+            r[f"err_{key}_vs_finest"] = relative_error(r[key], ref)
+            r[f"err_{key}_vs_model"] = relative_error(r[key], r[f"{key}_model"])
             r[f"{key}_limit"] = limit.limit
             r[f"{key}_order"] = limit.order
-            r[f"err_{key}_vs_limit"] = _rel(r[key], limit.limit)
+            r[f"err_{key}_vs_limit"] = relative_error(r[key], limit.limit)
     return rows
+
+
+def ladder_limits(rows: list[dict]) -> dict:
+    """Per measure, the Richardson extrapolation of the ladder's rows (level ≥ 0)."""
+    ladder_rows = [r for r in rows if r["level"] >= 0]
+    return {key: extrapolate([r["value"] for r in ladder_rows], [r[key] for r in ladder_rows])
+            for key in MEASURES}
 
 
 def limits(rows: list[dict]) -> list[str]:
     """One line per measure: the ladder's Richardson limit and order, or that it has none."""
     lines = []
-    ladder_rows = [r for r in rows if r["level"] >= 0]
-    for key in MEASURES:
-        e = extrapolate([r["value"] for r in ladder_rows], [r[key] for r in ladder_rows])
+    for key, e in ladder_limits(rows).items():
         lines.append(f"{LABELS[key]}: limit {e.limit:.4g} ± {e.error_bar:.2g} (order {e.order:.2f})"
                      if e.converging else f"{LABELS[key]}: no limit ({e.reason})")
     return lines
