@@ -95,27 +95,62 @@ def cmd_state(args: argparse.Namespace) -> None:
     """The material-frame ridge observables of a run's latest checkpoint (runs made before the
     observables were patched in): rebuilds the system from the run's scene.toml, restores the
     checkpoint and prints the observables and the ridge profile against the model's."""
+    from soft_wetting.analysis.isoline import isoline_profile
     from soft_wetting.analysis.material_frame import material_frame
     from soft_wetting.analysis.ridge_profile import profile_error, ridge_against_model
-    from soft_wetting.analysis.wall_load import wall_load
+    from soft_wetting.analysis.wall_load import model_under_wall_load, wall_load
     from soft_wetting.config.scales import derived_groups
 
     system, step, t = _restored(args.run, args.band)
     g = derived_groups(system.scene)
-    out = {"run": args.run, "step": step, "t_over_tau": t, **system.observables(),
-           **material_frame(system), **wall_load(system)}
-    s_cl = out["z_cl"] - out["wall_dz_at_cl_over_ell"]
+    name = Path(args.run).name
+    out = {"run": name, "step": step, "t_over_tau": t, **system.observables(),
+           **material_frame(system), **wall_load(system), **model_under_wall_load(system),
+           **isoline_profile(system)}
+    s_cl = out["z_cl"] - system.frame_position - out["wall_dz_at_cl_over_ell"]  # in the mesh
     xi, H, H_model = ridge_against_model(system, s_cl, g)
     out["profile_rms_over_Hmax"] = profile_error(H, H_model)
     out["Hmax_model"] = float(H_model.max())
     if system.comm.rank == 0:  # the values are global; one rank reports them
         print(json.dumps(out, indent=1))
-        path = ROOT / "benchmarks" / "results" / f"coupled_validation_state_{args.run}.json"
+        path = ROOT / "benchmarks" / "results" / f"coupled_validation_state_{name}.json"
         path.write_text(json.dumps(out, indent=1))
-        np.savetxt(ROOT / "benchmarks" / "results" / f"coupled_validation_profile_{args.run}.csv",
+        np.savetxt(ROOT / "benchmarks" / "results" / f"coupled_validation_profile_{name}.csv",
                    np.column_stack([xi, H, H_model]), delimiter=",",
                    header="xi_material_over_ell,H_over_ell,H_model_over_ell", comments="")
     system.close()
+
+
+def cmd_load(args: argparse.Namespace) -> None:
+    """The model's rotations rebuilt from each run's wall load (`analysis.wall_load.
+    load_decomposition`) at its latest checkpoint: a table and benchmarks/results/CSV."""
+    from soft_wetting.analysis.wall_load import load_decomposition
+    from soft_wetting.io.rundir import atomic_write_text
+
+    rows = []
+    for name in args.runs:
+        system, step, t = _restored(name, None)
+        rows.append({"run": Path(name).name, "step": step, "t_over_tau": t,
+                     "h_cl_over_ell": system.scene.mesh.contact_line_size_over_ell,
+                     **load_decomposition(system)})
+        system.close()
+    if system.comm.rank != 0:
+        return
+    cols = [("h_cl_over_ell", "h"), ("model_speed", "v_cl"), ("load_rms_width_over_eps", "w/ε"),
+            ("phi_w_model_deg", "φ_w T"), ("phi_w_model_sim_load_deg", "φ_w load"),
+            ("pressure_step_phi_w_deg", "step"), ("phi_w_model_sim_load_and_step_deg", "φ_w both"),
+            ("phi_w_sim_deg", "φ_w sim"), ("phi_force_deg", "φ_F"), ("phi_iso_deg", "φ_iso"),
+            ("phi_tip_model_deg", "tip T"), ("phi_tip_model_sim_load_and_step_deg", "tip both"),
+            ("phi_ridge_tip_material_deg", "tip sim")]
+    print("run".ljust(28) + "".join(label.rjust(10) for _, label in cols))
+    for r in rows:
+        print(r["run"][:27].ljust(28) + "".join(f"{r[k]:10.4f}" for k, _ in cols))
+    keys = list(rows[0])
+    text = ",".join(keys) + "\n" + "".join(
+        ",".join(str(r[k]) for k in keys) + "\n" for r in rows)
+    path = ROOT / "benchmarks" / "results" / f"coupled_validation_load_{args.name}.csv"
+    atomic_write_text(path, text)
+    print(f"wrote {path.relative_to(ROOT)}")
 
 
 def cmd_solid(args: argparse.Namespace) -> None:
@@ -146,7 +181,7 @@ def _restored(run_name: str, band: float | None):
     from soft_wetting.coupling.system import CoupledSoftWetting
     from soft_wetting.io.checkpoint import Checkpointer
 
-    run = RUNS / run_name
+    run = Path(run_name) if Path(run_name).is_dir() else RUNS / run_name  # a path, or a name
     # runs made before the band was a scene key carry it only in their name: restate it
     band_key = [] if band is None else [f"mesh.interface_band_over_ell={band!r}"]
     system = CoupledSoftWetting(load_scene(run / "scene.toml", band_key), MPI.COMM_WORLD)
@@ -307,7 +342,7 @@ def main(argv: list[str] | None = None) -> None:
                      help="further scene overrides (e.g. mesh.refine_travel_over_ell=5)")
     run.set_defaults(func=cmd_run)
     st = sub.add_parser("state", help="material-frame observables of a run's last checkpoint")
-    st.add_argument("run", help="run directory name under results/coupled_validation")
+    st.add_argument("run", help="a run directory, or its name under results/coupled_validation")
     st.add_argument("--band", type=float, default=None, help="as the run's --band")
     st.set_defaults(func=cmd_state)
     co = sub.add_parser("continue", help="continue a run's last state at another Δt")
@@ -323,6 +358,11 @@ def main(argv: list[str] | None = None) -> None:
     fr.add_argument("--dt", type=float, default=0.1, help="time step [τ]")
     fr.add_argument("--band", type=float, default=None, help="as the run's --band")
     fr.set_defaults(func=cmd_freeze)
+    lo = sub.add_parser("load", help="the model rebuilt from runs' own wall loads (last state)")
+    lo.add_argument("runs", nargs="+",
+                    help="run directories, or names under results/coupled_validation")
+    lo.add_argument("--name", required=True, help="CSV name: coupled_validation_load_NAME.csv")
+    lo.set_defaults(func=cmd_load)
     so = sub.add_parser("solid", help="the solid alone on runs' meshes under the ideal traction")
     so.add_argument("runs", nargs="+", help="run directory names under results/coupled_validation")
     so.set_defaults(func=cmd_solid)

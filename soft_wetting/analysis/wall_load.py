@@ -63,14 +63,76 @@ def wall_load_rotations(xi: np.ndarray, f_n: np.ndarray, f_z: np.ndarray, slopes
             **load_moments(xi, f_n, eps, window_over_eps)}
 
 
-def wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
-    """`wall_load_rotations` of a coupled system over |s − s_cl| ≤ window·ε.
+def p2_traction(s: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The P2 traction t on a straight wall whose consistent nodal forces ∫t φ_i are ``f``.
 
-    The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
-    state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
-    those nodes (the mean of both edge quadratics at a vertex).
+    ``s`` are the sorted nodes of whole P2 edges (vertices at even indices, midpoints between):
+    t solves M t = f with the edges' mass matrix, so t is the L2 projection of whatever load
+    produced f, and it hands the solid exactly the forces the coupled run did.
     """
-    from soft_wetting.analysis.material_frame import material_frame, wall_profile
+    s, f = np.asarray(s, dtype=float), np.asarray(f, dtype=float)
+    if s.size < 3 or s.size % 2 == 0:
+        raise ValueError(f"need the nodes of whole P2 edges (an odd count ≥ 3), got {s.size}")
+    from scipy.sparse import lil_matrix
+    from scipy.sparse.linalg import spsolve
+
+    local = np.array([[4.0, 2.0, -1.0], [2.0, 16.0, 2.0], [-1.0, 2.0, 4.0]]) / 30.0
+    mass = lil_matrix((s.size, s.size))
+    for k in range(0, s.size - 2, 2):
+        length = s[k + 2] - s[k]
+        for a in range(3):
+            for b in range(3):
+                mass[k + a, k + b] += length * local[a, b]
+    return np.asarray(spsolve(mass.tocsr(), f))
+
+
+def p2_transform(s: np.ndarray, t: np.ndarray, Q: np.ndarray, points: int = 48) -> np.ndarray:
+    """∫ t(s) e^{−iQs} ds of the P2 function with nodal values t on the nodes s (as in
+    `p2_traction`), Gauss–Legendre on each edge (``points`` per edge: enough while Q·edge ≲
+    points)."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    # the edge's quadratic through its 3 nodes, at the Gauss points (reference coordinate x)
+    shapes = np.stack([0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0)])
+    left, right = s[0:-2:2], s[2::2]
+    half = 0.5 * (right - left)
+    where = (0.5 * (left + right))[:, None] + half[:, None] * x[None, :]
+    values = np.stack([t[0:-2:2], t[1:-1:2], t[2::2]], axis=1) @ shapes
+    weights = (half[:, None] * w[None, :]).ravel()
+    phase = np.exp(-1j * np.outer(np.asarray(Q, dtype=float), where.ravel()))
+    return phase @ (values.ravel() * weights)
+
+
+def model_under_load(s: np.ndarray, f_n: np.ndarray, speed: float, alpha_s: float,
+                     gamma_ratio: float, q_max: float) -> dict[str, float]:
+    """The plane-strain model's −H′(0) and φ_w (degrees) under the load of a coupled run.
+
+    ``s`` are the wall's nodes relative to the contact line's material point (whole P2 edges)
+    and ``f_n`` the normal nodal forces on them. The load is the P2 traction behind the forces
+    (`p2_traction`), normalised to the model's total γ, so the two numbers differ from the
+    model's own only by the load's shape and position: set against the run's tip slope and
+    `force_weighted_slope` they tell whether a gap lies in the load or in the response to it.
+    """
+    from soft_wetting.analytic import ridge
+
+    t = p2_traction(s, f_n)
+    total = float(p2_transform(s, t, np.zeros(1))[0].real)
+
+    def load_hat(Q):
+        return p2_transform(s, t, Q) / total
+
+    tip, phi_w = ridge.rotations_under_load(speed, load_hat, q_max, alpha_s, gamma_ratio)
+    return {"phi_tip_model_sim_load_deg": math.degrees(float(tip.value)),
+            "phi_w_model_sim_load_deg": math.degrees(float(phi_w.value))}
+
+
+def _wall_nodes(system, window_over_eps: float):
+    """Every wall node within the window: (ξ = s − s_cl, F_n, F_z, H′, 1 + d_z′), the window
+    widened to whole P2 edges, on every rank."""
+    from soft_wetting.analysis.material_frame import (
+        contact_line_in_mesh,
+        material_frame,
+        wall_profile,
+    )
     from soft_wetting.solid.observables import slope_at
 
     fluid, solid, comm = system.fluid, system.solid, system.comm
@@ -79,12 +141,97 @@ def wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
     coords = solid.interface_coordinates()[::2, 1]  # one row per component: take the nodes
     s_all = np.concatenate(comm.allgather(coords))
     f_all = np.concatenate(comm.allgather(np.reshape(to_solid, (-1, 2))))
+    order = np.argsort(s_all)
+    s_all, f_all = s_all[order], f_all[order]
     s, H, d_t = wall_profile(system)
-    s_cl = system.observer.row()["z_cl"] - material_frame(system)["wall_dz_at_cl_over_ell"]
-    near = np.abs(s_all - s_cl) <= window_over_eps * system.eps
+    s_cl = contact_line_in_mesh(system) - material_frame(system)["wall_dz_at_cl_over_ell"]
+    inside = np.flatnonzero(np.abs(s_all - s_cl) <= window_over_eps * system.eps)
+    first = inside[0] - inside[0] % 2  # the wall's first node is a vertex: vertices are even
+    last = min(inside[-1] + inside[-1] % 2, s_all.size - 1)
+    near = slice(first, last + 1)
     nodes = s_all[near]
     slopes = np.array([slope_at(s, H, x) for x in nodes])
     stretch = 1.0 + np.array([slope_at(s, d_t, x) for x in nodes])
     # toward the fluid is −r in the tube: the normal load is −F_r
-    return wall_load_rotations(nodes - s_cl, -f_all[near, 0], f_all[near, 1], slopes, stretch,
-                               system.eps, window_over_eps)
+    return nodes - s_cl, -f_all[near, 0], f_all[near, 1], slopes, stretch
+
+
+def wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
+    """`wall_load_rotations` of a coupled system over |s − s_cl| ≤ window·ε (to whole edges).
+
+    The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
+    state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
+    those nodes (the mean of both edge quadratics at a vertex).
+    """
+    nodes = _wall_nodes(system, window_over_eps)
+    inside = np.abs(nodes[0]) <= window_over_eps * system.eps  # the window, not whole edges
+    xi, f_n, f_z, slopes, stretch = (a[inside] for a in nodes)
+    return wall_load_rotations(xi, f_n, f_z, slopes, stretch, system.eps, window_over_eps)
+
+
+def model_under_wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
+    """`model_under_load` for a coupled system's load at its contact line's speed v_cl (V̄ before
+    the contact line has a speed), with the model under the ideal T at that speed beside it
+    (degrees)."""
+    from soft_wetting.analytic import ridge
+    from soft_wetting.config.scales import derived_groups
+
+    g = derived_groups(system.scene)
+    v_cl = system.observer.row().get("v_cl", math.nan)
+    velocity = v_cl if math.isfinite(v_cl) else g.speed_ratio  # too short a history: V̄
+    xi, f_n, _, _, _ = _wall_nodes(system, window_over_eps)
+    speed = abs(velocity)
+    if velocity < 0.0:  # the model's contact line moves toward +ξ
+        xi, f_n = -xi[::-1], f_n[::-1]
+    q_max = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell).q_max()
+    args = (speed, g.alpha_s, g.eps_over_ell, g.gamma_ratio)
+    return {"model_speed": speed,
+            "phi_tip_model_deg": math.degrees(float(ridge.rotation(*args))),
+            "phi_w_model_deg": math.degrees(float(ridge.interface_rotation(*args))),
+            **model_under_load(xi, f_n, speed, g.alpha_s, g.gamma_ratio, q_max)}
+
+
+def meniscus_pressure(kind: str, radius_over_ell: float, gamma_ratio: float,
+                      phi_rad: float) -> float:
+    """Δp/G0 of the liquid behind a meniscus that meets the wall at 90° − φ: γ sin φ/R in a
+    planar channel of half-width R, 2γ sin φ/R in a tube of radius R (lengths in ℓ, so γ/G0ℓ
+    is γ/γ_s)."""
+    per_curvature = 2.0 if kind == "axisymmetric" else 1.0
+    return per_curvature * gamma_ratio * math.sin(phi_rad) / radius_over_ell
+
+
+def load_decomposition(system, window_over_eps: float = 6.0) -> dict[str, float]:
+    """The model's rotations built up from what the coupled run's wall carries, beside the run's.
+
+    At the contact line's speed v_cl: the model under the ideal T; under the run's own
+    capillary load (`model_under_wall_load`); plus the step of the meniscus pressure
+    (`meniscus_pressure` from the run's φ_iso, `analytic.ridge.pressure_step_rotation`), which
+    the run's wall also carries and the model leaves out. The run's own numbers: the same load
+    weighted with its own slope (φ_w,sim), its φ_F, φ_iso and tip slope at s_cl. Degrees.
+    """
+    from soft_wetting.analysis.material_frame import material_frame
+    from soft_wetting.analytic import ridge
+    from soft_wetting.config.scales import derived_groups
+
+    g = derived_groups(system.scene)
+    obs = system.observables()
+    out = model_under_wall_load(system, window_over_eps)
+    pressure = meniscus_pressure(system.scene.geometry.kind, g.radius_over_ell, g.gamma_ratio,
+                                 math.radians(obs["phi_iso_deg"]))
+    params = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell,
+                                   gamma_ratio=g.gamma_ratio)
+    step = {which: math.degrees(ridge.pressure_step_rotation(out["model_speed"], pressure,
+                                                             params, which))
+            for which in ("tip", "interface")}
+    load = wall_load(system, window_over_eps)
+    out.update(meniscus_pressure_over_g0=pressure,
+               pressure_step_tip_deg=step["tip"], pressure_step_phi_w_deg=step["interface"],
+               phi_tip_model_sim_load_and_step_deg=out["phi_tip_model_sim_load_deg"]
+               + step["tip"],
+               phi_w_model_sim_load_and_step_deg=out["phi_w_model_sim_load_deg"]
+               + step["interface"],
+               phi_w_sim_deg=load["phi_w_sim_deg"],
+               load_rms_width_over_eps=load["load_rms_width_over_eps"],
+               phi_force_deg=obs["phi_force_deg"], phi_iso_deg=obs["phi_iso_deg"],
+               phi_ridge_tip_material_deg=material_frame(system)["phi_ridge_tip_material_deg"])
+    return out

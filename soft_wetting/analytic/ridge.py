@@ -65,6 +65,7 @@ __all__ = [
     "rotation_quad",
     "rotation_result",
     "rotation_si",
+    "rotations_under_load",
     "traction",
     "traction_hat",
 ]
@@ -262,12 +263,46 @@ def ridge_transform(Q: np.ndarray, V: np.ndarray | float, params: RidgeParameter
     """Ĥ(Q; V)/ℓ² of MODEL §5.3 for Q > 0 (broadcasts Q against V)."""
     Q = np.asarray(Q, dtype=float)
     V = np.asarray(V, dtype=float)
-    if params.thick_layer:
-        inv_k = 1.0
-    else:
-        inv_k = 1.0 / layer_kernel(Q / params.alpha_s)
-    denominator = Q * Q + 2.0 * Q * (1.0 - 1j * V * Q) * inv_k
-    return params.gamma_ratio * params.hat(Q) / denominator
+    return params.gamma_ratio * params.hat(Q) * _compliance(Q, V, params)
+
+
+def _compliance(Q: np.ndarray, V: np.ndarray, params: RidgeParameters) -> np.ndarray:
+    """1/[Q² + 2Q(1 − iVQ)/K(Q/α_s)]: the layer's surface response to a unit load of wavenumber
+    Q moving at V (MODEL §5.3), whatever the load."""
+    inv_k = 1.0 if params.thick_layer else 1.0 / layer_kernel(Q / params.alpha_s)
+    return 1.0 / (Q * Q + 2.0 * Q * (1.0 - 1j * V * Q) * inv_k)
+
+
+def rotations_under_load(V: float, load_hat, q_max: float, alpha_s: float = PAPER_ALPHA_S,
+                         gamma_ratio: float = 1.0, *, thick_layer: bool = False,
+                         quadrature: QuadratureSettings | None = None
+                         ) -> tuple[RidgeResult, RidgeResult]:
+    """(−H′(0), φ_w) [rad] of the steady ridge under any load moving at V, with error estimates.
+
+    ``load_hat(Q)`` is the load's transform ∫T e^{−iQξ} dξ normalised to 1 at Q = 0 (complex when
+    the load is not symmetric about ξ = 0); the integrals stop at ``q_max``. For the phase-field
+    T this is `rotation` and `interface_rotation`; a measured load (a coupled run's wall force,
+    `soft_wetting.analysis.wall_load.model_under_load`) tells what the model predicts for the
+    load the simulation actually has. With T̂ complex, −H′(0) = (1/π)∫Q Im Ĥ dQ still, and
+    φ_w = −∫T H′/∫T = (1/π)∫Q Im(Ĥ T̂*) dQ.
+    """
+    params = _params(alpha_s, PAPER_EPS_OVER_ELL, gamma_ratio, "phase_field", None, None,
+                     thick_layer, quadrature)
+    _check_speeds(np.atleast_1d(V))
+    q = params.quadrature
+    rules = rule_pair(panel_breaks(params.q_min(V), q_max, q.panels_per_decade),
+                      q.points_per_panel)
+
+    def integrate_on(nodes: np.ndarray, weights: np.ndarray) -> tuple[float, float]:
+        load = np.asarray(load_hat(nodes), dtype=complex)
+        h = gamma_ratio * load * _compliance(nodes, np.asarray(V, dtype=float), params)
+        return (float(nodes * h.imag @ weights) / math.pi,
+                float(nodes * (h * np.conj(load)).imag @ weights) / math.pi)
+
+    fine = integrate_on(rules.fine_nodes, rules.fine_weights)
+    coarse = integrate_on(rules.coarse_nodes, rules.coarse_weights)
+    return tuple(RidgeResult(np.array(f), np.array(abs(f - c)), rules.evaluations)
+                 for f, c in zip(fine, coarse, strict=True))
 
 
 def _check_speeds(V: np.ndarray) -> None:

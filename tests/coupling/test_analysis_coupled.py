@@ -1,9 +1,11 @@
 """soft_wetting.analysis on a live coupled system: the gatherers hand the pure functions the right
 arrays (the unit tests check the functions themselves on synthetic inputs).
 
-The tiny tube (`soft_wetting.testing.cases.TINY`) after three steps of 0.1τ, at rest and at
-V̄ = 0.3. The references are the system's own observables (the same quantities computed another
-way) and the line force of the ideal traction, ∫ r T dz = γR in the tube (R = 4ℓ).
+The tiny tube (`soft_wetting.testing.cases.TINY`) after three steps of 0.1τ, at rest, at V̄ = 0.3
+and at V̄ = 0.3 in the translating frame (whose mesh has moved by X_f: the analysis must find the
+wall under the contact line at z_cl − X_f). The references are the system's own observables (the
+same quantities computed another way) and the line force of the ideal traction, ∫ r T dz = γR in
+the tube (R = 4ℓ).
 """
 
 from __future__ import annotations
@@ -12,28 +14,32 @@ import pytest
 
 from soft_wetting.analysis.isoline import isoline_profile
 from soft_wetting.analysis.material_frame import material_frame
-from soft_wetting.analysis.wall_load import wall_load
+from soft_wetting.analysis.wall_load import model_under_wall_load, wall_load
 from soft_wetting.testing.cases import tiny_scene
 
 RADIUS = 4.0  # ℓ, the tiny tube
 
 
-@pytest.fixture(scope="module", params=[0.0, 0.3], ids=["rest", "moving"])
+@pytest.fixture(scope="module", params=[(0.0, "lab"), (0.3, "lab"), (0.3, "translating")],
+                ids=["rest", "moving", "translating"])
 def analysed(request):
     from mpi4py import MPI
 
     from soft_wetting.coupling.system import CoupledSoftWetting
 
-    scene = tiny_scene(f"forcing.speed_ratio={request.param!r}", "time.dt_over_tau=0.1",
-                       "time.dt_max_over_tau=0.1")
+    speed, frame = request.param
+    scene = tiny_scene(f"forcing.speed_ratio={speed!r}", "time.dt_over_tau=0.1",
+                       "time.dt_max_over_tau=0.1", f"frame.kind={frame}")
     system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
     t = 0.0
     for _ in range(3):
         system.try_step(t, 0.1)
         system.accept()
         t += 0.1
-    out = (request.param, system.observables(), wall_load(system), material_frame(system),
-           isoline_profile(system))
+    if frame == "translating":
+        assert system.frame_position > 0.05  # the mesh has moved by more than the tolerances
+    out = (speed, system.observables(), wall_load(system), material_frame(system),
+           isoline_profile(system), model_under_wall_load(system))
     system.close()
     return out
 
@@ -41,7 +47,7 @@ def analysed(request):
 def test_the_nodal_load_reproduces_the_observed_force_angle(analysed):
     # The same capillary forces summed after the transfer instead of before: round-off
     # (measured 5e-14 relative), bounded with room for another summation order on 2 ranks.
-    _, obs, load, _, _ = analysed
+    _, obs, load, _, _, _ = analysed
     assert load["phi_force_nodal_deg"] == pytest.approx(obs["phi_force_deg"], rel=1e-11)
 
 
@@ -49,7 +55,7 @@ def test_the_nodal_load_is_the_ideal_line_force_centred_at_the_material_point(an
     # ∫ r T dz = γR: measured 1.1–1.2% low on this coarse mesh (one cell per ε), bounded at
     # 2.5×; centroid within 1e-3ℓ of s_cl (ε = 0.125ℓ), bounded at 3×; rms width 1.7–2.6%
     # below the ideal T's, bounded at 2.5×.
-    _, _, load, _, _ = analysed
+    _, _, load, _, _, _ = analysed
     assert load["capillary_force_normal_sum"] == pytest.approx(RADIUS, rel=0.03)
     assert abs(load["load_centroid_minus_s_cl_over_ell"]) < 3e-3
     assert load["load_rms_width_over_eps"] == pytest.approx(
@@ -59,7 +65,7 @@ def test_the_nodal_load_is_the_ideal_line_force_centred_at_the_material_point(an
 def test_moving_meniscus_sees_a_braking_slope(analysed):
     # At rest the weighted slope is ~0.007°; at V̄ = 0.3 the ridge tilts the wall under the
     # load by ~0.8° (braking: positive), the current-frame value within 1% of it.
-    speed, _, load, _, _ = analysed
+    speed, _, load, _, _, _ = analysed
     if speed == 0.0:
         assert abs(load["phi_w_sim_deg"]) < 0.05
     else:
@@ -69,16 +75,30 @@ def test_moving_meniscus_sees_a_braking_slope(analysed):
 
 
 def test_material_frame_agrees_with_the_system_observables(analysed):
-    # Both solve s_cl + d_z(s_cl) = z_cl; d_z is interpolated linearly here and on the P2 edge
-    # in `observables()`: they differ by 3e-6ℓ (moving) to 1.3e-5ℓ (rest), bounded at 3×.
-    _, obs, _, frame, _ = analysed
+    # Both solve s_cl + d_z(s_cl) = z_cl − X_f on the wall's P2 edges: equal to round-off. (With
+    # chords between nodes the two differed by up to 8e-5ℓ in the translating case, and a lab z_cl
+    # in the translating mesh by X_f = 0.09ℓ.)
+    _, obs, _, frame, _, _ = analysed
     assert frame["wall_dz_at_cl_over_ell"] == pytest.approx(obs["wall_dz_at_cl_over_ell"],
-                                                            abs=4e-5)
+                                                            abs=1e-12)
     assert frame["ridge_lag_material_over_ell"] == pytest.approx(obs["ridge_lag_over_ell"],
-                                                                 abs=4e-5)
+                                                                 abs=1e-12)
 
 
 def test_isoline_profile_contains_the_observed_phi_iso(analysed):
     # MODEL §8's φ_iso is the 4–8ε window: the same fit on the same points.
-    _, obs, _, _, iso = analysed
+    _, obs, _, _, iso, _ = analysed
     assert iso["phi_iso_4_8eps_deg"] == pytest.approx(obs["phi_iso_deg"], rel=1e-12)
+
+
+def test_the_model_under_the_runs_own_load(analysed):
+    # On this coarse mesh the fluid's load is nearly T (rms width 0.78–0.79ε against 0.80ε), so
+    # the model under it is near the model's own: measured φ_w +2.1 % (lab), +0.8 %
+    # (translating), bounded at 5 %; at rest 0.0000° (symmetric load), bounded at 0.01°. (Where
+    # the window sits is checked by the material-frame and line-force tests above.)
+    speed, _, _, _, _, model = analysed
+    if speed == 0.0:
+        assert abs(model["phi_w_model_sim_load_deg"]) < 0.01
+    else:
+        assert model["phi_w_model_sim_load_deg"] == pytest.approx(model["phi_w_model_deg"],
+                                                                  rel=0.05)

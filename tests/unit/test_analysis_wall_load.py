@@ -17,6 +17,10 @@ from soft_wetting.analysis.wall_load import (
     force_weighted_slope,
     ideal_rms_width,
     load_moments,
+    meniscus_pressure,
+    model_under_load,
+    p2_traction,
+    p2_transform,
     wall_load_rotations,
 )
 from soft_wetting.analytic import ridge
@@ -118,3 +122,62 @@ def test_material_point_inverts_a_linear_wall_shift():
     assert material_point(z_cl, s, d0 + k * s) == pytest.approx((z_cl - d0) / (1 + k),
                                                                 abs=1e-13)
     assert material_point(z_cl, s, np.zeros_like(s)) == z_cl
+
+
+def _p2_nodal_forces(s: np.ndarray, load) -> np.ndarray:
+    """∫ load φ_i on the P2 edges of the nodes s, 20-point Gauss per edge (independent of the
+    mass matrix the reconstruction uses)."""
+    x, w = np.polynomial.legendre.leggauss(20)
+    shapes = np.stack([0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0)])
+    f = np.zeros_like(s)
+    for k in range(0, s.size - 2, 2):
+        half = 0.5 * (s[k + 2] - s[k])
+        f[k:k + 3] += shapes @ (load(0.5 * (s[k] + s[k + 2]) + half * x) * w * half)
+    return f
+
+
+def _p2_nodes(h: float, half_width: float, offset: float) -> np.ndarray:
+    n = int(round(half_width / h))
+    edges = np.linspace(-n * h, n * h, 2 * n + 1) + offset
+    edges[1:-1] += 0.2 * h * np.sin(np.arange(1, 2 * n))  # uneven edges
+    s = np.empty(4 * n + 1)
+    s[0::2], s[1::2] = edges, 0.5 * (edges[:-1] + edges[1:])
+    return s
+
+
+def test_p2_traction_recovers_a_p2_load_and_its_transform():
+    # A quadratic on every edge is its own L2 projection: recovered to round-off from its nodal
+    # forces; its transform against the closed form ∫(a + bs + cs²)e^{−iQs} on [−1, 1].
+    s = _p2_nodes(0.1, 1.0, 0.0)
+    load = lambda x: 1.0 + 0.5 * x - 2.0 * x * x  # noqa: E731
+    t = p2_traction(s, _p2_nodal_forces(s, load))
+    np.testing.assert_allclose(t, load(s), atol=1e-12)
+    Q = np.array([0.0, 0.7, 5.0, 40.0])
+    x, w = np.polynomial.legendre.leggauss(200)
+    exact = np.array([np.sum(w * load(x) * np.exp(-1j * q * x)) for q in Q])
+    np.testing.assert_allclose(p2_transform(s, t, Q), exact, atol=1e-12)
+    with pytest.raises(ValueError, match="odd count"):
+        p2_traction(s[:-1], np.ones(s.size - 1))
+
+
+def test_model_under_the_ideal_loads_nodal_forces_is_the_model():
+    # The phase-field T's nodal forces on a coupled run's wall cells (0.05ℓ edges, uneven, not
+    # centred on the contact line), rebuilt and handed to the model: measured −0.02 % (tip) and
+    # 1e-6 (φ_w) from the model's own numbers at V = 0.1; bounded at 3× and 10×. At 0.1ℓ the tip
+    # is −0.24 % off (the tip sees the load's finest scale).
+    V, a = 0.1, ridge.PAPER_ALPHA_S
+    s = _p2_nodes(0.05, 6 * EPS, 0.013)
+    out = model_under_load(s, _p2_nodal_forces(s, lambda x: ridge.traction(x, EPS)), V, a, 1.0,
+                           ridge.RidgeParameters().q_max())
+    assert out["phi_tip_model_sim_load_deg"] == pytest.approx(
+        math.degrees(ridge.rotation(V)), rel=6e-4)
+    assert out["phi_w_model_sim_load_deg"] == pytest.approx(
+        math.degrees(ridge.interface_rotation(V)), rel=1e-5)
+
+
+def test_meniscus_pressure_is_the_laplace_pressure():
+    # γ sin φ/R (channel) and twice that (tube): docs/paper.md's 0.0054 G0 at R = 10ℓ, φ = 3.11°.
+    assert meniscus_pressure("planar", 10.0, 1.0, math.radians(3.11)) == pytest.approx(
+        0.005425, rel=1e-3)
+    assert meniscus_pressure("axisymmetric", 10.0, 1.0, 0.1) == pytest.approx(
+        2 * meniscus_pressure("planar", 10.0, 1.0, 0.1), rel=1e-15)

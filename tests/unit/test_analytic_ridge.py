@@ -154,6 +154,34 @@ def test_interface_rotation_is_traction_weighted_slope():
         assert abs(np.trapezoid(dt * h, xi) - ridge.interface_rotation(v)) < 1e-7
 
 
+def test_rotations_under_a_given_load():
+    # Handed the phase-field transform, the general integrals are the model's own (same rule:
+    # round-off). A load centred at +d makes the ridge H(ξ − d), so −H′(0) becomes −H′(−d) of
+    # the centred ridge: a central difference with δ = 1e-3 (truncation ~4e-6, as above). A
+    # Gaussian handed as a transform equals kind="gaussian".
+    V, a, e, d = 0.3, ridge.PAPER_ALPHA_S, ridge.PAPER_EPS_OVER_ELL, 0.01
+    q_max = ridge.RidgeParameters().q_max()
+    tip, phi_w = ridge.rotations_under_load(V, lambda Q: ridge.traction_hat(Q, e), q_max, a)
+    assert float(tip.value) == pytest.approx(ridge.rotation(V), rel=1e-12)
+    assert float(phi_w.value) == pytest.approx(ridge.interface_rotation(V), rel=1e-12)
+    assert float(tip.error) < 1e-9 and float(phi_w.error) < 1e-9
+
+    shifted, _ = ridge.rotations_under_load(
+        V, lambda Q: ridge.traction_hat(Q, e) * np.exp(-1j * Q * d), q_max, a)
+    h = ridge.profile([-d - 1e-3, -d + 1e-3], V)
+    assert abs(float(shifted.value) + (h[1] - h[0]) / 2e-3) < 2e-5
+    assert float(shifted.value) < 0.9 * ridge.rotation(V)  # 0.01ℓ = ε/12 moves it by −14 %
+
+    w = 0.08
+    gauss, gauss_w = ridge.rotations_under_load(V, lambda Q: np.exp(-0.5 * (Q * w) ** 2),
+                                                ridge.RidgeParameters(kind="gaussian",
+                                                                      width_over_ell=w).q_max(), a)
+    assert float(gauss.value) == pytest.approx(
+        ridge.rotation(V, kind="gaussian", width_over_ell=w), rel=1e-10)
+    assert float(gauss_w.value) == pytest.approx(
+        ridge.interface_rotation(V, kind="gaussian", width_over_ell=w), rel=1e-10)
+
+
 def test_fixed_rule_agrees_with_adaptive_quad_and_error_estimates_bound_the_error():
     coarse = QuadratureSettings(points_per_panel=4, panels_per_decade=1)
     for v in (0.1, 1.0, 10.0):
