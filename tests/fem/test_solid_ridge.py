@@ -111,3 +111,30 @@ def test_comoving_axisymmetric_thick_tube(comm):
     assert obs.height_at_centre == pytest.approx(ridge.profile([0.0], 0.86, ALPHA_S, 0.125,
                                                                1.0)[0], rel=0.002)
     model.destroy()
+
+
+def test_comoving_ridge_under_a_load_as_narrow_as_the_coupled_runs(comm):
+    """A coupled run's wall load at V̄ = 0.1 is 0.67ε wide (rms) against T's 0.80ε
+    (docs/coupled.md, "What it is"); the wall resolves such a load: under a Gaussian of that
+    width the co-moving solve at the standard 0.05ℓ is on the model under the same Gaussian.
+
+    Measured: φ_w (the load-weighted slope of the P2 surface) +0.05 %, the stencil tip −0.22 %;
+    the tolerances are 3× those.
+    """
+    from soft_wetting.solid.observables import slope_at
+
+    V, width = 0.1, 0.67 * 0.803 * 0.125
+    msh, tags = layer(comm)
+    model = ComovingRidge(msh, tags, SolidParameters(),
+                          LoadSpec(kind="gaussian", start=CENTRE, speed=V, width=width))
+    obs = model.solve()
+    s, H = model.surface.s, model.surface.values(model.displacement)
+    x = np.linspace(-6 * width, 6 * width, 961)
+    load = np.exp(-0.5 * (x / width) ** 2)
+    slopes = np.array([slope_at(s, H, CENTRE + xx) for xx in x])
+    phi_w = -np.trapezoid(load * slopes, x) / np.trapezoid(load, x)
+    assert phi_w == pytest.approx(ridge.interface_rotation(V, kind="gaussian",
+                                                          width_over_ell=width), rel=1.5e-3)
+    assert obs.phi_rad == pytest.approx(ridge.rotation(V, kind="gaussian", width_over_ell=width),
+                                        rel=7e-3)
+    model.destroy()
