@@ -137,6 +137,7 @@ def cmd_load(args: argparse.Namespace) -> None:
     if system.comm.rank != 0:
         return
     cols = [("h_cl_over_ell", "h"), ("model_speed", "v_cl"), ("load_rms_width_over_eps", "w/ε"),
+            ("laplace_pressure_over_g0", "Δp Lapl."), ("wall_pressure_step_over_g0", "Δp wall"),
             ("phi_w_model_deg", "φ_w T"), ("phi_w_model_sim_load_deg", "φ_w load"),
             ("pressure_step_phi_w_deg", "step"), ("phi_w_model_sim_load_and_step_deg", "φ_w both"),
             ("phi_w_sim_deg", "φ_w sim"), ("phi_force_deg", "φ_F"), ("phi_iso_deg", "φ_iso"),

@@ -125,26 +125,34 @@ def model_under_load(s: np.ndarray, f_n: np.ndarray, speed: float, alpha_s: floa
             "phi_w_model_sim_load_deg": math.degrees(float(phi_w.value))}
 
 
-def _wall_nodes(system, window_over_eps: float):
-    """Every wall node within the window: (ξ = s − s_cl, F_n, F_z, H′, 1 + d_z′), the window
-    widened to whole P2 edges, on every rank."""
-    from soft_wetting.analysis.material_frame import (
-        contact_line_in_mesh,
-        material_frame,
-        wall_profile,
-    )
-    from soft_wetting.solid.observables import slope_at
-
+def _wall_forces(system, capillary_only: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted reference coordinates of every wall node and the fluid's force on each (n, 2),
+    handed to the solid's nodes by the conforming transfer; on every rank."""
     fluid, solid, comm = system.fluid, system.solid, system.comm
-    nodal = -fluid.wall_reaction(capillary_only=True)  # force of the fluid on the wall
+    nodal = -fluid.wall_reaction(capillary_only=capillary_only)  # force of the fluid on the wall
     to_solid = system.parts.force_transfer.forces_to_solid(np.reshape(nodal, (-1, 2)))
     coords = solid.interface_coordinates()[::2, 1]  # one row per component: take the nodes
     s_all = np.concatenate(comm.allgather(coords))
     f_all = np.concatenate(comm.allgather(np.reshape(to_solid, (-1, 2))))
     order = np.argsort(s_all)
-    s_all, f_all = s_all[order], f_all[order]
+    return s_all[order], f_all[order]
+
+
+def _material_contact_point(system) -> float:
+    from soft_wetting.analysis.material_frame import contact_line_in_mesh, material_frame
+
+    return contact_line_in_mesh(system) - material_frame(system)["wall_dz_at_cl_over_ell"]
+
+
+def _wall_nodes(system, window_over_eps: float):
+    """Every wall node within the window: (ξ = s − s_cl, F_n, F_z, H′, 1 + d_z′), the window
+    widened to whole P2 edges, on every rank."""
+    from soft_wetting.analysis.material_frame import wall_profile
+    from soft_wetting.solid.observables import slope_at
+
+    s_all, f_all = _wall_forces(system, capillary_only=True)
     s, H, d_t = wall_profile(system)
-    s_cl = contact_line_in_mesh(system) - material_frame(system)["wall_dz_at_cl_over_ell"]
+    s_cl = _material_contact_point(system)
     inside = np.flatnonzero(np.abs(s_all - s_cl) <= window_over_eps * system.eps)
     first = inside[0] - inside[0] % 2  # the wall's first node is a vertex: vertices are even
     last = min(inside[-1] + inside[-1] % 2, s_all.size - 1)
@@ -154,6 +162,38 @@ def _wall_nodes(system, window_over_eps: float):
     stretch = 1.0 + np.array([slope_at(s, d_t, x) for x in nodes])
     # toward the fluid is −r in the tube: the normal load is −F_r
     return nodes - s_cl, -f_all[near, 0], f_all[near, 1], slopes, stretch
+
+
+def wall_pressure_step(system, distance_over_ell: float = 2.0) -> float:
+    """Δp/G0: how much harder the fluid presses the wall at ξ = −d than at +d, beyond the
+    capillary load (the non-capillary normal traction, mostly the pressure, as the P2 traction
+    behind its nodal forces on the whole wall).
+
+    Positive when the side the model's liquid is on (ξ < 0 for a contact line moving toward
+    +ξ, `_direction`) is pressed down more. This is the step the solid carries besides the
+    capillary pull; ±2ℓ is outside the step's own ±0.5ℓ and inside the column's slow pressure
+    gradients.
+    """
+    from soft_wetting.config.scales import derived_groups
+
+    s, full = _wall_forces(system, capillary_only=False)
+    _, capillary = _wall_forces(system, capillary_only=True)
+    # toward the fluid: −F_r, as above; the tube's forces carry the weight r = R of the wall
+    weight = derived_groups(system.scene).radius_over_ell \
+        if system.scene.geometry.kind == "axisymmetric" else 1.0
+    pull = p2_traction(s, -(full[:, 0] - capillary[:, 0]) / weight)
+    s_cl = _material_contact_point(system)
+    behind, ahead = (float(np.interp(s_cl + x, s, pull))
+                     for x in (-distance_over_ell, distance_over_ell))
+    return _direction(system) * (ahead - behind)
+
+
+def _direction(system) -> float:
+    """+1 when the contact line is driven toward +s (the model's +ξ), −1 toward −s: the sign of
+    the imposed V̄ (+1 at rest), not of v_cl, which a resting meniscus's noise can flip."""
+    from soft_wetting.config.scales import derived_groups
+
+    return -1.0 if derived_groups(system.scene).speed_ratio < 0.0 else 1.0
 
 
 def wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
@@ -178,10 +218,9 @@ def model_under_wall_load(system, window_over_eps: float = 6.0) -> dict[str, flo
 
     g = derived_groups(system.scene)
     v_cl = system.observer.row().get("v_cl", math.nan)
-    velocity = v_cl if math.isfinite(v_cl) else g.speed_ratio  # too short a history: V̄
+    speed = abs(v_cl if math.isfinite(v_cl) else g.speed_ratio)  # too short a history: V̄
     xi, f_n, _, _, _ = _wall_nodes(system, window_over_eps)
-    speed = abs(velocity)
-    if velocity < 0.0:  # the model's contact line moves toward +ξ
+    if _direction(system) < 0.0:  # the model's contact line moves toward +ξ
         xi, f_n = -xi[::-1], f_n[::-1]
     q_max = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell).q_max()
     args = (speed, g.alpha_s, g.eps_over_ell, g.gamma_ratio)
@@ -204,10 +243,12 @@ def load_decomposition(system, window_over_eps: float = 6.0) -> dict[str, float]
     """The model's rotations built up from what the coupled run's wall carries, beside the run's.
 
     At the contact line's speed v_cl: the model under the ideal T; under the run's own
-    capillary load (`model_under_wall_load`); plus the step of the meniscus pressure
-    (`meniscus_pressure` from the run's φ_iso, `analytic.ridge.pressure_step_rotation`), which
-    the run's wall also carries and the model leaves out. The run's own numbers: the same load
-    weighted with its own slope (φ_w,sim), its φ_F, φ_iso and tip slope at s_cl. Degrees.
+    capillary load (`model_under_wall_load`); plus the step of the pressure the run's wall
+    carries across the contact line (`wall_pressure_step`, measured on the wall;
+    `analytic.ridge.pressure_step_rotation`), which the model leaves out. Beside it the Laplace
+    pressure the meniscus would have at φ_iso (`meniscus_pressure`). The run's own numbers: the
+    same load weighted with its own slope (φ_w,sim), its φ_F, φ_iso and tip slope at s_cl.
+    Degrees.
     """
     from soft_wetting.analysis.material_frame import material_frame
     from soft_wetting.analytic import ridge
@@ -216,15 +257,16 @@ def load_decomposition(system, window_over_eps: float = 6.0) -> dict[str, float]
     g = derived_groups(system.scene)
     obs = system.observables()
     out = model_under_wall_load(system, window_over_eps)
-    pressure = meniscus_pressure(system.scene.geometry.kind, g.radius_over_ell, g.gamma_ratio,
-                                 math.radians(obs["phi_iso_deg"]))
+    laplace = meniscus_pressure(system.scene.geometry.kind, g.radius_over_ell, g.gamma_ratio,
+                                math.radians(obs["phi_iso_deg"]))
+    pressure = wall_pressure_step(system)
     params = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell,
                                    gamma_ratio=g.gamma_ratio)
     step = {which: math.degrees(ridge.pressure_step_rotation(out["model_speed"], pressure,
                                                              params, which))
             for which in ("tip", "interface")}
     load = wall_load(system, window_over_eps)
-    out.update(meniscus_pressure_over_g0=pressure,
+    out.update(wall_pressure_step_over_g0=pressure, laplace_pressure_over_g0=laplace,
                pressure_step_tip_deg=step["tip"], pressure_step_phi_w_deg=step["interface"],
                phi_tip_model_sim_load_and_step_deg=out["phi_tip_model_sim_load_deg"]
                + step["tip"],

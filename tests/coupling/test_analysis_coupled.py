@@ -10,11 +10,18 @@ the tube (R = 4ℓ).
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from soft_wetting.analysis.isoline import isoline_profile
 from soft_wetting.analysis.material_frame import material_frame
-from soft_wetting.analysis.wall_load import model_under_wall_load, wall_load
+from soft_wetting.analysis.wall_load import (
+    meniscus_pressure,
+    model_under_wall_load,
+    wall_load,
+    wall_pressure_step,
+)
 from soft_wetting.testing.cases import tiny_scene
 
 RADIUS = 4.0  # ℓ, the tiny tube
@@ -102,3 +109,28 @@ def test_the_model_under_the_runs_own_load(analysed):
     else:
         assert model["phi_w_model_sim_load_deg"] == pytest.approx(model["phi_w_model_deg"],
                                                                   rel=0.05)
+
+
+def test_the_wall_carries_the_laplace_pressure_of_a_resting_meniscus():
+    # At rest at θ = 60° the meniscus is a cap of rotation φ = −30° (φ_iso reads −26°) and
+    # Laplace pressure 2γ sin φ/R = −0.25 G0 (R = 4ℓ): the wetting liquid, on the ξ < 0 side,
+    # presses the wall less than the gas. The wall's non-capillary step across the contact line
+    # after three steps of 0.1τ: measured −0.2475 (−1.0 %), bounded at 5 %. (Without the tube's
+    # weight r = R it read 4× that.)
+    from mpi4py import MPI
+
+    from soft_wetting.coupling.system import CoupledSoftWetting
+
+    scene = tiny_scene("forcing.speed_ratio=0.0", "time.dt_over_tau=0.1",
+                       "time.dt_max_over_tau=0.1", "fluid.contact_angle_deg=60",
+                       "mesh.interface_band_over_ell=1.2")
+    system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
+    t = 0.0
+    for _ in range(3):
+        system.try_step(t, 0.1)
+        system.accept()
+        t += 0.1
+    laplace = meniscus_pressure("axisymmetric", RADIUS, 1.0, math.radians(-30.0))
+    assert laplace == pytest.approx(-0.25, rel=1e-12)
+    assert wall_pressure_step(system) == pytest.approx(laplace, rel=0.05)
+    system.close()
