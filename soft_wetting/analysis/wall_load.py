@@ -73,17 +73,17 @@ def p2_traction(s: np.ndarray, f: np.ndarray) -> np.ndarray:
     s, f = np.asarray(s, dtype=float), np.asarray(f, dtype=float)
     if s.size < 3 or s.size % 2 == 0:
         raise ValueError(f"need the nodes of whole P2 edges (an odd count ≥ 3), got {s.size}")
-    from scipy.sparse import lil_matrix
+    from scipy.sparse import coo_matrix
     from scipy.sparse.linalg import spsolve
 
     local = np.array([[4.0, 2.0, -1.0], [2.0, 16.0, 2.0], [-1.0, 2.0, 4.0]]) / 30.0
-    mass = lil_matrix((s.size, s.size))
-    for k in range(0, s.size - 2, 2):
-        length = s[k + 2] - s[k]
-        for a in range(3):
-            for b in range(3):
-                mass[k + a, k + b] += length * local[a, b]
-    return np.asarray(spsolve(mass.tocsr(), f))
+    first = np.arange(0, s.size - 2, 2)  # each edge's first node
+    nodes = first[:, None] + np.arange(3)[None, :]
+    rows = np.repeat(nodes, 3, axis=1).ravel()
+    cols = np.tile(nodes, (1, 3)).ravel()
+    values = ((s[first + 2] - s[first])[:, None, None] * local[None]).ravel()
+    mass = coo_matrix((values, (rows, cols)), shape=(s.size, s.size)).tocsr()  # sums duplicates
+    return np.asarray(spsolve(mass, f))
 
 
 def p2_transform(s: np.ndarray, t: np.ndarray, Q: np.ndarray, points: int = 48) -> np.ndarray:
