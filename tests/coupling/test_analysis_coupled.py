@@ -115,7 +115,7 @@ def test_the_wall_carries_the_laplace_pressure_of_a_resting_meniscus():
     # At rest at θ = 60° the meniscus is a cap of rotation φ = −30° (φ_iso reads −26°) and
     # Laplace pressure 2γ sin φ/R = −0.25 G0 (R = 4ℓ): the wetting liquid, on the ξ < 0 side,
     # presses the wall less than the gas. The wall's non-capillary step across the contact line
-    # after three steps of 0.1τ: measured −0.2475 (−1.0 %), bounded at 5 %. (Without the tube's
+    # after three steps of 0.1τ: measured −0.2475 (−1.0 %), bounded at 3 %. (Without the tube's
     # weight r = R it read 4× that.)
     from mpi4py import MPI
 
@@ -132,5 +132,5 @@ def test_the_wall_carries_the_laplace_pressure_of_a_resting_meniscus():
         t += 0.1
     laplace = meniscus_pressure("axisymmetric", RADIUS, 1.0, math.radians(-30.0))
     assert laplace == pytest.approx(-0.25, rel=1e-12)
-    assert wall_pressure_step(system) == pytest.approx(laplace, rel=0.05)
+    assert wall_pressure_step(system) == pytest.approx(laplace, rel=0.03)
     system.close()
