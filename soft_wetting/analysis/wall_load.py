@@ -197,7 +197,7 @@ def _direction(system) -> float:
 
 
 def wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
-    """`wall_load_rotations` of a coupled system over |s − s_cl| ≤ window·ε (to whole edges).
+    """`wall_load_rotations` of a coupled system over |s − s_cl| ≤ window·ε.
 
     The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
     state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
