@@ -125,16 +125,17 @@ def cmd_load(args: argparse.Namespace) -> None:
     """The model's rotations rebuilt from each run's wall load (`analysis.wall_load.
     load_decomposition`) at its latest checkpoint: a table and benchmarks/results/CSV."""
     from soft_wetting.analysis.wall_load import load_decomposition
-    from soft_wetting.io.rundir import atomic_write_text
+    from soft_wetting.sweep.report import write_csv
 
     rows = []
     for name in args.runs:
         system, step, t = _restored(name, None)
+        rank = system.comm.rank
         rows.append({"run": Path(name).name, "step": step, "t_over_tau": t,
                      "h_cl_over_ell": system.scene.mesh.contact_line_size_over_ell,
                      **load_decomposition(system)})
         system.close()
-    if system.comm.rank != 0:
+    if rank != 0:
         return
     cols = [("h_cl_over_ell", "h"), ("model_speed", "v_cl"), ("load_rms_width_over_eps", "w/ε"),
             ("laplace_pressure_over_g0", "Δp Lapl."), ("wall_pressure_step_over_g0", "Δp wall"),
@@ -146,11 +147,8 @@ def cmd_load(args: argparse.Namespace) -> None:
     print("run".ljust(28) + "".join(label.rjust(10) for _, label in cols))
     for r in rows:
         print(r["run"][:27].ljust(28) + "".join(f"{r[k]:10.4f}" for k, _ in cols))
-    keys = list(rows[0])
-    text = ",".join(keys) + "\n" + "".join(
-        ",".join(str(r[k]) for k in keys) + "\n" for r in rows)
-    path = ROOT / "benchmarks" / "results" / f"coupled_validation_load_{args.name}.csv"
-    atomic_write_text(path, text)
+    path = write_csv(rows, ROOT / "benchmarks" / "results" /
+                     f"coupled_validation_load_{args.name}.csv")
     print(f"wrote {path.relative_to(ROOT)}")
 
 

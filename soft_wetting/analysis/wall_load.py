@@ -196,30 +196,32 @@ def _direction(system) -> float:
     return -1.0 if derived_groups(system.scene).speed_ratio < 0.0 else 1.0
 
 
-def wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
+def wall_load(system, window_over_eps: float = 6.0, *, nodes=None) -> dict[str, float]:
     """`wall_load_rotations` of a coupled system over |s − s_cl| ≤ window·ε.
 
     The forces are the capillary part of the fluid's wall reaction at the restored (accepted)
     state, handed to the solid's nodes by the conforming transfer; H′ is the solid's slope at
-    those nodes (the mean of both edge quadratics at a vertex).
+    those nodes (the mean of both edge quadratics at a vertex). ``nodes``: the window's
+    `_wall_nodes`, when the caller has gathered them already.
     """
-    nodes = _wall_nodes(system, window_over_eps)
+    nodes = _wall_nodes(system, window_over_eps) if nodes is None else nodes
     inside = np.abs(nodes[0]) <= window_over_eps * system.eps  # the window, not whole edges
     xi, f_n, f_z, slopes, stretch = (a[inside] for a in nodes)
     return wall_load_rotations(xi, f_n, f_z, slopes, stretch, system.eps, window_over_eps)
 
 
-def model_under_wall_load(system, window_over_eps: float = 6.0) -> dict[str, float]:
+def model_under_wall_load(system, window_over_eps: float = 6.0, *, nodes=None
+                          ) -> dict[str, float]:
     """`model_under_load` for a coupled system's load at its contact line's speed v_cl (V̄ before
     the contact line has a speed), with the model under the ideal T at that speed beside it
-    (degrees)."""
+    (degrees). ``nodes`` as in `wall_load`."""
     from soft_wetting.analytic import ridge
     from soft_wetting.config.scales import derived_groups
 
     g = derived_groups(system.scene)
     v_cl = system.observer.row().get("v_cl", math.nan)
     speed = abs(v_cl if math.isfinite(v_cl) else g.speed_ratio)  # too short a history: V̄
-    xi, f_n, _, _, _ = _wall_nodes(system, window_over_eps)
+    xi, f_n, _, _, _ = _wall_nodes(system, window_over_eps) if nodes is None else nodes
     if _direction(system) < 0.0:  # the model's contact line moves toward +ξ
         xi, f_n = -xi[::-1], f_n[::-1]
     q_max = ridge.RidgeParameters(alpha_s=g.alpha_s, eps_over_ell=g.eps_over_ell).q_max()
@@ -256,7 +258,8 @@ def load_decomposition(system, window_over_eps: float = 6.0) -> dict[str, float]
 
     g = derived_groups(system.scene)
     obs = system.observables()
-    out = model_under_wall_load(system, window_over_eps)
+    nodes = _wall_nodes(system, window_over_eps)  # one gather for both uses below
+    out = model_under_wall_load(system, window_over_eps, nodes=nodes)
     laplace = meniscus_pressure(system.scene.geometry.kind, g.radius_over_ell, g.gamma_ratio,
                                 math.radians(obs["phi_iso_deg"]))
     pressure = wall_pressure_step(system)
@@ -265,7 +268,7 @@ def load_decomposition(system, window_over_eps: float = 6.0) -> dict[str, float]
     step = {which: math.degrees(ridge.pressure_step_rotation(out["model_speed"], pressure,
                                                              params, which))
             for which in ("tip", "interface")}
-    load = wall_load(system, window_over_eps)
+    load = wall_load(system, window_over_eps, nodes=nodes)
     out.update(wall_pressure_step_over_g0=pressure, laplace_pressure_over_g0=laplace,
                pressure_step_tip_deg=step["tip"], pressure_step_phi_w_deg=step["interface"],
                phi_tip_model_sim_load_and_step_deg=out["phi_tip_model_sim_load_deg"]

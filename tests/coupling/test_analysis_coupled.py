@@ -27,22 +27,27 @@ from soft_wetting.testing.cases import tiny_scene
 RADIUS = 4.0  # ℓ, the tiny tube
 
 
-@pytest.fixture(scope="module", params=[(0.0, "lab"), (0.3, "lab"), (0.3, "translating")],
-                ids=["rest", "moving", "translating"])
-def analysed(request):
+def _stepped(*keys: str):
+    """The tiny tube's coupled system with ``keys`` set, after three accepted steps of 0.1τ."""
     from mpi4py import MPI
 
     from soft_wetting.coupling.system import CoupledSoftWetting
 
-    speed, frame = request.param
-    scene = tiny_scene(f"forcing.speed_ratio={speed!r}", "time.dt_over_tau=0.1",
-                       "time.dt_max_over_tau=0.1", f"frame.kind={frame}")
+    scene = tiny_scene("time.dt_over_tau=0.1", "time.dt_max_over_tau=0.1", *keys)
     system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
     t = 0.0
     for _ in range(3):
         system.try_step(t, 0.1)
         system.accept()
         t += 0.1
+    return system
+
+
+@pytest.fixture(scope="module", params=[(0.0, "lab"), (0.3, "lab"), (0.3, "translating")],
+                ids=["rest", "moving", "translating"])
+def analysed(request):
+    speed, frame = request.param
+    system = _stepped(f"forcing.speed_ratio={speed!r}", f"frame.kind={frame}")
     if frame == "translating":
         assert system.frame_position > 0.05  # the mesh has moved by more than the tolerances
     out = (speed, system.observables(), wall_load(system), material_frame(system),
@@ -117,19 +122,8 @@ def test_the_wall_carries_the_laplace_pressure_of_a_resting_meniscus():
     # presses the wall less than the gas. The wall's non-capillary step across the contact line
     # after three steps of 0.1τ: measured −0.2475 (−1.0 %), bounded at 3 %. (Without the tube's
     # weight r = R it read 4× that.)
-    from mpi4py import MPI
-
-    from soft_wetting.coupling.system import CoupledSoftWetting
-
-    scene = tiny_scene("forcing.speed_ratio=0.0", "time.dt_over_tau=0.1",
-                       "time.dt_max_over_tau=0.1", "fluid.contact_angle_deg=60",
-                       "mesh.interface_band_over_ell=1.2")
-    system = CoupledSoftWetting(scene, MPI.COMM_WORLD)
-    t = 0.0
-    for _ in range(3):
-        system.try_step(t, 0.1)
-        system.accept()
-        t += 0.1
+    system = _stepped("forcing.speed_ratio=0.0", "fluid.contact_angle_deg=60",
+                      "mesh.interface_band_over_ell=1.2")
     laplace = meniscus_pressure("axisymmetric", RADIUS, 1.0, math.radians(-30.0))
     assert laplace == pytest.approx(-0.25, rel=1e-12)
     assert wall_pressure_step(system) == pytest.approx(laplace, rel=0.03)
