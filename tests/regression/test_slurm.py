@@ -12,6 +12,7 @@ tests are skipped with the reason, which is also printed (CI shows it).
 from __future__ import annotations
 
 import csv
+import getpass
 import json
 import os
 import re
@@ -115,6 +116,18 @@ def _submit(path: Path, out: Path, env: dict, *extra: str) -> str:
     return re.search(r"submitted job (\d+)", done.stdout).group(1)
 
 
+def _cluster_report(env: dict) -> str:
+    """The queue with its reasons, the node and the end of slurmctld's log: what a timed-out
+    wait prints, so that a failure in CI says what Slurm was doing."""
+    def run(*command: str) -> str:
+        done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=20)
+        return (done.stdout + done.stderr).strip()
+    log = Path(env["SW_SLURM_DIR"]) / "slurmctld.log"
+    tail = log.read_text().splitlines()[-15:] if log.exists() else ["(no slurmctld.log)"]
+    return "\n".join([run("squeue", "-o", "%i %T %r"), run("sinfo", "-N", "-o", "%N %T %E"),
+                      *tail])
+
+
 def _wait_for(job: str, env: dict) -> float:
     """Seconds until the job has left the queue (squeue shows none of its tasks)."""
     start = time.monotonic()
@@ -124,17 +137,34 @@ def _wait_for(job: str, env: dict) -> float:
         if queue.returncode == 0 and not queue.stdout.strip():
             return time.monotonic() - start
         time.sleep(0.5)
-    pytest.fail(f"job {job} still queued after {DEADLINE_S} s")
+    pytest.fail(f"job {job} still queued after {DEADLINE_S} s:\n{_cluster_report(env)}")
 
 
-def _until(condition, what: str, timeout: float = DEADLINE_S):
+def _until(condition, what: str, timeout: float = DEADLINE_S, env: dict | None = None):
     start = time.monotonic()
     while time.monotonic() - start < timeout:
         value = condition()
         if value:
             return value
         time.sleep(0.2)
-    pytest.fail(f"not within {timeout} s: {what}")
+    report = f":\n{_cluster_report(env)}" if env else ""
+    pytest.fail(f"not within {timeout} s: {what}{report}")
+
+
+@pytest.fixture(autouse=True)
+def _an_empty_idle_cluster(slurm):
+    """Each test ends with its jobs cancelled and the node back in service, so that one
+    failure does not leave the next tests a drained node or a busy queue."""
+    yield
+    subprocess.run(["scancel", "--user", getpass.getuser()], env=slurm, capture_output=True,
+                   timeout=20)
+    _until(lambda: not subprocess.run(["squeue", "-h"], env=slurm, capture_output=True,
+                                      text=True, timeout=20).stdout.strip(),
+           "an empty queue after the test", env=slurm)
+    _until(_no_job_step_on_the_node, "the node's job steps gone after the test", env=slurm)
+    if _node_state(slurm) not in ("idle", "mixed", "allocated"):
+        _scontrol("update", f"nodename={NODE}", "state=resume", env=slurm, check=False)
+        _until(lambda: _node_state(slurm) == "idle", "the node back after the test", env=slurm)
 
 
 def _solid_sweep(tmp_path: Path, repo_root: Path, speeds=(0.5,), steps: int = STEPS,
@@ -273,6 +303,11 @@ def _scontrol(*args: str, env: dict, check: bool = True) -> subprocess.Completed
                           timeout=20, check=check)
 
 
+def _no_job_step_on_the_node() -> bool:
+    """No slurmstepd runs: the one-node cluster's jobs have all left the node."""
+    return subprocess.run(["pgrep", "-x", "slurmstepd"], capture_output=True).returncode == 1
+
+
 def _node_state(env: dict) -> str:
     return subprocess.run(["sinfo", "-h", "-n", NODE, "-o", "%T"], env=env, capture_output=True,
                           text=True, timeout=20).stdout.strip()
@@ -292,10 +327,15 @@ def test_a_node_taken_down_and_brought_back_loses_no_point(slurm, tmp_path, repo
     finally:  # ReturnToService=2 may have brought it back already: then resume is refused
         _scontrol("update", f"nodename={NODE}", "state=resume", env=slurm, check=False)
         _until(lambda: _node_state(slurm) in ("idle", "mixed", "allocated"), "the node back")
-    # Slurm requeued the task, held by a BeginTime a couple of minutes ahead: start it now
-    queued = subprocess.run(["squeue", "-h", "-j", job, "-o", "%i"], env=slurm,
-                            capture_output=True, text=True, timeout=20).stdout.split()
-    assert queued == [f"{job}_0"], queued
+    # Slurm requeued the task, held by a BeginTime a couple of minutes ahead: start it now, but
+    # only once the node's slurmstepd of the killed task has exited. Relaunched before, the
+    # task's job id is still running there: slurmd refuses the "second copy" and slurmctld
+    # drains the node (seen on a loaded machine, slurm 22.05). The BeginTime is what spares a
+    # real cluster that race.
+    _until(_no_job_step_on_the_node, "the killed task's slurmstepd gone", env=slurm)
+    _until(lambda: subprocess.run(["squeue", "-h", "-j", job, "-o", "%i %T"], env=slurm,
+                                  capture_output=True, text=True, timeout=20).stdout.split()
+           == [f"{job}_0", "PENDING"], f"task {job}_0 requeued, pending", env=slurm)
     _scontrol("update", f"jobid={job}_0", "starttime=now", env=slurm)
     _wait_for(job, slurm)
     assert _restarted_from(sweep, point) == [at]
