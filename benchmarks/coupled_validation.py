@@ -6,6 +6,8 @@ Sub-commands (each has --help):
     .venv/bin/python benchmarks/coupled_validation.py analyse [--plot PATTERN ...]
     .venv/bin/python benchmarks/coupled_validation.py state|continue|freeze RUN   # probes of a run
     .venv/bin/python benchmarks/coupled_validation.py solid RUN ...   # the solid alone, ideal load
+    .venv/bin/python benchmarks/coupled_validation.py load RUN ... --name N  # the model, run's load
+    .venv/bin/python benchmarks/coupled_validation.py meniscus RUN ... --name N  # Laplace on axis
 
 `run` drives one coupled run (`soft_wetting.run.run_scene`) into
 ``results/coupled_validation/`` (untracked: fields and checkpoints are large). `analyse` reads
@@ -316,6 +318,39 @@ def cmd_analyse(args: argparse.Namespace) -> None:
     draw(*map(list, zip(*drawn, strict=True)))
 
 
+def cmd_meniscus(args: argparse.Namespace) -> None:
+    """The meniscus's normal balance on the axis at each run's latest checkpoint
+    (`analysis.wall_load.meniscus_balance`): γκ from its curvature, 2μ, the pressure's jump
+    along the axis and on the wall; a table and benchmarks/results/CSV."""
+    from soft_wetting.analysis.wall_load import meniscus_balance
+    from soft_wetting.sweep.report import write_csv
+
+    rows = []
+    for name in args.runs:
+        system, step, t = _restored(name, None)
+        rank = system.comm.rank
+        obs = system.observables()
+        rows.append({"run": Path(name).name, "step": step, "t_over_tau": t,
+                     "h_cl_over_ell": system.scene.mesh.contact_line_size_over_ell,
+                     "v_cl": obs.get("v_cl", float("nan")), "phi_iso_deg": obs["phi_iso_deg"],
+                     **meniscus_balance(system)})
+        system.close()
+    if rank != 0:
+        return
+    cols = [("h_cl_over_ell", "h"), ("v_cl", "v_cl"), ("phi_iso_deg", "φ_iso"),
+            ("laplace_axis_over_g0", "γκ axis"), ("two_mu_axis_over_g0", "2μ"),
+            ("pressure_jump_axis_over_g0", "Δp axis"), ("wall_pressure_step_over_g0", "Δp wall"),
+            ("potential_over_korteweg", "μ∇c/∇·σK")]
+    print("run".ljust(28) + "".join(label.rjust(10) for _, label in cols) + "  2μ/γκ".rjust(10))
+    for r in rows:
+        ratio = r["two_mu_axis_over_g0"] / r["laplace_axis_over_g0"]
+        print(r["run"][:27].ljust(28) + "".join(f"{r[k]:10.4f}" for k, _ in cols)
+              + f"{ratio:10.2f}")
+    path = write_csv(rows, ROOT / "benchmarks" / "results" /
+                     f"coupled_validation_meniscus_{args.name}.csv")
+    print(f"wrote {path.relative_to(ROOT)}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -362,6 +397,12 @@ def main(argv: list[str] | None = None) -> None:
                     help="run directories, or names under results/coupled_validation")
     lo.add_argument("--name", required=True, help="CSV name: coupled_validation_load_NAME.csv")
     lo.set_defaults(func=cmd_load)
+    me = sub.add_parser("meniscus", help="the meniscus's Laplace balance on the axis (last state)")
+    me.add_argument("runs", nargs="+",
+                    help="run directories, or names under results/coupled_validation")
+    me.add_argument("--name", required=True,
+                    help="CSV name: coupled_validation_meniscus_NAME.csv")
+    me.set_defaults(func=cmd_meniscus)
     so = sub.add_parser("solid", help="the solid alone on runs' meshes under the ideal traction")
     so.add_argument("runs", nargs="+", help="run directory names under results/coupled_validation")
     so.set_defaults(func=cmd_solid)

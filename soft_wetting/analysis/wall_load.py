@@ -280,3 +280,92 @@ def load_decomposition(system, window_over_eps: float = 6.0) -> dict[str, float]
                phi_force_deg=obs["phi_force_deg"], phi_iso_deg=obs["phi_iso_deg"],
                phi_ridge_tip_material_deg=material_frame(system)["phi_ridge_tip_material_deg"])
     return out
+
+
+def axis_curvature(points: np.ndarray, radius: float, reach: float = 0.4) -> float:
+    """The c = 0 isoline's principal curvature where it crosses the axis (1/ℓ), from the parabola
+    x1 = z0 + a x0² fitted over x0 ≤ reach·R: −2a, positive when the apex leads (the meniscus
+    bulges toward +x1, into the ambient phase when the liquid is below it)."""
+    near = points[:, 0] <= reach * radius
+    basis = np.column_stack([np.ones(int(near.sum())), points[near, 0] ** 2])
+    (_, a), *_ = np.linalg.lstsq(basis, points[near, 1], rcond=None)
+    return -2.0 * float(a)
+
+
+def meniscus_balance(system, distance_over_ell: float = 2.0) -> dict[str, float]:
+    """The meniscus's normal balance on the axis, away from the wall: its Laplace pressure γκ
+    (κ: the sum of the principal curvatures, 2× the isoline's in the tube), the chemical
+    potential's jump 2μ there, and the pressure's jump between ±d along the axis (liquid side,
+    c > 0, minus the other), beside the wall's step (`wall_pressure_step`). All over G0.
+
+    With the potential form of the capillary force (−∇p + μ∇c = 0 where viscosity is weak) the
+    pressure jumps by μ[c] = 2μ wherever μ is uniform across the interface; an equilibrium
+    profile has 2μ = γκ (Gibbs–Thomson), so the three agree at rest. A run moving in this
+    project's Fig. 4 channel does not: see docs/coupled.md, "The meniscus's pressure". Beside
+    them `potential_over_korteweg`, the potential force on the central meniscus over the
+    Korteweg stress's of the same fields (`_capillary_force_ratio`): 1 wherever the discrete μ
+    is the chemical potential of the discrete c's shape.
+    """
+    from soft_wetting.config.scales import derived_groups
+    from soft_wetting.fluid import observables as obs
+
+    g = derived_groups(system.scene)
+    fluid = system.fluid
+    profiles = {name: obs.boundary_values(fluid, fluid.boundaries.axis, name)
+                for name in ("c", "mu", "p")}
+    points = obs.isoline_points(fluid)
+    wall = wall_pressure_step(system, distance_over_ell)
+    c_axis = profiles["c"]
+    crossings = obs.zero_crossings(c_axis)
+    if not crossings or points.shape[0] < 3:
+        return {"potential_over_korteweg": math.nan, "axis_curvature": math.nan,
+                "laplace_axis_over_g0": math.nan, "two_mu_axis_over_g0": math.nan,
+                "pressure_jump_axis_over_g0": math.nan, "wall_pressure_step_over_g0": wall}
+    z_apex = crossings[0][1]
+    along = c_axis[:, 1]
+
+    def at(name: str, z: float) -> float:
+        return float(np.interp(z, along, profiles[name][:, 2]))
+
+    below, above = z_apex - distance_over_ell, z_apex + distance_over_ell
+    liquid_below = at("c", below) > at("c", above)
+    jump = at("p", below) - at("p", above)
+    kappa = axis_curvature(points, g.radius_over_ell)
+    per_curvature = 2.0 if system.scene.geometry.kind == "axisymmetric" else 1.0
+    return {"potential_over_korteweg": _capillary_force_ratio(fluid, z_apex,
+                                                              0.4 * g.radius_over_ell),
+            "axis_curvature": kappa if liquid_below else -kappa,
+            "laplace_axis_over_g0": per_curvature * g.gamma_ratio
+            * (kappa if liquid_below else -kappa),
+            "two_mu_axis_over_g0": 2.0 * at("mu", z_apex),
+            "pressure_jump_axis_over_g0": jump if liquid_below else -jump,
+            "wall_pressure_step_over_g0": wall}
+
+
+def _capillary_force_ratio(fluid, z_apex: float, reach: float, half_height: float = 1.5) -> float:
+    """∫ μ∇c·ψ over ∫ (∇·σ_K)·ψ for ψ = χ e_z, χ = 1 on the meniscus within `reach` of the
+    axis and `half_height` of its apex (ramps of 0.5ℓ to 0): the potential form's axial force on
+    the central meniscus over the Korteweg stress's of the same c, μ. They are one force in
+    the continuum (μ∇c = ∇·σ_K for μ = σ̃(W'/ε − εΔc)); 1 at rest."""
+    import ufl
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    from soft_wetting.fluid import forms
+
+    c, mu = fluid.field("c"), fluid.field("mu")
+    coeffs = fluid.coeffs
+    axi = coeffs.axisymmetric
+    chi = fem.Function(c.function_space)
+    chi.interpolate(lambda x: np.clip((reach + 0.25 - x[0]) / 0.5, 0.0, 1.0)
+                    * np.clip((half_height + 0.25 - np.abs(x[1] - z_apex)) / 0.5, 0.0, 1.0))
+    psi = ufl.as_vector((0.0, chi))
+    wr = forms.weight(fluid.mesh, axi)
+    potential = fem.form(mu * ufl.dot(ufl.grad(c), psi) * wr * ufl.dx)
+    # the residual's −∫(∇·σ_K)·ψ is ∫σ_K:∇ψ (ψ vanishes on the boundary but the axis, where
+    # σ_K's shear c_r c_z does)
+    korteweg = fem.form(-ufl.inner(forms.korteweg_stress(c, coeffs), forms.grad_vector(psi, axi))
+                        * wr * ufl.dx)
+    total = [fluid.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
+             for f in (potential, korteweg)]
+    return float(total[0] / total[1])

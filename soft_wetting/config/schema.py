@@ -77,6 +77,11 @@ class Fluid:
                                    doc="equilibrium contact angle θ_eq")
     inertia: bool = flag(False, doc="Navier-Stokes instead of Stokes")
     gravity: float = num(0.0, 0.0, unit="m/s^2", doc="gravity along -z (needs inertia)")
+    capillary_form: str = choice(
+        "potential", ("potential", "korteweg"),
+        doc="the capillary force: 'potential' μ∇c in the bulk (σ_K n on the wall; the fewest "
+            "spurious currents, docs/fluid.md) or 'korteweg' the stress σ_K:∇ψ; equal in the "
+            "continuum, not on a mesh (docs/coupled.md, 'The meniscus's pressure')")
 
 
 @dataclass(frozen=True, slots=True)

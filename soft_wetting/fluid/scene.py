@@ -65,8 +65,10 @@ def factorisation_from_scene(scene: Scene) -> FactorisationSettings:
                                  dt_ratio=s.fluid_refactor_dt_ratio, rtol=s.fluid_krylov_rtol)
 
 
-def coefficients_from_scene(scene: Scene, capillary_form: str = "potential"
+def coefficients_from_scene(scene: Scene, capillary_form: str | None = None
                             ) -> forms.FluidCoefficients:
+    """The fluid's scaled coefficients; ``capillary_form`` overrides the scene's
+    `fluid.capillary_form`."""
     g = derived_groups(scene)
     f = scene.fluid
     return forms.FluidCoefficients(
@@ -76,7 +78,7 @@ def coefficients_from_scene(scene: Scene, capillary_form: str = "potential"
         density_ambient=f.density_ambient / g.density_scale,
         gravity=g.gravity_scaled if f.inertia else 0.0,
         contact_angle_deg=f.contact_angle_deg, axisymmetric=scene.geometry.kind == "axisymmetric",
-        inertia=f.inertia, capillary_form=capillary_form)
+        inertia=f.inertia, capillary_form=capillary_form or f.capillary_form)
 
 
 @dataclass

@@ -17,6 +17,7 @@ import pytest
 from soft_wetting.analysis.isoline import isoline_profile
 from soft_wetting.analysis.material_frame import material_frame
 from soft_wetting.analysis.wall_load import (
+    meniscus_balance,
     meniscus_pressure,
     model_under_wall_load,
     wall_load,
@@ -127,4 +128,30 @@ def test_the_wall_carries_the_laplace_pressure_of_a_resting_meniscus():
     laplace = meniscus_pressure("axisymmetric", RADIUS, 1.0, math.radians(-30.0))
     assert laplace == pytest.approx(-0.25, rel=1e-12)
     assert wall_pressure_step(system) == pytest.approx(laplace, rel=0.03)
+    # The same balance on the axis, at rest: the isoline's own curvature gives 2γκ = −0.2519
+    # (+0.8 %), the chemical potential 2μ = −0.2486, the pressure's jump between ±2ℓ −0.2484
+    # (μ uniform across the interface: the jump is μ[c] to 0.08 %), and the potential force on
+    # the central meniscus is the Korteweg stress's of the same c to 0.25 %. Bounds 3 %, 0.25 %
+    # and 1 %.
+    balance = meniscus_balance(system)
+    assert balance["potential_over_korteweg"] == pytest.approx(1.0, abs=0.01)
+    assert balance["laplace_axis_over_g0"] == pytest.approx(laplace, rel=0.03)
+    assert balance["two_mu_axis_over_g0"] == pytest.approx(laplace, rel=0.03)
+    assert balance["pressure_jump_axis_over_g0"] == pytest.approx(
+        balance["two_mu_axis_over_g0"], rel=0.0025)
+    system.close()
+
+
+def test_the_korteweg_form_carries_the_meniscus_curvature_s_pressure():
+    # The resting 60° meniscus with the bulk stress σ_K:∇ψ: its pressure jumps by its own
+    # geometry's Laplace pressure (γκ from the isoline −0.2462, the jump −0.2425: −1.5 %), not by
+    # 2μ (−0.2338) as the potential form's does; the wall's step −0.2396 (−4.2 % of −0.25).
+    # Bounds 4 % and 10 %.
+    system = _stepped("forcing.speed_ratio=0.0", "fluid.contact_angle_deg=60",
+                      "mesh.interface_band_over_ell=1.2", "fluid.capillary_form=korteweg")
+    assert system.fluid.coeffs.capillary_form == "korteweg"
+    balance = meniscus_balance(system)
+    assert balance["pressure_jump_axis_over_g0"] == pytest.approx(
+        balance["laplace_axis_over_g0"], rel=0.04)
+    assert balance["wall_pressure_step_over_g0"] == pytest.approx(-0.25, rel=0.10)
     system.close()

@@ -128,6 +128,8 @@ BAD = [
     (["solid.model=rigid", "solid.kinematics=finite"],
      ["solid.kinematics = 'finite'", "solid.model = 'rigid'", "'elastic', 'kelvin_voigt'"]),
     (["solid.kinematics=large"], ["solid.kinematics", "large", "linear", "finite"]),
+    (["fluid.capillary_form=stress"], ["fluid.capillary_form", "stress", "potential",
+                                       "korteweg"]),
     (["solid.kinematics=finite", "solver.solid_factorisation=reuse"],
      ["solver.solid_factorisation = 'reuse'", "solid.kinematics = 'finite'", "allowed: 'fresh'"]),
     (["solver.solid_factorisation=again"], ["solver.solid_factorisation", "'again'", "fresh",
