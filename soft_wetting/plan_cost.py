@@ -348,8 +348,9 @@ def meniscus_bulge(scene) -> MeniscusBulge | None:
 
     g = derived_groups(scene)
     speed = abs(g.speed_ratio)
+    # the cap's apex is R·tan(φ/2) ahead in a tube and in a planar channel of half-width R alike
     if (scene.fluid.model != "two_phase" or scene.solid.model == "rigid" or speed == 0.0
-            or not g.alpha_s > 0.0 or scene.geometry.kind != "axisymmetric"):
+            or not g.alpha_s > 0.0):
         return None
     v_max, phi_max = maximum_rotation(RidgeParameters(alpha_s=g.alpha_s,
                                                       eps_over_ell=g.eps_over_ell,

@@ -166,6 +166,19 @@ def test_validate_warns_when_the_meniscus_bulges_out_of_its_band():
     assert swept.fluid_dofs > 2.5 * unswept.fluid_dofs
 
 
+def test_validate_warns_of_the_bulge_in_a_planar_channel_too():
+    # Fig. 4's channel (half-width 10ℓ): at V̄ = 1 the cap of φ_w = 12.6° reaches
+    # 10·tan(6.3°) = 1.1ℓ ahead, beyond the flat band's 0.5ℓ. Left out of the check until the
+    # twelfth session (tube only), it loaded the wall with 3.5× the meniscus's Laplace pressure
+    # (docs/coupled.md, "The meniscus's pressure").
+    channel = SCENES / "paper_channel.toml"
+    wide = ["geometry.radius=3.8e-4", "forcing.speed_ratio=1"]
+    (warning,) = [w for w in scene_warnings(load_scene(channel, wide)) if "bulge" in w]
+    assert "bulge 1.1 ℓ" in warning and "mesh.meniscus_sweep_deg ≥ 13" in warning
+    swept = load_scene(channel, [*wide, "mesh.meniscus_sweep_deg=13"])
+    assert not [w for w in scene_warnings(swept) if "bulge" in w]
+
+
 def test_a_solid_that_reuses_its_factors_plans_cheaper_steps_in_the_translating_frame():
     channel = SCENES / "paper_channel.toml"
     reuse = estimate(load_scene(channel))  # the scene reuses the solid's factors
