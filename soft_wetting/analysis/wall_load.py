@@ -300,8 +300,9 @@ def meniscus_balance(system, distance_over_ell: float = 2.0) -> dict[str, float]
 
     With the potential form of the capillary force (−∇p + μ∇c = 0 where viscosity is weak) the
     pressure jumps by μ[c] = 2μ wherever μ is uniform across the interface; an equilibrium
-    profile has 2μ = γκ (Gibbs–Thomson), so the three agree at rest. A run moving in this
-    project's Fig. 4 channel does not: see docs/coupled.md, "The meniscus's pressure". Beside
+    profile has 2μ = γκ (Gibbs–Thomson), so the three agree at rest, and in motion while the
+    meniscus stays in its refined band; Fig. 4's record, whose meniscus bulged out of a flat
+    band, had 2μ up to 3.5× γκ (docs/coupled.md, "The meniscus's pressure"). Beside
     them `potential_over_korteweg`, the potential force on the central meniscus over the
     Korteweg stress's of the same fields (`_capillary_force_ratio`): 1 wherever the discrete μ
     is the chemical potential of the discrete c's shape.
