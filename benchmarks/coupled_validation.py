@@ -123,20 +123,41 @@ def cmd_state(args: argparse.Namespace) -> None:
     system.close()
 
 
-def cmd_load(args: argparse.Namespace) -> None:
-    """The model's rotations rebuilt from each run's wall load (`analysis.wall_load.
-    load_decomposition`) at its latest checkpoint: a table and benchmarks/results/CSV."""
-    from soft_wetting.analysis.wall_load import load_decomposition
-    from soft_wetting.sweep.report import write_csv
-
-    rows = []
-    for name in args.runs:
+def _latest_rows(runs: list[str], measure) -> tuple[list[dict], int]:
+    """One row per run at its latest checkpoint: its name, step, time and contact-line cell size,
+    then `measure(system)` (collective: every rank calls it); the rows and this rank."""
+    rows, rank = [], 0
+    for name in runs:
         system, step, t = _restored(name, None)
         rank = system.comm.rank
         rows.append({"run": Path(name).name, "step": step, "t_over_tau": t,
                      "h_cl_over_ell": system.scene.mesh.contact_line_size_over_ell,
-                     **load_decomposition(system)})
+                     **measure(system)})
         system.close()
+    return rows, rank
+
+
+def _report(rows: list[dict], cols: list[tuple[str, str]], csv_name: str,
+            extra: tuple[str, object] | None = None) -> None:
+    """Print the rows' `cols` (key, label) as a table, with an optional derived last column
+    (label, function of a row), and write them to benchmarks/results/`csv_name`."""
+    from soft_wetting.sweep.report import write_csv
+
+    tail = extra[0].rjust(10) if extra else ""
+    print("run".ljust(28) + "".join(label.rjust(10) for _, label in cols) + tail)
+    for r in rows:
+        derived = f"{extra[1](r):10.2f}" if extra else ""
+        print(r["run"][:27].ljust(28) + "".join(f"{r[k]:10.4f}" for k, _ in cols) + derived)
+    path = write_csv(rows, ROOT / "benchmarks" / "results" / csv_name)
+    print(f"wrote {path.relative_to(ROOT)}")
+
+
+def cmd_load(args: argparse.Namespace) -> None:
+    """The model's rotations rebuilt from each run's wall load (`analysis.wall_load.
+    load_decomposition`) at its latest checkpoint: a table and benchmarks/results/CSV."""
+    from soft_wetting.analysis.wall_load import load_decomposition
+
+    rows, rank = _latest_rows(args.runs, load_decomposition)
     if rank != 0:
         return
     cols = [("h_cl_over_ell", "h"), ("model_speed", "v_cl"), ("load_rms_width_over_eps", "w/ε"),
@@ -146,12 +167,7 @@ def cmd_load(args: argparse.Namespace) -> None:
             ("phi_w_sim_deg", "φ_w sim"), ("phi_force_deg", "φ_F"), ("phi_iso_deg", "φ_iso"),
             ("phi_tip_model_deg", "tip T"), ("phi_tip_model_sim_load_and_step_deg", "tip both"),
             ("phi_ridge_tip_material_deg", "tip sim")]
-    print("run".ljust(28) + "".join(label.rjust(10) for _, label in cols))
-    for r in rows:
-        print(r["run"][:27].ljust(28) + "".join(f"{r[k]:10.4f}" for k, _ in cols))
-    path = write_csv(rows, ROOT / "benchmarks" / "results" /
-                     f"coupled_validation_load_{args.name}.csv")
-    print(f"wrote {path.relative_to(ROOT)}")
+    _report(rows, cols, f"coupled_validation_load_{args.name}.csv")
 
 
 def cmd_solid(args: argparse.Namespace) -> None:
@@ -323,32 +339,21 @@ def cmd_meniscus(args: argparse.Namespace) -> None:
     (`analysis.wall_load.meniscus_balance`): γκ from its curvature, 2μ, the pressure's jump
     along the axis and on the wall; a table and benchmarks/results/CSV."""
     from soft_wetting.analysis.wall_load import meniscus_balance
-    from soft_wetting.sweep.report import write_csv
 
-    rows = []
-    for name in args.runs:
-        system, step, t = _restored(name, None)
-        rank = system.comm.rank
+    def measure(system) -> dict[str, float]:
         obs = system.observables()
-        rows.append({"run": Path(name).name, "step": step, "t_over_tau": t,
-                     "h_cl_over_ell": system.scene.mesh.contact_line_size_over_ell,
-                     "v_cl": obs.get("v_cl", float("nan")), "phi_iso_deg": obs["phi_iso_deg"],
-                     **meniscus_balance(system)})
-        system.close()
+        return {"v_cl": obs.get("v_cl", float("nan")), "phi_iso_deg": obs["phi_iso_deg"],
+                **meniscus_balance(system)}
+
+    rows, rank = _latest_rows(args.runs, measure)
     if rank != 0:
         return
     cols = [("h_cl_over_ell", "h"), ("v_cl", "v_cl"), ("phi_iso_deg", "φ_iso"),
             ("laplace_axis_over_g0", "γκ axis"), ("two_mu_axis_over_g0", "2μ"),
             ("pressure_jump_axis_over_g0", "Δp axis"), ("wall_pressure_step_over_g0", "Δp wall"),
             ("potential_over_korteweg", "μ∇c/∇·σK")]
-    print("run".ljust(28) + "".join(label.rjust(10) for _, label in cols) + "  2μ/γκ".rjust(10))
-    for r in rows:
-        ratio = r["two_mu_axis_over_g0"] / r["laplace_axis_over_g0"]
-        print(r["run"][:27].ljust(28) + "".join(f"{r[k]:10.4f}" for k, _ in cols)
-              + f"{ratio:10.2f}")
-    path = write_csv(rows, ROOT / "benchmarks" / "results" /
-                     f"coupled_validation_meniscus_{args.name}.csv")
-    print(f"wrote {path.relative_to(ROOT)}")
+    _report(rows, cols, f"coupled_validation_meniscus_{args.name}.csv",
+            extra=("2μ/γκ", lambda r: r["two_mu_axis_over_g0"] / r["laplace_axis_over_g0"]))
 
 
 def main(argv: list[str] | None = None) -> None:
