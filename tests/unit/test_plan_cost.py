@@ -171,12 +171,13 @@ def test_validate_warns_of_the_bulge_in_a_planar_channel_too():
     # 10·tan(6.3°) = 1.1ℓ ahead, beyond the flat band's 0.5ℓ. Left out of the check until the
     # twelfth session (tube only), it loaded the wall with 3.5× the meniscus's Laplace pressure
     # (docs/coupled.md, "The meniscus's pressure").
+    # The shipped scene (and with it Fig. 4's sweep) holds the caps; its flat band does not.
     channel = SCENES / "paper_channel.toml"
     wide = ["geometry.radius=3.8e-4", "forcing.speed_ratio=1"]
-    (warning,) = [w for w in scene_warnings(load_scene(channel, wide)) if "bulge" in w]
+    flat = load_scene(channel, [*wide, "mesh.meniscus_sweep_deg=0"])
+    (warning,) = [w for w in scene_warnings(flat) if "bulge" in w]
     assert "bulge 1.1 ℓ" in warning and "mesh.meniscus_sweep_deg ≥ 13" in warning
-    swept = load_scene(channel, [*wide, "mesh.meniscus_sweep_deg=13"])
-    assert not [w for w in scene_warnings(swept) if "bulge" in w]
+    assert not [w for w in scene_warnings(load_scene(channel, wide)) if "bulge" in w]
 
 
 def test_a_solid_that_reuses_its_factors_plans_cheaper_steps_in_the_translating_frame():
