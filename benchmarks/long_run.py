@@ -3,6 +3,7 @@
     mpiexec -n 2 .venv/bin/python benchmarks/long_run.py run --frame translating --speed 1 --end 30
     mpiexec -n 2 .venv/bin/python benchmarks/long_run.py run --frame lab --speed 1 --end 4
     .venv/bin/python benchmarks/long_run.py analyse [--window 1] [--runs GLOB --tag _T]
+    .venv/bin/python benchmarks/long_run.py cycles RUN_DIR... --name NAME
 
 `run` drives one coupled run (`soft_wetting.run.run_scene`) of the long-run tube
 (`soft_wetting.testing.cases.long_tube`: R = 10ℓ, h_s = 5ℓ, 0.1ℓ cells within 3ℓ of the contact
@@ -17,6 +18,12 @@ the first and the last `--cost-window` τ (their ratio: is the cost independent 
 travelled?), the steps per τ, and the late means of the rotations over the last `--window` τ;
 it writes ``benchmarks/results/long_run.csv`` and draws z_cl(t), v_cl(t) and φ(t) of the runs
 of each speed on one figure (``docs/figures/long_run_v<V̄>.png``).
+
+`cycles` reads any coupled run directories (a stick-slip sweep point, say) and prints the cost
+per τ over the first `--cost-window` τ and over each whole settled cycle (`analysis.regime`'s
+period and window), with the lab distance the contact line had travelled by each cycle's end:
+a stick-slip run's cost swings within a cycle, so whole cycles are the fair windows
+(``benchmarks/results/long_run_cycles_<NAME>.csv``).
 """
 
 from __future__ import annotations
@@ -241,6 +248,48 @@ def cmd_profiles(args: argparse.Namespace) -> None:
     print(f"wrote {PROFILES_CSV.relative_to(ROOT)}")
 
 
+def cmd_cycles(args: argparse.Namespace) -> None:
+    from soft_wetting.analysis.regime import analyse_run as regime_of
+    from soft_wetting.analysis.run_cost import cost_per_tau, cycle_costs, steps_per_tau
+    from soft_wetting.analysis.steady_window import read_metrics
+    from soft_wetting.config import load_scene
+
+    out = []
+    for run in map(Path, args.runs):
+        rows = [r for r in read_metrics(run / "metrics.csv") if r["step"] > 0]
+        t = np.array([r["t_over_tau"] for r in rows])
+        wall = np.array([r["wall_time_s"] for r in rows])
+        z = np.array([r["z_cl"] for r in rows])
+        regime = regime_of(run)
+        base = {"run": run.name,
+                "V_bar": load_scene(run / "scene.toml").forcing.speed_ratio,
+                "regime": regime["regime"],
+                "period_over_tau": regime.get("period_over_tau", math.nan)}
+        windows = [{"cycle": -1, "start_over_tau": t[0], "end_over_tau": t[0] + args.cost_window,
+                    "cost_per_tau_s": cost_per_tau(t, wall, t[0], t[0] + args.cost_window),
+                    "steps_per_tau": steps_per_tau(t, t[0], t[0] + args.cost_window)}]
+        windows += cycle_costs(t, wall, regime.get("window_start_over_tau", math.nan),
+                               regime.get("period_over_tau", math.nan))
+        cycles = [w["cost_per_tau_s"] for w in windows if w["cycle"] >= 0]
+        for w in windows:
+            travelled = float(np.interp(w["end_over_tau"], t, z) - z[0])
+            out.append({**base, **w, "travel_at_end_over_ell": travelled,
+                        "cost_over_first_cycle": w["cost_per_tau_s"] / cycles[0] if cycles
+                        else math.nan})
+    cols = ("run", "V_bar", "regime", "period_over_tau", "cycle", "start_over_tau", "end_over_tau",
+            "travel_at_end_over_ell", "cost_per_tau_s", "steps_per_tau", "cost_over_first_cycle")
+    print(" | ".join(cols))
+    for r in out:
+        print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+    csv_out = CSV_OUT.with_name(f"long_run_cycles_{args.name}.csv")
+    csv_out.parent.mkdir(parents=True, exist_ok=True)
+    with open(csv_out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(out[0]))
+        w.writeheader()
+        w.writerows(out)
+    print(f"wrote {csv_out.relative_to(ROOT)} (cycle -1: the first {args.cost_window:g} τ)")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -270,10 +319,15 @@ def main(argv: list[str] | None = None) -> None:
     ana.add_argument("--no-plot", dest="plot", action="store_false")
     ana.add_argument("--runs", default="*", help="only the run directories matching this glob")
     ana.add_argument("--tag", default="", help="suffix of the CSV and the figures' names")
+    cyc = sub.add_parser("cycles", help="cost per τ over each settled stick-slip cycle")
+    cyc.add_argument("runs", nargs="+", help="run directories (metrics.csv, scene.toml)")
+    cyc.add_argument("--cost-window", type=float, default=5.0, help="first window [τ]")
+    cyc.add_argument("--name", required=True, help="the CSV's suffix")
     prof = sub.add_parser("profiles", help="ridge profiles: translating runs against lab runs")
     prof.add_argument("runs", nargs="+", help="run directories with ridge_profiles.csv")
     args = parser.parse_args(argv)
-    {"run": cmd_run, "analyse": cmd_analyse, "profiles": cmd_profiles}[args.command](args)
+    {"run": cmd_run, "analyse": cmd_analyse, "cycles": cmd_cycles,
+     "profiles": cmd_profiles}[args.command](args)
 
 
 if __name__ == "__main__":

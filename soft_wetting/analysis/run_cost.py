@@ -30,3 +30,26 @@ def steps_per_tau(t: np.ndarray, start: float, end: float) -> float:
     if inside.size < 2:
         return math.nan
     return float((inside.size - 1) / (t[inside[-1]] - t[inside[0]]))
+
+
+def cycle_costs(t: np.ndarray, wall: np.ndarray, start: float, period: float,
+                end: float | None = None) -> list[dict[str, float]]:
+    """Cost and steps per τ over each whole cycle [start + kP, start + (k+1)P] up to `end`
+    (default: the last state).
+
+    A stick-slip run's cost per τ swings within a cycle (short steps in the slips, long ones in
+    the sticks), so windows of a fixed length compare phases, not costs; whole cycles compare
+    like with like. A cycle that the run did not complete is left out.
+    """
+    t = np.asarray(t, dtype=float)
+    end = float(t[-1]) if end is None else end
+    if not (period > 0.0 and math.isfinite(period)):
+        return []
+    out, k = [], 0
+    while start + (k + 1) * period <= end + 1e-9:
+        a, b = start + k * period, start + (k + 1) * period
+        out.append({"cycle": k, "start_over_tau": a, "end_over_tau": b,
+                    "cost_per_tau_s": cost_per_tau(t, wall, a, b),
+                    "steps_per_tau": steps_per_tau(t, a, b)})
+        k += 1
+    return out

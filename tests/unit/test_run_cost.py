@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from soft_wetting.analysis.run_cost import cost_per_tau, steps_per_tau
+from soft_wetting.analysis.run_cost import cost_per_tau, cycle_costs, steps_per_tau
 
 
 def test_a_run_that_slows_down_costs_more_per_tau_late():
@@ -25,3 +25,21 @@ def test_a_window_with_fewer_than_two_states_has_no_cost():
     assert math.isnan(cost_per_tau(t, wall, 1.2, 1.8))
     assert math.isnan(steps_per_tau(t, 2.5, 3.0))
     assert cost_per_tau(t, wall, 0.0, 2.0) == pytest.approx(3.0)
+
+
+def test_whole_cycles_cost_the_same_where_fixed_windows_do_not():
+    # a cycle of 2τ: a 1.5τ stick in 0.05τ steps, a 0.5τ slip in 0.005τ steps, 1 s per step
+    stick, slip = np.arange(1, 31) * 0.05, 1.5 + np.arange(1, 101) * 0.005
+    cycle = np.concatenate([stick, slip])
+    t = np.concatenate([[0.0], *[2.0 * k + cycle for k in range(4)]])
+    wall = np.arange(t.size, dtype=float)
+    rows = cycle_costs(t, wall, 0.0, 2.0)
+    assert [r["cycle"] for r in rows] == [0, 1, 2, 3]
+    assert all(r["cost_per_tau_s"] == pytest.approx(65.0) for r in rows)  # 130 steps per 2τ
+    assert all(r["steps_per_tau"] == pytest.approx(65.0) for r in rows)
+    # a window of one stick and one of one slip differ 10×: phases, not costs
+    assert cost_per_tau(t, wall, 0.0, 1.5) == pytest.approx(20.0)
+    assert cost_per_tau(t, wall, 1.5, 2.0) == pytest.approx(200.0)
+    # an unfinished cycle is left out; no period, no cycles
+    assert len(cycle_costs(t, wall, 0.0, 2.0, end=7.9)) == 3
+    assert cycle_costs(t, wall, 0.0, math.nan) == []
