@@ -18,6 +18,9 @@ The rule, whose numbers `docs/regimes.md` argues (they are the fields of `Rule`)
    hysteresis of `hysteresis`·band) once per cycle; the last `cycles` complete cycles agree with
    the last one within `repeat` in period and in the extrema of every signal, their swing
    exceeds the band and their period 2 T_cell. The first repeatable cycle ends the transient.
+   A period-doubled cycle (two slips per period, a larger and a smaller one, as Fig. 4's
+   channel shows at V̄ = 3) crosses twice per period: when crossing-to-crossing cycles do not
+   repeat, every second crossing is tried (`crossings_per_period` = 2 then).
 4. Anything else (still decaying, drifting, irregular, too short to tell) is unsettled.
 5. A reservoir's stiff start (`forcing.reservoir_start_radius_over_ell`; rows with
    `reservoir_starting` = 1) is a transient by construction: the record is judged from the row
@@ -205,8 +208,17 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
     level = float(np.mean(y[half]))
     ups = _up_crossings(g, y, level, rule.hysteresis * rule.band * scale[primary])
     settled, repeatability = _repeatable(_cycles(g, smooth, ups), scale, rule)
+    crossings = 1
+    if settled < rule.cycles:
+        # a period-doubled cycle: two slips per period that differ from each other, so no
+        # crossing-to-crossing cycle repeats the one before, but every second one does
+        doubled = ups[::-1][::2][::-1]
+        settled2, repeatability2 = _repeatable(_cycles(g, smooth, doubled), scale, rule)
+        if settled2 >= rule.cycles:
+            ups, settled, repeatability, crossings = doubled, settled2, repeatability2, 2
     out.update(primary=primary, cycles=0, period_over_tau=math.nan,
-               period_travel_over_ell=math.nan, repeatability=math.nan)
+               period_travel_over_ell=math.nan, repeatability=math.nan,
+               crossings_per_period=crossings)
     if settled >= 1:
         start, end = ups[-settled - 1], ups[-1]
         inside = (g >= start) & (g <= end)
@@ -218,8 +230,11 @@ def classify(rows: list[dict[str, float]], h_cl: float, v_bar: float,
                    repeatability=repeatability,
                    relative_amplitude=float(rel[primary]))
         if settled >= rule.cycles and rel[primary] > rule.band and period > 2 * period_cell:
+            doubled_note = (f" (period doubled: {crossings} slips per cycle, which differ)"
+                            if crossings > 1 else "")
             out.update(regime="stick_slip", reason=f"{settled} cycles repeat within "
-                       f"±{rule.repeat:g}, swing ±{rel[primary]:.3g} of the mean")
+                       f"±{rule.repeat:g}, swing ±{rel[primary]:.3g} of the mean"
+                       + doubled_note)
             _window_stats(out, raw, grid, g, start, end, v_bar, rule)
             out["transient_end_over_tau"] = float(start)
             return out

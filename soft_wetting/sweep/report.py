@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from soft_wetting.errors import SceneError
+from soft_wetting.reporting import LOG
 from soft_wetting.sweep import plan
 from soft_wetting.sweep.spec import Sweep, flatten, format_value
 from soft_wetting.sweep.state import point_state
@@ -55,10 +56,25 @@ REGIME_KEYS = ("regime", "reason", "period_over_tau", "cycles", "transient_end_o
 REGIME_SIGNALS = ("phi_iso_deg", "phi_force_deg", "phi_ridge_tip_deg", "v_cl")
 
 
-def regime_columns(summary: dict[str, Any] | None) -> dict[str, Any]:
-    """regime, period, φ_min/mean/max per measure and the cost (steps, wall time) of a run."""
+def regime_columns(summary: dict[str, Any] | None,
+                   run_dir: Path | None = None) -> dict[str, Any]:
+    """regime, period, φ_min/mean/max per measure and the cost (steps, wall time) of a run.
+
+    The regime is judged again from the run's metrics.csv by the current rule when `run_dir`
+    holds it (`analysis.regime.analyse_run`, as the paper figures do), so that a collect CSV
+    and the figures drawn from the same runs agree; summary.json's verdict, written by the rule
+    of the day the run ended, is the fallback.
+    """
     summary = summary or {}
     reg = summary.get("regime") if isinstance(summary.get("regime"), dict) else {}
+    if reg and run_dir is not None and (run_dir / "metrics.csv").is_file() \
+            and (run_dir / "scene.toml").is_file():
+        from soft_wetting.analysis.regime import analyse_run
+
+        try:
+            reg = analyse_run(run_dir)
+        except Exception as exc:  # noqa: BLE001 - one odd run keeps its summary's verdict
+            LOG.warning("%s: regime not recomputed (%s); summary.json's is used", run_dir, exc)
     out: dict[str, Any] = {key: reg.get(key) for key in REGIME_KEYS}
     for sig in REGIME_SIGNALS:
         for stat in ("min", "mean", "max"):
@@ -105,7 +121,7 @@ def collect_rows(sweep: Sweep, keep: str | Path | None = None) -> list[dict[str,
                                "run_directory": str(sweep.run_dir(point)),
                                "task_exit_code": record.get("exit_code"),
                                "task_wall_time_s": record.get("wall_time_s"),
-                               **regime_columns(st.summary)}
+                               **regime_columns(st.summary, sweep.run_dir(point))}
         for key, value in summary_scalars(st.summary).items():
             row.setdefault(key, value)
         rows.append(row)

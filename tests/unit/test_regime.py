@@ -246,3 +246,33 @@ def test_a_reservoirs_stiff_start_is_transient_whatever_the_signals_do():
     assert out["v_cl_mean"] == pytest.approx(0.1)
     never = record(t, np.full_like(t, 0.1), **flat, reservoir_starting=np.zeros_like(t))
     assert classify(never, 0.12, 0.1)["regime"] == "steady"  # soft from the start
+
+
+def period_doubled(end=30.0, big=1.0, small=0.8):
+    """Two slips per period that alternate in size (Fig. 4's channel at V̄ = 3): v_cl swings
+    about V̄ = 3 with sub-cycles of 2.6τ whose swing alternates `big`/`small`."""
+    t = np.arange(0.0, end, 0.01)
+    sub = 2.6
+    k = np.floor(t / sub)
+    amp = np.where(k % 2 == 0, big, small)
+    s = np.sin(2 * np.pi * t / sub)
+    return record(t, 3.0 + 1.4 * amp * s, phi_iso_deg=8.4 - 1.5 * amp * s)
+
+
+def test_a_period_doubled_cycle_is_stick_slip_with_two_slips_per_period():
+    out = classify(period_doubled(), 0.05, 3.0)
+    assert out["regime"] == "stick_slip" and "period doubled" in out["reason"]
+    assert out["crossings_per_period"] == 2
+    assert out["period_over_tau"] == pytest.approx(5.2, rel=0.01)
+    assert out["v_cl_max"] == pytest.approx(4.4, rel=0.01)  # the bigger slip's peak
+    # equal slips are the ordinary cycle of one crossing per period
+    plain = classify(period_doubled(big=1.0, small=1.0), 0.05, 3.0)
+    assert plain["regime"] == "stick_slip" and plain["crossings_per_period"] == 1
+    assert plain["period_over_tau"] == pytest.approx(2.6, rel=0.01)
+    # slips of random sizes repeat neither way
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 30.0, 0.01)
+    amp = rng.uniform(0.5, 1.0, 20)[np.floor(t / 2.6).astype(int)]
+    s = np.sin(2 * np.pi * t / 2.6)
+    noisy = classify(record(t, 3.0 + 1.4 * amp * s, phi_iso_deg=8.4 - 1.5 * amp * s), 0.05, 3.0)
+    assert noisy["regime"] == "unsettled"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import math
 
 import pytest
 
@@ -163,6 +164,31 @@ def test_collect_writes_the_regime_columns(repo_root, tmp_path):
     assert rows[1]["phi_iso_deg_max"] == "3.0" and rows[1]["phi_ridge_tip_deg_mean"] == "4.0"
     assert rows[0]["steps"] == "700" and rows[0]["wall_time_s"] == "3600.0"
     assert collect_rows(sweep)[2]["regime"] is None
+
+
+def test_collect_judges_a_run_by_the_current_rule_not_its_summarys(tmp_path):
+    # summary.json keeps the verdict of the rule of the day the run ended; collect reads the
+    # metrics again, as the figures do (a limit cycle the run's own rule had called unsettled)
+    scene = tmp_path / "scene.toml"
+    scene.write_text('name = "plantest"\n[time]\nend_time_over_tau = 12.0\n')
+    path = tmp_path / "s.toml"
+    path.write_text(f'scene = "{scene}"\nname = "s"\n[parameters]\n"forcing.speed_ratio" = [1.0]\n')
+    sweep = load_sweep(path, out=tmp_path / "out")
+    run = sweep.run_dir(sweep.points[0])
+    run.mkdir(parents=True)
+    (run / "summary.json").write_text(json.dumps(_summary("unsettled")))
+    (run / "scene.toml").write_text(scene.read_text() + "[forcing]\nspeed_ratio = 1.0\n")
+    lines = ["step,t_over_tau,v_cl,z_cl,phi_iso_deg"]
+    for i in range(1201):
+        t = 0.01 * i
+        v, phi = 1 + 0.5 * math.sin(math.pi * t), 8 + 3 * math.cos(math.pi * t)
+        lines.append(f"{i},{t},{v},{t},{phi}")
+    (run / "metrics.csv").write_text("\n".join(lines) + "\n")
+    (row,) = collect_rows(sweep)
+    assert row["regime"] == "stick_slip"
+    assert float(row["period_over_tau"]) == pytest.approx(2.0, rel=0.01)
+    (run / "metrics.csv").unlink()  # no metrics: the summary's verdict
+    assert collect_rows(sweep)[0]["regime"] == "unsettled"
 
 
 def _row(v, y, state="done", regime="steady"):
