@@ -250,7 +250,12 @@ def cmd_profiles(args: argparse.Namespace) -> None:
 
 def cmd_cycles(args: argparse.Namespace) -> None:
     from soft_wetting.analysis.regime import analyse_run as regime_of
-    from soft_wetting.analysis.run_cost import cost_per_tau, cycle_costs, steps_per_tau
+    from soft_wetting.analysis.run_cost import (
+        cost_per_tau,
+        count_per_tau,
+        cycle_costs,
+        steps_per_tau,
+    )
     from soft_wetting.analysis.steady_window import read_metrics
     from soft_wetting.config import load_scene
 
@@ -260,6 +265,7 @@ def cmd_cycles(args: argparse.Namespace) -> None:
         t = np.array([r["t_over_tau"] for r in rows])
         wall = np.array([r["wall_time_s"] for r in rows])
         z = np.array([r["z_cl"] for r in rows])
+        its = np.array([r.get("coupling_iterations", math.nan) for r in rows])
         regime = regime_of(run)
         base = {"run": run.name,
                 "V_bar": load_scene(run / "scene.toml").forcing.speed_ratio,
@@ -267,9 +273,12 @@ def cmd_cycles(args: argparse.Namespace) -> None:
                 "period_over_tau": regime.get("period_over_tau", math.nan)}
         windows = [{"cycle": -1, "start_over_tau": t[0], "end_over_tau": t[0] + args.cost_window,
                     "cost_per_tau_s": cost_per_tau(t, wall, t[0], t[0] + args.cost_window),
-                    "steps_per_tau": steps_per_tau(t, t[0], t[0] + args.cost_window)}]
+                    "steps_per_tau": steps_per_tau(t, t[0], t[0] + args.cost_window),
+                    "counts_per_tau": count_per_tau(t, its, t[0], t[0] + args.cost_window)}]
         windows += cycle_costs(t, wall, regime.get("window_start_over_tau", math.nan),
-                               regime.get("period_over_tau", math.nan))
+                               regime.get("period_over_tau", math.nan), counts=its)
+        for w in windows:
+            w["coupling_iterations_per_tau"] = w.pop("counts_per_tau")
         cycles = [w["cost_per_tau_s"] for w in windows if w["cycle"] >= 0]
         for w in windows:
             travelled = float(np.interp(w["end_over_tau"], t, z) - z[0])
@@ -277,7 +286,8 @@ def cmd_cycles(args: argparse.Namespace) -> None:
                         "cost_over_first_cycle": w["cost_per_tau_s"] / cycles[0] if cycles
                         else math.nan})
     cols = ("run", "V_bar", "regime", "period_over_tau", "cycle", "start_over_tau", "end_over_tau",
-            "travel_at_end_over_ell", "cost_per_tau_s", "steps_per_tau", "cost_over_first_cycle")
+            "travel_at_end_over_ell", "cost_per_tau_s", "steps_per_tau",
+            "coupling_iterations_per_tau", "cost_over_first_cycle")
     print(" | ".join(cols))
     for r in out:
         print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))

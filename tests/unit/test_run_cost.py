@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from soft_wetting.analysis.run_cost import cost_per_tau, cycle_costs, steps_per_tau
+from soft_wetting.analysis.run_cost import cost_per_tau, count_per_tau, cycle_costs, steps_per_tau
 
 
 def test_a_run_that_slows_down_costs_more_per_tau_late():
@@ -43,3 +43,13 @@ def test_whole_cycles_cost_the_same_where_fixed_windows_do_not():
     # an unfinished cycle is left out; no period, no cycles
     assert len(cycle_costs(t, wall, 0.0, 2.0, end=7.9)) == 3
     assert cycle_costs(t, wall, 0.0, math.nan) == []
+
+
+def test_a_count_per_tau_sums_the_steps_inside_the_window():
+    t = np.arange(0.0, 4.0001, 0.5)  # 8 steps of 0.5τ, 2 iterations each, then 3 in the last 2τ
+    its = np.array([0, 2, 2, 2, 2, 3, 3, 3, 3], dtype=float)
+    assert count_per_tau(t, its, 0.0, 2.0) == pytest.approx(4.0)
+    assert count_per_tau(t, its, 2.0, 4.0) == pytest.approx(6.0)
+    rows = cycle_costs(t, np.arange(t.size, dtype=float), 0.0, 2.0, counts=its)
+    assert [r["counts_per_tau"] for r in rows] == pytest.approx([4.0, 6.0])
+    assert math.isnan(count_per_tau(t, its, 0.1, 0.4))
