@@ -128,6 +128,19 @@ def analyse_run(run: Path, window: float, cost_window: float) -> dict | None:
     return out
 
 
+def _report(rows: list[dict], cols: tuple[str, ...], csv_out: Path, note: str = "") -> None:
+    """Print `cols` of `rows` as a table and write every column of them to `csv_out`."""
+    print(" | ".join(cols))
+    for r in rows:
+        print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+    csv_out.parent.mkdir(parents=True, exist_ok=True)
+    with open(csv_out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    print(f"wrote {csv_out.relative_to(ROOT)}{note}")
+
+
 def cmd_analyse(args: argparse.Namespace) -> None:
     results = [r for r in (analyse_run(p, args.window, args.cost_window)
                            for p in sorted(RUNS.glob(args.runs)) if p.is_dir()) if r]
@@ -137,16 +150,7 @@ def cmd_analyse(args: argparse.Namespace) -> None:
             "cost_per_tau_first_s", "cost_per_tau_last_s", "cost_last_over_first",
             "steps_per_tau_last", "phi_iso_deg_mean", "phi_ridge_tip_deg_mean",
             "ridge_height_over_ell_mean", "v_cl_mean")
-    print(" | ".join(cols))
-    for r in results:
-        print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
-    csv_out = CSV_OUT.with_name(f"{CSV_OUT.stem}{args.tag}.csv")
-    csv_out.parent.mkdir(parents=True, exist_ok=True)
-    with open(csv_out, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(results[0]))
-        w.writeheader()
-        w.writerows(results)
-    print(f"wrote {csv_out.relative_to(ROOT)}")
+    _report(results, cols, CSV_OUT.with_name(f"{CSV_OUT.stem}{args.tag}.csv"))
     if args.plot:
         draw(results, args.tag)
 
@@ -288,16 +292,8 @@ def cmd_cycles(args: argparse.Namespace) -> None:
     cols = ("run", "V_bar", "regime", "period_over_tau", "cycle", "start_over_tau", "end_over_tau",
             "travel_at_end_over_ell", "cost_per_tau_s", "steps_per_tau",
             "coupling_iterations_per_tau", "cost_over_first_cycle")
-    print(" | ".join(cols))
-    for r in out:
-        print(" | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
-    csv_out = CSV_OUT.with_name(f"long_run_cycles_{args.name}.csv")
-    csv_out.parent.mkdir(parents=True, exist_ok=True)
-    with open(csv_out, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(out[0]))
-        w.writeheader()
-        w.writerows(out)
-    print(f"wrote {csv_out.relative_to(ROOT)} (cycle -1: the first {args.cost_window:g} τ)")
+    _report(out, cols, CSV_OUT.with_name(f"long_run_cycles_{args.name}.csv"),
+            note=f" (cycle -1: the first {args.cost_window:g} τ)")
 
 
 def main(argv: list[str] | None = None) -> None:
