@@ -469,18 +469,13 @@ def _check_stop_rule(scene: Scene) -> None:
 
 
 def _check_kinematics(scene: Scene) -> None:
-    """The finite-strain wall: a deformable solid; with a fluid, in the lab frame only (there is no
-    finite-strain translating layer)."""
-    s, fo = scene.solid, scene.forcing
+    """The finite-strain wall: a deformable solid, whose Newton factorises afresh."""
+    s = scene.solid
     if s.kinematics != "finite":
         return
     if s.model == "rigid":
         raise SceneError("solid.kinematics = 'finite' on solid.model = 'rigid': finite strain "
                          "needs a deformable solid (allowed: 'elastic', 'kelvin_voigt')")
-    if fo.load == "fluid" and scene.frame.kind != "lab":
-        raise SceneError(f"solid.kinematics = 'finite' with frame.kind = '{scene.frame.kind}': "
-                         "the finite-strain wall is coupled in the lab frame only (allowed: "
-                         "frame.kind = 'lab', or solid.kinematics = 'linear')")
     if scene.solver.solid_factorisation != "fresh":
         raise SceneError(f"solver.solid_factorisation = '{scene.solver.solid_factorisation}' "
                          "with solid.kinematics = 'finite': the finite-strain wall's Newton "

@@ -97,8 +97,8 @@ class Solid:
         doc="the wall's strain measure: 'linear' (small strain on the reference wall, the "
             "analytical model's) or 'finite' (incompressible neo-Hookean Kelvin-Voigt, viscous "
             "stress on the rate of deformation, γ_s on the current surface; Newton per step); "
-            "'finite' needs a deformable solid.model, and with a fluid the lab frame (the whole "
-            "fluid force then acts on the current wall, whatever solid.interface_load says)")
+            "'finite' needs a deformable solid.model; with a fluid the whole fluid force acts on "
+            "the current wall, whatever solid.interface_load says (lab or translating frame)")
     interface_load: str = choice(
         "normal", ("normal", "vector"),
         doc="what of the fluid's wall force loads the solid: 'normal', its component along the "

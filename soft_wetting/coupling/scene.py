@@ -30,7 +30,8 @@ def _node_coordinate(coords: np.ndarray, per_node: int) -> np.ndarray:
 @dataclass
 class CoupledParts:
     fluid_problem: object  # soft_wetting.fluid.scene.Problem
-    # KelvinVoigtLayer (lab frame) or translating.TranslatingLayer (frame.kind = "translating")
+    # KelvinVoigtLayer (lab frame) or translating.TranslatingLayer (frame.kind = "translating"),
+    # or their finite-strain forms (solid.kinematics = "finite")
     solid: object
     mesh_motion: HarmonicMeshMotion
     force_transfer: LineInterfaceTransfer  # solid P2 trace <-> fluid P2 wall dofs
@@ -63,7 +64,12 @@ def build_parts(scene: Scene, comm, meshes=None) -> CoupledParts:
                          interface_load="force",
                          petsc_options=dict(scene.petsc.get("solid", {})))
     factorisation = factorisation_from_scene(scene)
-    if scene.frame.kind == "translating":
+    if scene.frame.kind == "translating" and scene.solid.kinematics == "finite":
+        from soft_wetting.solid.finite_translating import FiniteTranslatingLayer
+
+        solid = FiniteTranslatingLayer(**solid_options,
+                                       frame_velocity=problem.solver.inflow_speed)
+    elif scene.frame.kind == "translating":
         # V_f of each step is set by the system's FrameMotion before the step
         solid = TranslatingLayer(**solid_options, frame_velocity=problem.solver.inflow_speed,
                                  factorisation=factorisation)

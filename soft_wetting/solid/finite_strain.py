@@ -39,7 +39,90 @@ NEWTON_MAX_IT = 25
 LINE_SEARCH_HALVINGS = 10
 
 
-class FiniteStrainLayer(KelvinVoigtLayer):
+class NewtonSteps:
+    """Newton with a damped line search for one implicit step of a finite-strain layer.
+
+    Shared by the lab-frame `FiniteStrainLayer` and the translating-frame
+    `finite_translating.FiniteTranslatingLayer`. The layer provides the mixed unknown ``w``, its
+    accepted values ``_w_accepted`` (every solve starts there, so that a solve depends on the
+    accepted state alone: restart, repeated coupler solves), ``residual_form`` and
+    ``jacobian_form``, the vectors ``_b`` and ``_dw``, ``bcs`` (homogeneous), ``solver`` (a
+    `DirectSolver`), and, for ``interface_load = "force"``, the rows ``_force_rows`` of ``w``
+    where the coupler's nodal forces act.
+    """
+
+    newton_iterations = 0
+    newton_total = 0
+
+    def _assemble_residual(self) -> float:
+        b = self._b
+        with b.localForm() as local:
+            local.set(0.0)
+        fem_petsc.assemble_vector(b, self.residual_form)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        if self.interface_load == "force" and self.force_ext.size:
+            with b.localForm() as local:
+                local.array[self._force_rows] -= self._force_acting
+        # The iterate satisfies the homogeneous Dirichlet data: those residual rows are zero.
+        fem_petsc.set_bc(b, self.bcs)
+        return b.norm()
+
+    def _assemble_jacobian(self) -> None:
+        if self._A is None:
+            self._A = fem_petsc.create_matrix(self.jacobian_form)
+        self._A.zeroEntries()
+        fem_petsc.assemble_matrix(self._A, self.jacobian_form, bcs=self.bcs)
+        self._A.assemble()
+        self.solver.set_matrix(self._A)
+
+    def _line_search(self, norm: float, t_new: float) -> float:
+        """w ← w − α δw with the first α = 1, ½, ¼, … that makes the residual finite and smaller
+        (a full step at a strong load can invert cells, J ≤ 0, where ln J is undefined)."""
+        start = self.w.x.array.copy()
+        alpha = 1.0
+        for _ in range(LINE_SEARCH_HALVINGS + 1):
+            self.w.x.array[:] = start
+            self.w.x.petsc_vec.axpy(-alpha, self._dw)
+            self.w.x.scatter_forward()
+            trial = self._assemble_residual()
+            if math.isfinite(trial) and (trial < norm or trial <= NEWTON_ATOL):
+                return trial
+            alpha *= 0.5
+        raise SolverError(f"solid Newton: no decrease of the residual {norm:.3e} along the "
+                          f"Newton direction down to step {2 * alpha:g} at t = {t_new:g} τ; "
+                          "reduce the load or the time step")
+
+    def _newton(self, dt: float, t_new: float) -> None:
+        """Solve the step's residual for ``w`` from the accepted state (nothing is committed).
+
+        The initial iterate takes the step's Dirichlet values (zero) first: in the translating
+        frame the end where d = 0 moves with the sign of V_f.
+        """
+        self.w.x.array[:] = self._w_accepted
+        for bc in self.bcs:
+            bc.set(self.w.x.array)
+        self.w.x.scatter_forward()
+        norm = self._assemble_residual()
+        if not math.isfinite(norm):
+            raise SolverError(f"solid Newton: the initial residual is {norm} at t = {t_new:g} τ")
+        first, it = norm, 0
+        while not (norm <= NEWTON_ATOL or norm <= NEWTON_RTOL * first):
+            if it == NEWTON_MAX_IT:
+                raise SolverError(
+                    f"solid Newton did not converge in {NEWTON_MAX_IT} iterations at "
+                    f"t = {t_new:g} τ (Δt = {dt:g} τ): residual {norm:.3e}, allowed "
+                    f"≤ max({NEWTON_ATOL:g}, {NEWTON_RTOL:g} × {first:.3e}); reduce the load "
+                    "or the time step")
+            self._assemble_jacobian()
+            self.solver.solve(self._b, self._dw)
+            norm = self._line_search(norm, t_new)
+            it += 1
+        self.newton_iterations = it
+        self.newton_total += it
+        LOG.debug("solid Newton: %d iterations, residual %.3e (first %.3e)", it, norm, first)
+
+
+class FiniteStrainLayer(NewtonSteps, KelvinVoigtLayer):
     """Lab-frame neo-Hookean Kelvin–Voigt (or elastic) layer; the face of `KelvinVoigtLayer`.
 
     Differences in meaning: ``interface_load = "traction"`` is a traction per *current* wall
@@ -49,8 +132,6 @@ class FiniteStrainLayer(KelvinVoigtLayer):
     """
 
     def __init__(self, *args, **kwargs) -> None:
-        self.newton_iterations = 0
-        self.newton_total = 0
         self.load_scale = None  # set in _build_forms (the mesh is known there)
         super().__init__(*args, **kwargs)
         self._dw = fem_petsc.create_vector(self.W)
@@ -82,69 +163,14 @@ class FiniteStrainLayer(KelvinVoigtLayer):
         self.jacobian_form = fem.form(ufl.derivative(R, self.w, ufl.TrialFunction(self.W)))
         self._b = fem_petsc.create_vector(self.W)
 
-    def _assemble_residual(self) -> float:
-        b = self._b
-        with b.localForm() as local:
-            local.set(0.0)
-        fem_petsc.assemble_vector(b, self.residual_form)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        if self.interface_load == "force" and self.force_ext.size:
-            with b.localForm() as local:
-                local.array[self.v0_to_w[self._iface]] -= self._force_acting
-        # The iterate satisfies the homogeneous Dirichlet data: those residual rows are zero.
-        fem_petsc.set_bc(b, self.bcs)
-        return b.norm()
-
-    def _assemble_jacobian(self) -> None:
-        if self._A is None:
-            self._A = fem_petsc.create_matrix(self.jacobian_form)
-        self._A.zeroEntries()
-        fem_petsc.assemble_matrix(self._A, self.jacobian_form, bcs=self.bcs)
-        self._A.assemble()
-        self.solver.set_matrix(self._A)
-
-    def _line_search(self, norm: float, t_new: float) -> float:
-        """w ← w − α δw with the first α = 1, ½, ¼, … that makes the residual finite and smaller
-        (a full step at a strong load can invert cells, J ≤ 0, where ln J is undefined)."""
-        start = self.w.x.array.copy()
-        alpha = 1.0
-        for _ in range(LINE_SEARCH_HALVINGS + 1):
-            self.w.x.array[:] = start
-            self.w.x.petsc_vec.axpy(-alpha, self._dw)
-            self.w.x.scatter_forward()
-            trial = self._assemble_residual()
-            if math.isfinite(trial) and (trial < norm or trial <= NEWTON_ATOL):
-                return trial
-            alpha *= 0.5
-        raise SolverError(f"solid Newton: no decrease of the residual {norm:.3e} along the "
-                          f"Newton direction down to step {2 * alpha:g} at t = {t_new:g} τ; "
-                          "reduce the load or the time step")
+    @property
+    def _force_rows(self):
+        return self.v0_to_w[self._iface]
 
     def solve(self) -> None:
         """Newton for the step t → t + Δt from the accepted state (nothing is committed)."""
         dt, coefficients, t_new = self._start_step()
-        # Initial iterate: the accepted state (not the last trial of a coupling iteration), so
-        # that a solve depends on the accepted state alone (restart, repeated coupler solves).
-        self.w.x.array[:] = self._w_accepted
-        self.w.x.scatter_forward()
-        norm = self._assemble_residual()
-        if not math.isfinite(norm):
-            raise SolverError(f"solid Newton: the initial residual is {norm} at t = {t_new:g} τ")
-        first, it = norm, 0
-        while not (norm <= NEWTON_ATOL or norm <= NEWTON_RTOL * first):
-            if it == NEWTON_MAX_IT:
-                raise SolverError(
-                    f"solid Newton did not converge in {NEWTON_MAX_IT} iterations at "
-                    f"t = {t_new:g} τ (Δt = {dt:g} τ): residual {norm:.3e}, allowed "
-                    f"≤ max({NEWTON_ATOL:g}, {NEWTON_RTOL:g} × {first:.3e}); reduce the load "
-                    "or the time step")
-            self._assemble_jacobian()
-            self.solver.solve(self._b, self._dw)
-            norm = self._line_search(norm, t_new)
-            it += 1
-        self.newton_iterations = it
-        self.newton_total += it
-        LOG.debug("solid Newton: %d iterations, residual %.3e (first %.3e)", it, norm, first)
+        self._newton(dt, t_new)
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
         self._set_velocity(coefficients)
 

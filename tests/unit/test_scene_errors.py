@@ -123,8 +123,6 @@ BAD = [
     ([*SOLID_ONLY, "frame.kind=translating"], ["frame.kind = 'translating'", "coupled",
                                                "fluid.model = 'none'", "allowed here: 'lab'"]),
     (["solid.model=rigid", "frame.kind=translating"], ["frame.kind", "solid.model = 'rigid'"]),
-    (["solid.kinematics=finite", "frame.kind=translating"],
-     ["solid.kinematics = 'finite'", "frame.kind = 'translating'", "allowed: frame.kind = 'lab'"]),
     (["solid.model=rigid", "solid.kinematics=finite"],
      ["solid.kinematics = 'finite'", "solid.model = 'rigid'", "'elastic', 'kelvin_voigt'"]),
     (["solid.kinematics=large"], ["solid.kinematics", "large", "linear", "finite"]),
