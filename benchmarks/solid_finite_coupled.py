@@ -1,8 +1,7 @@
 """The coupled run with the linear wall and with the finite-strain wall: what changes.
 
-The runs are long-run tubes in the lab frame (the translating frame has no finite-strain layer),
-made by `benchmarks/long_run.py` with the same mesh and the same fixed steps, so that their
-records can be compared time by time:
+Steady runs (the default): long-run tubes in the lab frame, made by `benchmarks/long_run.py`
+with the same mesh and the same fixed steps, so that their records can be compared time by time:
 
     for tag in lin_normal "lin_vector --set solid.interface_load=vector" \\
                "finite --set solid.kinematics=finite"; do
@@ -23,6 +22,21 @@ differences from the first run's, and the rms over the window of the difference 
 records at equal times (the steps are equal, so rows pair one to one; a run that stopped early is
 compared over the rows both have). Writes ``benchmarks/results/solid_finite_coupled_<name>.csv``
 and ``docs/figures/solid_finite_coupled_<name>.png`` (the records against time).
+
+Stick-slip runs (``--cycles``): any runs of one scene that settled into cycles, e.g. the
+stick-slip demo with both walls (translating frame, adaptive steps, so rows do not pair):
+
+    mpiexec -n 2 soft-wetting run demos/scenes/stick_slip.toml --out results/ss_kin \
+        --set output.run_id=ss_linear
+    mpiexec -n 2 soft-wetting run demos/scenes/stick_slip.toml --out results/ss_kin \
+        --set output.run_id=ss_finite --set solid.kinematics=finite
+    .venv/bin/python benchmarks/solid_finite_coupled.py --cycles --name stick_slip_demo \
+        linear=results/ss_kin/ss_linear finite=results/ss_kin/ss_finite
+
+Per run: the regime and the period of `analysis.regime.analyse_run`, the min/mean/max of v_cl,
+φ_iso, φ_F, the tip rotation (the classifier's own) and the ridge height (time-weighted, as the
+classifier's means are: the steps adapt) over its settled cycles, the steps and the loop's wall
+time; the same CSV and figure names.
 """
 
 from __future__ import annotations
@@ -74,6 +88,58 @@ def compare(records: dict[str, dict[str, np.ndarray]], window: float) -> list[di
     return out
 
 
+def compare_cycles(runs: dict[str, Path]) -> list[dict]:
+    """Each run's settled cycles (`analysis.regime.analyse_run`) and their extremes."""
+    import json
+
+    from soft_wetting.analysis.regime import analyse_run
+
+    out = []
+    for name, run in runs.items():
+        verdict = analyse_run(run)
+        summary = json.loads((run / "summary.json").read_text())
+        row = {"run": name, "regime": verdict["regime"],
+               "period_over_tau": verdict.get("period_over_tau", math.nan),
+               "crossings_per_period": verdict.get("crossings_per_period", math.nan),
+               "steps": summary.get("steps"), "loop_wall_time_s": summary.get("loop_wall_time_s")}
+        rec = load(run)
+        start = verdict.get("window_start_over_tau", math.nan)
+        end = verdict.get("window_end_over_tau", math.nan)
+        inside = (rec["t_over_tau"] >= start) & (rec["t_over_tau"] <= end)
+        t = rec["t_over_tau"][inside]
+        for key in MEASURES:
+            values = rec[key][inside]
+            if f"{key}_mean" in verdict:  # the classifier's (time-weighted) statistics
+                for stat in ("min", "mean", "max"):
+                    row[f"{key}_{stat}"] = float(verdict[f"{key}_{stat}"])
+            elif values.size > 1:  # steps adapt: weigh by time, not by row
+                row[f"{key}_min"] = float(np.min(values))
+                row[f"{key}_mean"] = float(np.trapezoid(values, t) / (t[-1] - t[0]))
+                row[f"{key}_max"] = float(np.max(values))
+            else:
+                row.update({f"{key}_{stat}": math.nan for stat in ("min", "mean", "max")})
+        out.append(row)
+    ref = out[0]
+    for row in out:
+        for key in ("period_over_tau", *(f"{k}_{s}" for k in MEASURES
+                                          for s in ("min", "mean", "max"))):
+            row[f"{key}_vs_{ref['run']}"] = row[key] / ref[key] - 1.0
+    return out
+
+
+def print_cycles(rows: list[dict]) -> None:
+    first = rows[0]["run"]
+    print(f"settled cycles; (x %) against {first}")
+    for r in rows:
+        print(f"{r['run']}: {r['regime']}, period {r['period_over_tau']:.3f} τ "
+              f"({100 * r[f'period_over_tau_vs_{first}']:+.1f} %), {r['steps']} steps, "
+              f"loop {r['loop_wall_time_s']:.0f} s")
+        for key in MEASURES:
+            cells = [f"{r[f'{key}_{s}']:.4g} ({100 * r[f'{key}_{s}_vs_{first}']:+.1f} %)"
+                     for s in ("min", "mean", "max")]
+            print(f"    {LABELS[key]} min / mean / max: " + " / ".join(cells))
+
+
 def draw(records: dict[str, dict[str, np.ndarray]], path: Path, title: str) -> None:
     import matplotlib
 
@@ -102,13 +168,25 @@ def main(argv: list[str] | None = None) -> int:
                     help="the runs; the first is the reference of the differences")
     ap.add_argument("--window", type=float, default=2.0, help="τ averaged at the end (2)")
     ap.add_argument("--name", required=True, help="names the CSV and the figure")
+    ap.add_argument("--cycles", action="store_true",
+                    help="compare settled stick-slip cycles instead of paired records")
     args = ap.parse_args(argv)
-    records = {}
+    records, runs = {}, {}
     for text in args.runs:
         label, sep, run = text.partition("=")
         if not sep or not Path(run, "metrics.csv").is_file():
             raise SystemExit(f"{text!r}: give LABEL=RUN_DIRECTORY with a metrics.csv")
         records[label] = load(Path(run))
+        runs[label] = Path(run)
+    csv_path = ROOT / "benchmarks" / "results" / f"solid_finite_coupled_{args.name}.csv"
+    figure = ROOT / "docs" / "figures" / f"solid_finite_coupled_{args.name}.png"
+    if args.cycles:
+        rows = compare_cycles(runs)
+        print_cycles(rows)
+        write_csv(rows, csv_path)
+        draw(records, figure, f"{args.name}: linear against finite-strain wall")
+        print(f"wrote {csv_path}\nwrote {figure}")
+        return 0
     rows = compare(records, args.window)
     first = next(iter(records))
     print(f"means over the last {args.window:g} τ; (x %) against {first}; rms of the paired "
@@ -118,9 +196,7 @@ def main(argv: list[str] | None = None) -> int:
                  for k in MEASURES]
         print(f"{r['run']}: " + " | ".join(f"{LABELS[k]} {c}" for k, c in zip(MEASURES, cells,
                                                                              strict=True)))
-    csv_path = write_csv(rows, ROOT / "benchmarks" / "results"
-                         / f"solid_finite_coupled_{args.name}.csv")
-    figure = ROOT / "docs" / "figures" / f"solid_finite_coupled_{args.name}.png"
+    write_csv(rows, csv_path)
     draw(records, figure, f"{args.name}: linear against finite-strain wall (lab frame)")
     print(f"wrote {csv_path}\nwrote {figure}")
     return 0
