@@ -15,6 +15,11 @@ study's columns each row has the plane-strain model at the run's own contact-lin
 (`<measure>_model_at_vcl`, `err_<measure>_vs_model_at_vcl`): slow points settle a few per cent
 below V̄, and the model's slope there is steep.
 
+The levels of a point near the onset of stick-slip may settle at different phases of a slow
+swing of v_cl about V̄ (V̄ = 1 on the paper channel: v_cl 0.97–1.02 V̄), which moves their
+rotations by more than the cells do; the ratio to the model at the level's own v_cl removes most
+of that, so its Richardson limit is printed too ("against the model at v_cl").
+
 Writes ``benchmarks/results/coupled_convergence_<name>.csv`` and
 ``docs/figures/coupled_convergence_<name>.png`` (|error| against the time loop's wall time).
 """
@@ -61,6 +66,23 @@ def table_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def model_relative_limits(rows: list[dict]) -> list[str]:
+    """The Richardson limit of each rotation's relative error against the model at the level's
+    own contact-line speed (the ladder rows only)."""
+    from soft_wetting.analysis.convergence import extrapolate
+
+    ladder = [r for r in rows if r["level"] >= 0]
+    lines = []
+    for key in study.MEASURES[:3]:
+        e = extrapolate([r["value"] for r in ladder],
+                        [r[f"err_{key}_vs_model_at_vcl"] for r in ladder])
+        label = study.LABELS[key]
+        lines.append(f"{label} against the model at v_cl: limit {100 * e.limit:+.2f} % "
+                     f"± {100 * e.error_bar:.2g} (order {e.order:.2f})" if e.converging
+                     else f"{label} against the model at v_cl: no limit ({e.reason})")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ladder", nargs="+", type=Path, required=True, metavar="RUN",
@@ -96,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     csv_path = study.write_csv(rows, CSV_DIR / f"coupled_convergence_{args.name}.csv")
     figure = study.draw(rows, FIGURES / f"coupled_convergence_{args.name}.png",
                         f"{args.name}: {args.control} ladder")
-    print("\n".join([*table_lines(rows), *study.limits(rows), f"wrote {csv_path}",
+    print("\n".join([*table_lines(rows), *study.limits(rows), *model_relative_limits(rows),
+                     f"wrote {csv_path}",
                      f"wrote {figure}" if figure else "no figure"]))
     return 0
 
