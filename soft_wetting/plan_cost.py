@@ -49,6 +49,12 @@ STEP_EXP_TRANSLATING = 1.10
 # fresh one: 1.64 against 2.54 s per step, the two runs of benchmarks/factorisation_reuse.py on
 # paper_channel.toml (docs/solid.md "Reusing the solid's factorisation")
 SOLID_REUSE_STEP_FACTOR = 0.65
+# the finite-strain wall (`solid.kinematics = "finite"`: Newton, a fresh LU per iteration) against
+# the linear wall with fresh factors, per coupled step: the lab frame's V̄ = 0.1 tube, 1075 s
+# against 321 s for the same 600 steps (docs/solid.md "The coupled V̄ = 0.1 run with both
+# walls"); the translating frame's stick-slip demo, 0.493 against 0.168 s per step (docs/solid.md
+# "The stick-slip point with both walls")
+FINITE_STEP_FACTOR = {"lab": 3.35, "translating": 2.9}
 CALIBRATED_RANKS = 2
 # Measured speed-up of a coupled step on 2 ranks against 1, by fluid dofs: the median later step
 # of `benchmarks/ranks_breakdown.py` on the quiet machine (the demo tube, the matched α_s = 0.05
@@ -166,7 +172,9 @@ def estimate(scene, ranks: int = CALIBRATED_RANKS) -> CostEstimate | None:
     coef, exp = ((STEP_COEF_TRANSLATING, STEP_EXP_TRANSLATING) if translating
                  else (STEP_COEF, STEP_EXP))
     seconds = coef * n_f**exp * speed_up(n_f, CALIBRATED_RANKS) / speed_up(n_f, ranks)
-    if translating and scene.solver.solid_factorisation == "reuse":
+    if scene.solid.kinematics == "finite":  # (which factorises afresh: the loader checks)
+        seconds *= FINITE_STEP_FACTOR[scene.frame.kind]
+    elif translating and scene.solver.solid_factorisation == "reuse":
         seconds *= SOLID_REUSE_STEP_FACTOR
     return CostEstimate(fluid=fluid, solid=solid, memory_bytes=memory, seconds_per_step=seconds,
                         ranks=ranks, solid_vectors=2 if translating else 1)

@@ -59,12 +59,12 @@ print("BUILT", ",".join(mods))
 # the lab frame, and a translating frame that follows the contact line fed by a reservoir inlet
 # (the smoothed speed, the frame's position, the reservoir's lag and its stiff start are part of
 # the checkpoint),
-# its solid reusing older factors (a restart starts from fresh ones: the linear tolerance apart)
-FRAMES = {"lab": [], "following": ["frame.kind=translating", "frame.velocity=contact_line",
-                                   "forcing.inlet=reservoir",
-                                   "forcing.reservoir_radius_over_ell=40",
-                                   "forcing.reservoir_start_radius_over_ell=20",
-                                   "solver.solid_factorisation=reuse"]}
+# its solid reusing older factors (a restart starts from fresh ones: the linear tolerance apart),
+# and that frame with the finite-strain wall (its Newton's start state is in the checkpoint)
+FOLLOWING = ["frame.kind=translating", "frame.velocity=contact_line", "forcing.inlet=reservoir",
+             "forcing.reservoir_radius_over_ell=40", "forcing.reservoir_start_radius_over_ell=20"]
+FRAMES = {"lab": [], "following": [*FOLLOWING, "solver.solid_factorisation=reuse"],
+          "following_finite": [*FOLLOWING, "solid.kinematics=finite"]}
 
 
 @pytest.mark.parametrize("frame", sorted(FRAMES))
@@ -89,7 +89,8 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
         # reservoir is still in its stiff start: its first step pushes the column out faster
         # than V̄ (the lag goes negative), which must not end a start that has not filled
         assert full["regime"]["regime"] == "unsettled"
-        assert ("stiff start" if frame == "following" else "record") in full["regime"]["reason"]
+        expected = "stiff start" if frame.startswith("following") else "record"
+        assert expected in full["regime"]["reason"]
     # where the time went: every part booked once (none negative, which a part counted twice
     # in the modules' nested timers would make), the parts adding up to the loop's wall time
     parts = full["time_breakdown_s"]

@@ -11,6 +11,7 @@ import pytest
 from soft_wetting.config import load_scene, scene_warnings
 from soft_wetting.mesh.sizing import MeshSizes, SizeField, scene_sizes, tube_size_field
 from soft_wetting.plan_cost import (
+    FINITE_STEP_FACTOR,
     SOLID_REUSE_STEP_FACTOR,
     SPEED_UP_2_RANKS,
     DomainCheck,
@@ -191,6 +192,18 @@ def test_a_solid_that_reuses_its_factors_plans_cheaper_steps_in_the_translating_
     lab_reuse = estimate(load_scene(channel, lab))
     lab_fresh = estimate(load_scene(channel, [*lab, "solver.solid_factorisation=fresh"]))
     assert lab_reuse.seconds_per_step == lab_fresh.seconds_per_step
+
+
+def test_the_finite_strain_wall_plans_its_measured_dearer_steps_in_either_frame():
+    stick_slip = SCENES / "stick_slip.toml"  # translating, fresh factors
+    for frame in ("translating", "lab"):
+        extra = [] if frame == "translating" else ["frame.kind=lab",
+                                                  "mesh.refine_travel_over_ell=3"]
+        linear = estimate(load_scene(stick_slip, extra))
+        finite = estimate(load_scene(stick_slip, [*extra, "solid.kinematics=finite"]))
+        assert finite.fluid_dofs == linear.fluid_dofs
+        assert finite.seconds_per_step == pytest.approx(FINITE_STEP_FACTOR[frame]
+                                                        * linear.seconds_per_step)
 
 
 def test_other_rank_counts_scale_by_the_measured_speed_up():
