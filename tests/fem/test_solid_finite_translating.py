@@ -5,7 +5,8 @@
 3. Galilean check of the transport at finite strain: a static load in the lab layer against the
    same load moving through the frame, up to the transport's time error, which halves with Δt.
 4. Save/restore reproduce the steps through a change of the frame velocity's sign (the end
-   where d = 0 moves), and the "force" face equals the "traction" face of the same load.
+   where d = 0 moves).
+5. The coupler's nodal forces act on the momentum rows (against the lab finite layer).
 Plane strain, thick layer (α_s = 0.038), coarse meshes. Runs serially and on 2 ranks.
 """
 
@@ -42,7 +43,7 @@ def global_max(comm, array):
 
 
 def test_zero_frame_velocity_is_the_lab_finite_layer(comm):
-    """V_f = 0 under a load moving at 0.5 in the lab (γ/γ_s = 1, slopes ≈ 0.5), with changes of
+    """V_f = 0 under a load moving at 0.5 in the lab (γ/γ_s = 1), with changes of
     Δt: the same displacement as `FiniteStrainLayer` to the Newton tolerance (3–4 iterations a
     step). Measured max |Δd| / max |d| ≤ 5.8e-12 over the steps; asserted 1e-9, for d and v
     (both Newtons stop at a residual of 1e-10, absolute or relative, so their iterates may
@@ -124,7 +125,8 @@ MEASURED_CARRIED_ERROR = 6.0e-3  # rms/H_max at Δt = 0.05τ (the test's docstri
 
 
 def test_load_fixed_in_the_material_is_carried_through_the_frame(comm):
-    """Galilean check at finite strain (γ/γ_s = 1, slopes ≈ 0.5): over 1τ the frame's ridge about
+    """Galilean check at finite strain (γ/γ_s = 1: after 1τ H_max 0.39ℓ, slopes up to
+    0.29): over 1τ the frame's ridge about
     the load equals the lab's up to backward Euler's transport error. Measured rms/H_max over
     |ξ| ≤ 5ℓ at h = 0.2ℓ: 1.08e-2 (Δt = 0.1τ), 6.0e-3 (0.05τ), ratio 1.79 (the linear layer's
     test: 1.82). Asserted 2× the measured error at 0.05τ and a ratio above 1.6 (first order: 2;
@@ -155,8 +157,9 @@ SCHEDULE = [(0.2, 0.5), (0.2, 0.5), (0.1, 0.8), (0.1, 0.0), (0.2, -0.3), (0.2, -
 def test_save_restore_through_a_reversal_of_the_frame(comm):
     """Save after three steps of a varying V_f; the next three (through V_f = 0 and a reversal,
     where the end with d = 0 moves) repeated after a restore into the same object and into a
-    fresh one give the same state to round-off (measured ≤ 1e-13 of |d|; asserted 1e-11: a
-    state left unrestored changes d by O(1) of itself)."""
+    fresh one give the same state to round-off (measured: bitwise serially; on 2 ranks 4e-16 of
+    |d| and 4e-15 of |v|, MUMPS's parallel sums; asserted 1e-11: a state left unrestored changes
+    d by O(1) of itself)."""
     msh, tags = layer(comm, h=0.5, fine=(-3.0, 3.0))
     load = LoadSpec(kind="gaussian", start=CENTRE, speed=0.3, width=0.75, gamma_ratio=1.0)
     model = FiniteTranslatingLayer(msh, tags, SolidParameters(), load)
@@ -193,8 +196,8 @@ def _nodal_force(layer_model, msh, tags):
 
 def test_the_coupler_force_acts_on_the_momentum_rows(comm):
     """interface_load = "force" (the coupled run's face): at V_f = 0 the coupler's nodal forces
-    move the translating finite layer as they move the lab finite layer, to the Newton tolerance
-    (asserted 1e-9 of |d|): the forces reach the momentum (v-slot) rows, not the transport rows,
+    move the translating finite layer as they move the lab finite layer (measured 2e-15 of |d|,
+    1 and 2 ranks; asserted 1e-9, the Newton tolerance): the forces reach the momentum (v-slot) rows, not the transport rows,
     whose wrong choice would leave d at rest or move it by another field altogether."""
     msh, tags = layer(comm, h=0.5, fine=(-3.0, 3.0))
     lab = FiniteStrainLayer(msh, tags, SolidParameters(), None, interface_load="force")
