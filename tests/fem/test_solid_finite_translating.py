@@ -197,8 +197,9 @@ def _nodal_force(layer_model, msh, tags):
 def test_the_coupler_force_acts_on_the_momentum_rows(comm):
     """interface_load = "force" (the coupled run's face): at V_f = 0 the coupler's nodal forces
     move the translating finite layer as they move the lab finite layer (measured 2e-15 of |d|,
-    1 and 2 ranks; asserted 1e-9, the Newton tolerance): the forces reach the momentum (v-slot) rows, not the transport rows,
-    whose wrong choice would leave d at rest or move it by another field altogether."""
+    1 and 2 ranks; asserted 1e-9, the Newton tolerance): the forces reach the momentum (v-slot)
+    rows, not the transport rows, whose wrong choice would leave d at rest or move it by another
+    field altogether."""
     msh, tags = layer(comm, h=0.5, fine=(-3.0, 3.0))
     lab = FiniteStrainLayer(msh, tags, SolidParameters(), None, interface_load="force")
     frame = FiniteTranslatingLayer(msh, tags, SolidParameters(), None, interface_load="force")
