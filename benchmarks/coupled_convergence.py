@@ -20,6 +20,10 @@ swing of v_cl about V̄ (V̄ = 1 on the paper channel: v_cl 0.97–1.02 V̄), wh
 rotations by more than the cells do; the ratio to the model at the level's own v_cl removes most
 of that, so its Richardson limit is printed too ("against the model at v_cl").
 
+A stick-slip ladder (``--cycles``): each run's settled cycles as the regime classifier measures
+them (`analysis.regime.analyse_run`: the period and the time-weighted min/mean/max of φ_iso, φ_F
+and the tip), extrapolated the same way; `--other` runs are measured against those limits.
+
 Writes ``benchmarks/results/coupled_convergence_<name>.csv`` and
 ``docs/figures/coupled_convergence_<name>.png`` (|error| against the time loop's wall time).
 """
@@ -83,6 +87,58 @@ def model_relative_limits(rows: list[dict]) -> list[str]:
     return lines
 
 
+CYCLE_MEASURES = ("period_over_tau", *(f"{k}_{s}" for k in study.MEASURES[:3]
+                                         for s in ("min", "mean", "max")))
+
+
+def cycle_table(ladder: list[tuple[str, float, Path]], others: list[tuple[str, Path]]
+                ) -> tuple[list[dict], list[str]]:
+    """Rows (one per run) of the settled cycles' measures, each with its error against the
+    ladder's Richardson limit, and the lines that print the limits."""
+    import json
+
+    from soft_wetting.analysis.convergence import extrapolate
+    from soft_wetting.analysis.regime import analyse_run
+
+    rows = []
+    runs = [(setting, value, run, level) for level, (setting, value, run) in enumerate(ladder)]
+    runs += [(label, math.nan, run, -1) for label, run in others]
+    for setting, value, run, level in runs:
+        verdict = analyse_run(run)
+        summary = json.loads((Path(run) / "summary.json").read_text())
+        row = {"setting": setting, "value": value, "level": level, "run": str(run),
+               "regime": verdict["regime"], "steps": summary.get("steps"),
+               "wall_time_s": summary.get("loop_wall_time_s"),
+               "fluid_dofs": summary.get("fluid_dofs")}
+        for key in CYCLE_MEASURES:
+            row[key] = float(verdict.get(key, math.nan))
+        rows.append(row)
+    lines = []
+    ladder_rows = [r for r in rows if r["level"] >= 0]
+    for key in CYCLE_MEASURES:
+        e = extrapolate([r["value"] for r in ladder_rows], [r[key] for r in ladder_rows])
+        for r in rows:
+            r[f"{key}_limit"] = e.limit if e.converging else math.nan
+            r[f"err_{key}_vs_limit"] = (study.relative_error(r[key], e.limit) if e.converging
+                                        else math.nan)
+        lines.append(f"{key}: limit {e.limit:.4g} ± {e.error_bar:.2g} (order {e.order:.2f})"
+                     if e.converging else f"{key}: no limit ({e.reason})")
+    return rows, lines
+
+
+def cycle_lines(rows: list[dict]) -> list[str]:
+    out = ["setting | value | fluid dofs | steps | loop s | regime | period τ | "
+           "φ_iso min/mean/max | tip min/mean/max"]
+    for r in rows:
+        out.append(f"{r['setting']} | {r['value']:.4g} | {r['fluid_dofs']} | {r['steps']} | "
+                   f"{r['wall_time_s']:.0f} | {r['regime']} | {r['period_over_tau']:.4g} | "
+                   + " / ".join(f"{r[f'phi_iso_deg_{s}']:.4g}" for s in ("min", "mean", "max"))
+                   + " | "
+                   + " / ".join(f"{r[f'phi_ridge_tip_deg_{s}']:.4g}"
+                                for s in ("min", "mean", "max")))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ladder", nargs="+", type=Path, required=True, metavar="RUN",
@@ -93,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="a run outside the ladder, measured against its limit")
     ap.add_argument("--window", type=float, default=1.0, help="τ averaged at the end (1)")
     ap.add_argument("--name", required=True, help="names the CSV and the figure")
+    ap.add_argument("--cycles", action="store_true",
+                    help="a stick-slip ladder: extrapolate the settled cycles' measures")
     args = ap.parse_args(argv)
 
     for run in args.ladder:
@@ -106,6 +164,11 @@ def main(argv: list[str] | None = None) -> int:
         if not sep or not Path(run, "summary.json").is_file():
             raise SystemExit(f"--other {text!r}: give LABEL=RUN_DIRECTORY of a finished run")
         others.append((label, Path(run)))
+    if args.cycles:
+        rows, lines = cycle_table(ladder, others)
+        csv_path = study.write_csv(rows, CSV_DIR / f"coupled_convergence_{args.name}.csv")
+        print("\n".join([*cycle_lines(rows), *lines, f"wrote {csv_path}"]))
+        return 0
     rows = study.ladder_table(ladder, args.window, others=others)
     for row, (_, run) in zip(rows, [(s, r) for s, _, r in ladder] + others, strict=True):
         v_cl = row["v_cl"]
