@@ -48,7 +48,8 @@ class NewtonSteps:
     accepted state alone: restart, repeated coupler solves), ``residual_form`` and
     ``jacobian_form``, the vectors ``_b`` and ``_dw``, ``bcs`` (homogeneous), ``solver`` (a
     `DirectSolver`), and, for ``interface_load = "force"``, the rows ``_force_rows`` of ``w``
-    where the coupler's nodal forces act.
+    where the coupler's nodal forces act. The mixin keeps ``_w_accepted`` with the layer's own
+    accepted state (``advance``, ``save_state``/``restore_state``) and destroys ``_dw``.
     """
 
     newton_iterations = 0
@@ -121,6 +122,22 @@ class NewtonSteps:
         self.newton_total += it
         LOG.debug("solid Newton: %d iterations, residual %.3e (first %.3e)", it, norm, first)
 
+    def advance(self) -> None:
+        super().advance()
+        self._w_accepted[:] = self.w.x.array
+
+    def save_state(self) -> dict:
+        return {**super().save_state(), "w": self._w_accepted.copy()}
+
+    def restore_state(self, state: dict) -> None:
+        super().restore_state(state)
+        self._w_accepted[:] = state["w"]
+        self.w.x.array[:] = state["w"]
+
+    def destroy(self) -> None:
+        self._dw.destroy()
+        super().destroy()
+
 
 class FiniteStrainLayer(NewtonSteps, KelvinVoigtLayer):
     """Lab-frame neo-Hookean Kelvin–Voigt (or elastic) layer; the face of `KelvinVoigtLayer`.
@@ -174,18 +191,6 @@ class FiniteStrainLayer(NewtonSteps, KelvinVoigtLayer):
         self.d_new.x.array[:] = self.w.x.array[self.v0_to_w]
         self._set_velocity(coefficients)
 
-    def advance(self) -> None:
-        super().advance()
-        self._w_accepted[:] = self.w.x.array
-
-    def save_state(self) -> dict:
-        return {**super().save_state(), "w": self._w_accepted.copy()}
-
-    def restore_state(self, state: dict) -> None:
-        super().restore_state(state)
-        self._w_accepted[:] = state["w"]
-        self.w.x.array[:] = state["w"]
-
     def solve_static(self, increments: int = 1) -> None:
         """The elastic layer's equilibrium under the prescribed load, by load continuation.
 
@@ -200,7 +205,3 @@ class FiniteStrainLayer(NewtonSteps, KelvinVoigtLayer):
             self.load_scale.value = k / increments
             self.step(1.0)
         self.load_scale.value = 1.0
-
-    def destroy(self) -> None:
-        self._dw.destroy()
-        super().destroy()

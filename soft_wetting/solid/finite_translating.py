@@ -104,19 +104,3 @@ class FiniteTranslatingLayer(NewtonSteps, TranslatingLayer):
         self.d_new.x.array[:] = self.w.x.array[self.d_map]
         self.v_new.x.array[:] = self.w.x.array[self.v_map]
         self._solved = (dt, speed, c0, c1, c2)
-
-    def advance(self) -> None:
-        super().advance()
-        self._w_accepted[:] = self.w.x.array
-
-    def save_state(self) -> dict:
-        return {**super().save_state(), "w": self._w_accepted.copy()}
-
-    def restore_state(self, state: dict) -> None:
-        super().restore_state(state)
-        self._w_accepted[:] = state["w"]
-        self.w.x.array[:] = state["w"]
-
-    def destroy(self) -> None:
-        self._dw.destroy()
-        super().destroy()
