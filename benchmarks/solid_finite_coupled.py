@@ -123,7 +123,9 @@ def compare_cycles(runs: dict[str, Path]) -> list[dict]:
     for row in out:
         for key in ("period_over_tau", *(f"{k}_{s}" for k in MEASURES
                                           for s in ("min", "mean", "max"))):
-            row[f"{key}_vs_{ref['run']}"] = row[key] / ref[key] - 1.0
+            # a zero reference (a v_cl minimum at rest) has no relative difference
+            row[f"{key}_vs_{ref['run']}"] = (row[key] / ref[key] - 1.0 if ref[key] != 0.0
+                                             else math.nan)
     return out
 
 
