@@ -63,9 +63,11 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
            contact_line_size=0.12, interface_size=0.12, wall_size=0.5, eps_cap=1.0,
            contact_line_step=0.5, dt_max=0.05, rel_tolerance=1e-4, abs_tolerance=1e-8),
     Preset("standard",
-           doc="numbers to quote with their error: the draft cells refined by √2, the contact "
-               "line crossing a fifth of a cell per step",
-           contact_line_size=0.085, interface_size=0.085, wall_size=0.3, eps_cap=0.7,
+           doc="numbers to quote with their error: the paper preset's contact-line and meniscus "
+               "cells (the slow-speed rotations need them to be within 3 %, docs/accuracy.md), "
+               "with coarser wall cells, the contact line crossing a fifth of a cell per step "
+               "and a looser coupling",
+           contact_line_size=0.05, interface_size=0.05, wall_size=0.3, eps_cap=0.4,
            contact_line_step=0.2, dt_max=0.05, rel_tolerance=1e-5, abs_tolerance=1e-9),
     Preset("paper",
            doc="the paper scenes' resolution (docs/paper_scene.md): 0.05ℓ = 0.4ε at the contact "

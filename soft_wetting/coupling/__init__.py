@@ -18,6 +18,7 @@ from soft_wetting.coupling.predictor import (
     LinearPredictor,
     NoPredictor,
     Predictor,
+    QuadraticPredictor,
     make_predictor,
 )
 from soft_wetting.coupling.report import CouplingReport, CouplingStepSummary
@@ -37,6 +38,7 @@ __all__ = [
     "InterfaceNorm",
     "InterfaceSolver",
     "LinearPredictor",
+    "QuadraticPredictor",
     "NoPredictor",
     "Predictor",
     "coupler_from_config",

@@ -26,9 +26,14 @@ def test_a_preset_sets_its_keys_on_a_scene_that_gives_none(name):
 
 
 def test_presets_get_finer_from_draft_to_paper():
+    """No control of a finer preset is coarser; standard shares the paper's fine cells (the
+    slow-speed rotations need them) and is cheaper in every other control."""
     d, s, p = (fid.PRESETS[n] for n in ("draft", "standard", "paper"))
-    for key in ("contact_line_size", "wall_size", "contact_line_step", "rel_tolerance"):
+    for key in ("contact_line_size", "interface_size", "eps_cap"):
+        assert getattr(d, key) > getattr(s, key) == getattr(p, key), key
+    for key in ("wall_size", "contact_line_step", "rel_tolerance", "abs_tolerance"):
         assert getattr(d, key) > getattr(s, key) > getattr(p, key), key
+    assert d.dt_max == s.dt_max > p.dt_max
 
 
 def test_the_fine_cells_are_capped_at_a_fraction_of_eps():
@@ -122,7 +127,8 @@ def test_validate_prints_the_preset_and_exits_2_on_a_bad_one():
     out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "fidelity: standard" in out.stdout
-    assert "mesh.contact_line_size_over_ell = 0.085 (as the preset)" in out.stdout
+    assert "mesh.contact_line_size_over_ell = 0.05 (as the preset)" in out.stdout
+    assert "mesh.wall_size_over_ell = 0.3 (as the preset)" in out.stdout
     bad = subprocess.run([*cmd[:-1], "fast"], capture_output=True, text=True)
     assert bad.returncode == 2
     assert "--fidelity = 'fast'" in bad.stderr and "none, draft, standard, paper" in bad.stderr
