@@ -217,7 +217,7 @@ class Coupling:
     quasi_newton_first_iteration: bool = flag(
         True, doc="IQN-ILS: apply the reused columns already in a step's first iteration "
                   "(false: that iteration is relaxed with ω)")
-    predictor: str = choice("linear", ("none", "constant", "linear", "quadratic"),
+    predictor: str = choice("linear", ("none", "constant", "linear"),
                             doc="interface-velocity predictor from earlier steps")
 
 

@@ -18,7 +18,6 @@ from soft_wetting.coupling.predictor import (
     LinearPredictor,
     NoPredictor,
     Predictor,
-    QuadraticPredictor,
     make_predictor,
 )
 from soft_wetting.coupling.report import CouplingReport, CouplingStepSummary
@@ -40,7 +39,6 @@ __all__ = [
     "LinearPredictor",
     "NoPredictor",
     "Predictor",
-    "QuadraticPredictor",
     "coupler_from_config",
     "filtered_qr",
     "make_predictor",

@@ -6,11 +6,7 @@ needs, each with the Δt of the step that produced it, so a variable step size i
 
 * ``none``: zero velocity (no information, the wall at rest);
 * ``constant``: the last accepted velocity;
-* ``linear``: v_{n+1} ≈ v_n + (Δt_{n+1}/Δt_n)(v_n − v_{n−1}), constant until two values exist;
-* ``quadratic``: the parabola through the last three accepted values at their own times (error
-  O(Δt³) on a smooth trajectory against the linear one's O(Δt²)), linear until three exist. It
-  is worth one coupling iteration per step only where the linear guess misses the tolerance by
-  less than a factor 1/Δt: smooth transients; on a kink (a slip's onset) it overshoots more.
+* ``linear``: v_{n+1} ≈ v_n + (Δt_{n+1}/Δt_n)(v_n − v_{n−1}), constant until two values exist.
 """
 
 from __future__ import annotations
@@ -19,8 +15,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-__all__ = ["ConstantPredictor", "LinearPredictor", "NoPredictor", "Predictor", "QuadraticPredictor",
-           "make_predictor"]
+__all__ = ["ConstantPredictor", "LinearPredictor", "NoPredictor", "Predictor", "make_predictor"]
 
 
 class Predictor(ABC):
@@ -86,24 +81,7 @@ class LinearPredictor(Predictor):
         return latest + ratio * (latest - self._values[-2])
 
 
-class QuadraticPredictor(LinearPredictor):
-    """Lagrange extrapolation through the last three accepted velocities at their own times."""
-
-    depth = 3
-
-    def predict(self, dt: float | None) -> np.ndarray:
-        if len(self._values) < 3 or not np.all(np.isfinite(self._dts[-2:])):
-            return super().predict(dt)
-        h1, h2 = self._dts[-1], self._dts[-2]   # the steps that produced v_n and v_{n-1}
-        h = h1 if dt is None else float(dt)
-        w_n = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2))
-        w_n1 = -h * (h + h1 + h2) / (h1 * h2)
-        w_n2 = h * (h + h1) / (h2 * (h1 + h2))
-        return w_n * self._values[-1] + w_n1 * self._values[-2] + w_n2 * self._values[-3]
-
-
-_PREDICTORS = {"none": NoPredictor, "constant": ConstantPredictor, "linear": LinearPredictor,
-               "quadratic": QuadraticPredictor}
+_PREDICTORS = {"none": NoPredictor, "constant": ConstantPredictor, "linear": LinearPredictor}
 
 
 def make_predictor(name: str) -> Predictor:

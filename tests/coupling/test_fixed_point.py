@@ -32,7 +32,6 @@ from soft_wetting.coupling import (
     InterfaceSolver,
     LinearPredictor,
     NoPredictor,
-    QuadraticPredictor,
     coupler_from_config,
     filtered_qr,
     make_predictor,
@@ -260,38 +259,7 @@ def test_predictors_directly():
     none.record(v1, 0.1)
     assert np.array_equal(constant.predict(1.0), v1) and not none.predict(1.0).any()
     with pytest.raises(ValueError, match="unknown predictor"):
-        make_predictor("cubic")
-
-
-def test_quadratic_predictor_is_exact_for_a_parabola_with_variable_dt_and_falls_back():
-    # v(t) = a + b t + c t², sampled at uneven times: the three-point extrapolation is exact
-    # (to round-off), the linear one misses by c·Δt(Δt + Δt_n) (here ≥ 1e-3 relative).
-    a, b, c = np.array([1.0, -2.0]), np.array([0.5, 3.0]), np.array([-4.0, 2.0])
-    times = [0.0, 0.1, 0.4, 0.45, 0.65]
-    quadratic, linear = make_predictor("quadratic"), make_predictor("linear")
-    assert isinstance(quadratic, QuadraticPredictor)
-    for k, t in enumerate(times):
-        dt = None if k == 0 else t - times[k - 1]
-        for predictor in (quadratic, linear):
-            predictor.record(a + b * t + c * t * t, dt)
-        if k == 1:   # two values: the quadratic falls back to the linear guess
-            assert np.array_equal(quadratic.predict(0.3), linear.predict(0.3))
-    for dt in (0.01, 0.2, 0.7):
-        exact = a + b * (times[-1] + dt) + c * (times[-1] + dt) ** 2
-        assert np.allclose(quadratic.predict(dt), exact, rtol=1e-13, atol=1e-13)
-        assert np.max(np.abs(linear.predict(dt) - exact)) > 1e-3
-    assert np.allclose(quadratic.predict(None), a + b * 0.85 + c * 0.85 ** 2, rtol=1e-13)
-
-
-def test_quadratic_predictor_saves_three_values_and_restores_the_same_guess():
-    first = make_predictor("quadratic")
-    for k, dt in enumerate([None, 0.1, 0.2, 0.05]):
-        first.record(np.array([k * k + 1.0, -k]), dt)
-    state = first.save_state()
-    assert state["values"].shape == (3, 2)
-    second = make_predictor("quadratic")
-    second.restore_state(state)
-    assert np.array_equal(second.predict(0.1), first.predict(0.1))
+        make_predictor("quadratic")
 
 
 @pytest.mark.parametrize("scheme", ["constant", "aitken", "iqn_ils"])
