@@ -95,8 +95,6 @@ def cycle_table(ladder: list[tuple[str, float, Path]], others: list[tuple[str, P
                 ) -> tuple[list[dict], list[str]]:
     """Rows (one per run) of the settled cycles' measures, each with its error against the
     ladder's Richardson limit, and the lines that print the limits."""
-    import json
-
     from soft_wetting.analysis.convergence import extrapolate
     from soft_wetting.analysis.regime import analyse_run
 
@@ -105,7 +103,7 @@ def cycle_table(ladder: list[tuple[str, float, Path]], others: list[tuple[str, P
     runs += [(label, math.nan, run, -1) for label, run in others]
     for setting, value, run, level in runs:
         verdict = analyse_run(run)
-        summary = json.loads((Path(run) / "summary.json").read_text())
+        summary = study.read_summary(Path(run))
         row = {"setting": setting, "value": value, "level": level, "run": str(run),
                "regime": verdict["regime"], "steps": summary.get("steps"),
                "wall_time_s": summary.get("loop_wall_time_s"),

@@ -123,7 +123,8 @@ def level_scene(scene: Scene, level: Level, out: Path) -> Scene:
                          f"{exc}") from None
 
 
-def _summary(run: Path) -> dict:
+def read_summary(run: Path) -> dict:
+    """A run directory's summary.json, or {} where it is missing or unreadable."""
     try:
         data = json.loads((run / "summary.json").read_text())
     except (OSError, ValueError):
@@ -140,7 +141,7 @@ def run_study(scene: Scene, vary: str, levels: int, out: Path, comm=None) -> lis
     ladder_ = ladder(scene, vary, levels)
     scenes = [level_scene(scene, lv, out) for lv in ladder_]  # every level valid before any run
     for lv, sc in zip(ladder_, scenes, strict=True):
-        status = _summary(out / lv.run_id).get("status")
+        status = read_summary(out / lv.run_id).get("status")
         if status in FINISHED:
             LOG.info("study: %s finished (%s), skipped", lv.run_id, status)
             continue
@@ -187,7 +188,7 @@ def level_row(run: Path, window: float, with_model: bool = True) -> dict:
     from soft_wetting.analysis.steady_window import finite_stats, first_overshoot, late_window
     from soft_wetting.io.rundir import read_metrics
 
-    summary = _summary(run)
+    summary = read_summary(run)
     row: dict = {"run": run.name, "status": summary.get("status", "not run")}
     fluid, solid = summary.get("fluid_dofs"), summary.get("solid_dofs")
     row["fluid_dofs"] = fluid if fluid is not None else math.nan
