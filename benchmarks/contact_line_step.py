@@ -12,11 +12,13 @@ run (trapezoid in t, so runs with different steps compare).
     .venv/bin/python benchmarks/contact_line_step.py run --end 1 --fixed 0.003 \
         --c1 0.4 0.2 0.1 0.05 0
     .venv/bin/python benchmarks/contact_line_step.py run --end 1 --fixed 0.003 \
-        --set time.scheme=bdf2 --tag _bdf2       # BDF2 in the solid (the fluid has only BE)
+        --set time.scheme=bdf2 --tag _bdf2       # BDF2 (phase field and solid)
     .venv/bin/python benchmarks/contact_line_step.py table
 
 `run` writes its run directories into ``results/contact_line_step/`` (untracked); `table` reads
-them, prints the table and writes ``benchmarks/results/contact_line_step.csv``.
+them, prints the table and writes ``benchmarks/results/contact_line_step.csv``. ``--study NAME``
+(both commands) keeps another study apart: ``results/NAME/`` and ``benchmarks/results/NAME.csv``
+(the BDF2 study of docs/coupled.md: ``--study contact_line_step_bdf2``).
 """
 
 from __future__ import annotations
@@ -30,8 +32,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNS = ROOT / "results" / "contact_line_step"
-CSV_OUT = ROOT / "benchmarks" / "results" / "contact_line_step.csv"
+DEFAULT_STUDY = "contact_line_step"
 ROTATIONS = ("phi_iso_deg", "phi_ridge_tip_deg")
 
 
@@ -42,6 +43,10 @@ def overrides(args, run_id: str) -> list[str]:
             f"forcing.speed_ratio={args.speed!r}", f"time.end_time_over_tau={args.end!r}",
             f"mesh.refine_travel_over_ell={args.speed * args.end!r}",
             f'output.run_id="{run_id}"', *QUIET]
+
+
+def runs_folder(args) -> Path:
+    return ROOT / "results" / args.study
 
 
 def cmd_run(args) -> None:
@@ -64,7 +69,7 @@ def cmd_run(args) -> None:
                                     f"time.contact_line_step={c1!r}"]))
     for run_id, extra in runs:
         scene = load_scene(overrides=[*overrides(args, run_id + args.tag), *extra, *args.set])
-        run_scene(scene, out=RUNS)
+        run_scene(scene, out=runs_folder(args))
 
 
 def read_run(path: Path) -> dict:
@@ -86,15 +91,16 @@ def time_average(t: np.ndarray, y: np.ndarray) -> float:
 
 
 def cmd_table(args) -> None:
-    fixed = sorted(RUNS.glob("fixed_dt*"), key=lambda p: (float(p.name[8:].split("_")[0]), p.name))
+    runs = runs_folder(args)
+    fixed = sorted(runs.glob("fixed_dt*"), key=lambda p: (float(p.name[8:].split("_")[0]), p.name))
     if not fixed:
-        raise SystemExit(f"no fixed-step run in {RUNS}: run `run --fixed DT` first")
+        raise SystemExit(f"no fixed-step run in {runs}: run `run --fixed DT` first")
     ref = read_run(fixed[0])  # the smallest fixed step is the reference
     t0 = args.average_from
     ref_avg = {k: time_average(ref["t"][ref["t"] >= t0], v[ref["t"] >= t0])
                for k, v in ref["series"].items()}
     out = []
-    adaptive = sorted(RUNS.glob("c1_*"), key=lambda p: (-float(p.name[3:].split("_")[0]), p.name))
+    adaptive = sorted(runs.glob("c1_*"), key=lambda p: (-float(p.name[3:].split("_")[0]), p.name))
     for path in [*fixed, *adaptive]:
         if not (path / "summary.json").exists():
             print(f"{path.name}: not finished, left out")
@@ -115,8 +121,9 @@ def cmd_table(args) -> None:
             row[f"{k}_avg"] = avg
             row[f"{k}_avg_err_pct"] = 100 * (avg - ref_avg[k]) / abs(ref_avg[k])
         out.append(row)
-    CSV_OUT.parent.mkdir(parents=True, exist_ok=True)
-    with open(CSV_OUT, "w", newline="") as fh:
+    csv_out = ROOT / "benchmarks" / "results" / f"{args.study}.csv"
+    csv_out.parent.mkdir(parents=True, exist_ok=True)
+    with open(csv_out, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(out[0]))
         writer.writeheader()
         writer.writerows(out)
@@ -155,6 +162,9 @@ def main() -> None:
     table.add_argument("--h-min", type=float, default=0.12,
                        help="min(ε, h_cl) of the runs [ℓ] (the travel column's unit)")
     table.set_defaults(func=cmd_table)
+    for command in (run, table):
+        command.add_argument("--study", default=DEFAULT_STUDY,
+                             help="results/STUDY/ and benchmarks/results/STUDY.csv")
     args = parser.parse_args()
     args.func(args)
 

@@ -29,6 +29,7 @@ class PhysicsPlan:
     observables: tuple[str, ...]
     frame: str = "lab"  # lab | translating (coupled runs only)
     inlet: str = "flux"  # flux | reservoir (a meniscus in a tube)
+    time_scheme: str = "backward_euler"  # backward_euler | bdf2 (time.scheme)
 
     @property
     def builds_fluid(self) -> bool:
@@ -66,9 +67,17 @@ class PhysicsPlan:
             f"mesh motion   : {'ALE harmonic extension' if self.mesh_motion else 'not built'}",
             f"frame         : {self.frame}",
             f"inlet         : {self.inlet}",
+            f"time scheme   : {self._scheme_line()}",
             f"observables   : {', '.join(self.observables)}",
         ]
         return lines
+
+    def _scheme_line(self) -> str:
+        if self.time_scheme == "backward_euler":
+            return "backward Euler"
+        rates = [name for name, built in (("phase field", self.fluid == "two_phase"),
+                                          ("solid", self.solid == "kelvin_voigt")) if built]
+        return "BDF2 (variable step, first step BE) for " + (" and ".join(rates) or "nothing")
 
 
 def physics_plan(scene: Scene) -> PhysicsPlan:
@@ -102,6 +111,7 @@ def physics_plan(scene: Scene) -> PhysicsPlan:
         observables=tuple(obs),
         frame=scene.frame.kind if coupler else "lab",
         inlet=_inlet(scene),
+        time_scheme=scene.time.scheme,
     )
 
 

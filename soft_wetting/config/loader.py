@@ -258,6 +258,10 @@ def check_consistency(scene: Scene) -> None:
             if h > eps:
                 raise SceneError(f"mesh.{key} = {getattr(m, key):g} (= {h:g} m) is coarser than "
                                  f"ε = {eps:g} m: allowed (0, {eps / ell:g}]")
+    if t.scheme == "bdf2" and f.inertia and f.model == "two_phase":
+        raise SceneError("time.scheme = 'bdf2' is built for the phase field and the solid, not "
+                         "for the Navier-Stokes ∂_t u: with fluid.inertia = true use "
+                         "time.scheme = 'backward_euler'")
     if f.gravity > 0 and not f.inertia:
         raise SceneError(f"fluid.gravity = {f.gravity:g} m/s^2 needs fluid.inertia = true "
                          "(in Stokes flow gravity only shifts the pressure of a uniform density)")

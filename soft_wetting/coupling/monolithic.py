@@ -21,7 +21,7 @@ Everything is linear but R, which is the fluid's residual evaluated at the new s
 z with R's exact Jacobian (∂R/∂x assembled from the reaction form) converges in a few
 iterations. The modules' PETSc matrices are copied to scipy, glued there and factorised by
 MUMPS on one rank, so this is serial. It reads the modules' read-only surfaces (the fluid's
-compiled `J`, `F`, `bcs`, `wall_bc`, `old_mass_vector`, wall dofs, `step_data`; the solid's `A`,
+compiled `J`, `F`, `bcs`, `wall_bc`, `old_levels_rhs`, wall dofs, `step_data`; the solid's `A`,
 `b`, `rate_coefficients`) and changes neither module.
 """
 
@@ -133,7 +133,7 @@ class MonolithicCoupledStep:
         self.fluid, self.solid = system.fluid, system.solid
         self.dt = float(dt)
         fluid, solid = self.fluid, self.solid
-        fluid.dt.value = self.dt
+        fluid.set_time_step(self.dt)
         solid.set_time_step(self.dt)
 
         # --- fluid: residual and Jacobian of the linearised step at the accepted state
@@ -143,7 +143,7 @@ class MonolithicCoupledStep:
         J.assemble()
         self.J = _csr(J)
         J.destroy()
-        self.F0 = _vector(fluid.F) - fluid.old_mass_vector.array_r / self.dt
+        self.F0 = _vector(fluid.F) + fluid.old_levels_rhs
         self.n_f = self.x_old.size
         self.wall = np.asarray(fluid.wall_dofs_mixed)
         # the wall BC's data is the coupler's input; it sits on exactly the wall dofs

@@ -153,7 +153,7 @@ class CoupledSoftWetting:
         solid_lu = self.solid.solver
         solid_factorisations = solid_lu.factorisations
         solid_krylov = solid_lu.krylov_iterations_total
-        self.fluid.dt.value = dt
+        self.fluid.set_time_step(dt)
         self.solid.set_time_step(dt)
         if self.frame is not None:
             speed = self.frame.velocity
@@ -212,7 +212,7 @@ class CoupledSoftWetting:
         if self.reservoir is not None:  # the lab inflow of the step, before the frame moves on
             self.reservoir.accepted(self._dt, self.fluid.inlet_mean_speed() + self.frame_velocity,
                                     contact_line_speed(self.observer.cl_history))
-        self.observer.accepted(self._dt)
+        self.observer.accepted()
         self.coupler.accept()
         self.fluid.set_geometry(self._candidate, self._dt)
         self.motion.m_old.x.array[:] = self.motion.m.x.array

@@ -124,7 +124,7 @@ class RigidWallFluid:
         if self.reservoir is not None:
             self.reservoir.accepted(self._dt, self.solver.inlet_mean_speed(),
                                     contact_line_speed(self.observer.cl_history))
-        self.observer.accepted(self._dt)  # the boundary flux of the solved step
+        self.observer.accepted()  # the boundary flux of the solved step
         self.solver.advance()
         self.totals["rejected_steps"] += self._failed
         self._failed = 0

@@ -192,6 +192,10 @@ class StepData:
             term -∫ c ∇·w ϑ (the moving test functions' Jacobian); the form then holds only
             ∫ c ϑ/Δt and the caller subtracts the vector ∫_{Ω^n} c^n ϑ/Δt assembled on the old
             mesh (`old_mass_form`). ∫c is then conserved on a moving mesh as on a fixed one.
+        rate: None (backward Euler: the form holds ∫ c ϑ/Δt), or a Constant c₀, the coefficient
+            of c^{n+1} in the scheme's rate c₀c^{n+1} + c₁c^n + c₂c^{n−1} (`time_scheme`; BDF2);
+            the form then holds ∫ c₀ c ϑ and the caller adds the old levels' vectors. Only with
+            `conservative_ale` (the old levels live on their own meshes).
     """
 
     c_old: object
@@ -203,10 +207,16 @@ class StepData:
     ds_inlet: object = None
     inlet_pressure: object = None
     conservative_ale: bool = False
+    rate: object = None
+
+    def __post_init__(self):
+        if self.rate is not None and not self.conservative_ale:
+            raise ValueError("StepData: a rate coefficient (BDF2) needs conservative_ale=True")
 
 
 def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
-    """The monolithic backward-Euler residual F((c, μ, u, p); (ϑ, ξ, ψ, q)) of MODEL §4.
+    """The monolithic residual F((c, μ, u, p); (ϑ, ξ, ψ, q)) of MODEL §4: backward Euler, or
+    BDF2 in the phase field through `StepData.rate` (inertia stays backward Euler).
 
     The momentum rows hold ∫2η D(u):D(ψ) - p ∇·ψ plus the capillary force, either -μ∇c·ψ
     ("potential") or σ_K:∇ψ ("korteweg"); the do-nothing outflow needs no boundary term. Tested with
@@ -226,8 +236,11 @@ def residual(state, tests, data: StepData, coeffs: FluidCoefficients, dx):
     sig = coeffs.sigma_tilde
 
     advective = u if data.mesh_velocity is None else u - data.mesh_velocity
-    c_old = 0.0 if data.conservative_ale else data.c_old
-    f_c = ((c - c_old) / data.dt * vartheta
+    if data.rate is not None:
+        time_derivative = data.rate * c
+    else:
+        time_derivative = (c - (0.0 if data.conservative_ale else data.c_old)) / data.dt
+    f_c = (time_derivative * vartheta
            + ufl.dot(advective, ufl.grad(c)) * vartheta
            + coeffs.mobility * ufl.inner(ufl.grad(mu), ufl.grad(vartheta))) * wr * dx
     if data.conservative_ale and data.mesh_velocity is not None:

@@ -366,9 +366,9 @@ class Observer:
         self.cl_history = [(float(t), float(z))
                            for t, z in zip(state["cl_t"], state["cl_z"], strict=True)]
 
-    def accepted(self, dt: float) -> None:
+    def accepted(self) -> None:
         """Book the step's boundary flux (call between solve and advance)."""
-        self.outflow += dt * self.p.solver.boundary_flux()
+        self.outflow += self.p.solver.outflow_increment()
 
     def row(self) -> dict:
         s = self.p.solver

@@ -177,6 +177,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
                              petsc_options=petsc_opts,
                              factorisation=factorisation, inflow_speed=groups.speed_ratio,
+                             scheme=t.scheme,
                              inflow="pressure" if scene.forcing.inlet == "reservoir" else "flux")
         z_m = scene.geometry.meniscus_position * L
         _warn_if_cap_leaves_band(scene, R, coeffs.contact_angle_deg)
@@ -206,7 +207,7 @@ def build_problem(scene: Scene, comm: MPI.Comm, case: FluidCase | None = None,
                              no_slip=(FacetTag.BOTTOM, FacetTag.TOP), radius=R)
         solver = FluidSolver(msh, coeffs, bnd, dt=t.dt_over_tau, newton=newton,
                              petsc_options=petsc_opts,
-                             factorisation=factorisation)
+                             factorisation=factorisation, scheme=t.scheme)
         solver.set_initial(lambda x: phase * np.tanh(
             (radius - np.hypot(x[0], x[1] - centre)) / (math.sqrt(2.0) * eps)))
         return Problem(solver=solver, case=case, coeffs=coeffs, radius=R, length=L,

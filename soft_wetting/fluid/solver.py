@@ -48,6 +48,7 @@ from soft_wetting.fem_spaces import collapse
 from soft_wetting.fluid import forms
 from soft_wetting.fluid.step_cache import LinearisedStepCache
 from soft_wetting.reporting import LOG
+from soft_wetting.time_scheme import check_scheme, rate_coefficients
 
 OPTIONS_PREFIX = "sw_fluid_"
 FIELDS = ("c", "mu", "u", "p")
@@ -103,7 +104,8 @@ class NewtonSettings:
 
 
 class FluidSolver:
-    """Cahn-Hilliard + Stokes (+ inertia) on one mesh, backward Euler, monolithic.
+    """Cahn-Hilliard + Stokes (+ inertia) on one mesh, monolithic; backward Euler, or BDF2 in the
+    phase field (``scheme``).
 
     Args:
         mesh: the fluid mesh (2-D, x[0] = r or x).
@@ -118,13 +120,17 @@ class FluidSolver:
             inlet is open at the pressure `set_inlet_pressure` gives: a reservoir drives the flow,
             and `inlet_mean_speed` reports what entered).
         factorisation: fresh factors every step (default) or an older LU reused across steps.
+        scheme: "backward_euler" (default) or "bdf2": ∂_t c and the ALE mesh velocity by
+            variable-step BDF2 (`time_scheme`; the first step BE). Not with inertia, whose
+            ∂_t u stays first order (refused rather than mixed silently).
     """
 
     def __init__(self, mesh, coeffs: forms.FluidCoefficients, boundaries: Boundaries, dt: float,
                  degree_u: int = 2, newton: NewtonSettings | None = None,
                  petsc_options: dict | None = None, inflow_speed: float = 0.0,
                  options_prefix: str = OPTIONS_PREFIX,
-                 factorisation: FactorisationSettings | None = None, inflow: str = "flux"):
+                 factorisation: FactorisationSettings | None = None, inflow: str = "flux",
+                 scheme: str = "backward_euler"):
         self.mesh = mesh
         self.comm = mesh.comm
         self.coeffs = coeffs
@@ -137,6 +143,14 @@ class FluidSolver:
         if inflow == "pressure" and not boundaries.inlet:
             raise ValueError("inflow='pressure' needs an inlet boundary")
         self.inflow_kind = inflow
+        self.scheme = check_scheme(scheme)
+        if scheme == "bdf2" and coeffs.inertia:
+            raise ValueError("time.scheme='bdf2' reaches the phase field only; a scene with "
+                             "fluid inertia needs time.scheme='backward_euler'")
+        # BDF2's history: the last accepted step and mesh move (None: the next is the first)
+        self.dt_prev: float | None = None
+        self._last_move: np.ndarray | None = None
+        self._last_move_dt: float | None = None
         self.inflow_speed = float(inflow_speed)
         self.frame_velocity = 0.0
         self.prefix = options_prefix
@@ -158,10 +172,14 @@ class FluidSolver:
             self.spaces.append(space)
             self.maps.append(dofmap)
         self.V_c, self.V_mu, self.V_u, self.V_p = self.spaces
+        owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
+        self._owned_c = self.maps[0][self.maps[0] < owned]  # c's owned rows of a mixed vector
 
         self.x = fem.Function(self.W, name="state")  # the step's solution
         self.x_old = fem.Function(self.W, name="state_old")  # the accepted state
         self.dt = fem.Constant(mesh, PETSc.ScalarType(dt))
+        self.rate0 = fem.Constant(mesh, PETSc.ScalarType(1.0 / dt))  # BDF2's c₀ (unused by BE)
+        self._coefficients = rate_coefficients(self.scheme, dt, None)  # of the step being solved
         self.mesh_velocity = fem.Function(
             fem.functionspace(mesh, basix.ufl.element("Lagrange", cell, 1, shape=(gdim,))),
             name="mesh_velocity")
@@ -188,7 +206,8 @@ class FluidSolver:
                                                    if boundaries.inlet else None),
                                          inlet_pressure=(self.inlet_pressure
                                                          if inflow == "pressure" else None),
-                                         conservative_ale=True)
+                                         conservative_ale=True,
+                                         rate=self.rate0 if scheme == "bdf2" else None)
         F = forms.residual((c, mu, u, p), tests, self._step_data, coeffs, self.dx)
         J = ufl.derivative(F, self.x, ufl.TrialFunction(self.W))
         self._F = fem.form(F)
@@ -199,6 +218,9 @@ class FluidSolver:
         self._b = dolfinx.fem.petsc.create_vector(self.W)
         self._dx_vec = dolfinx.fem.petsc.create_vector(self.W)
         self._b_old = dolfinx.fem.petsc.create_vector(self.W)  # ∫_{Ω^n} c^n ϑ on the old mesh
+        # ∫_{Ω^{n−1}} c^{n−1} ϑ, BDF2's second level (the previous step's _b_old)
+        self._b_old_prev = (dolfinx.fem.petsc.create_vector(self.W) if scheme == "bdf2"
+                            else None)
         self._ksp = make_ksp(self.comm, self.prefix, self._factors.settings.petsc_defaults(),
                              petsc_options, operator=self._A)
         if self._factors.reusing:
@@ -277,9 +299,13 @@ class FluidSolver:
         return self._dx_vec
 
     @property
-    def old_mass_vector(self) -> PETSc.Vec:
-        """∫ c^n ϑ on the mesh of the accepted state (the old-mesh part of the ALE residual)."""
-        return self._b_old
+    def old_levels_rhs(self) -> np.ndarray:
+        """The old levels' part of the step's residual (owned entries), on their own meshes:
+        −∫_{Ω^n} c^n ϑ/Δt (BE), c₁∫_{Ω^n} c^n ϑ + c₂∫_{Ω^{n−1}} c^{n−1} ϑ (BDF2)."""
+        if self._b_old_prev is None:
+            return -self._b_old.array_r / float(self.dt.value)
+        _, c1, c2 = self._coefficients
+        return c1 * self._b_old.array_r + c2 * self._b_old_prev.array_r
 
     @property
     def step_data(self) -> forms.StepData:
@@ -530,29 +556,40 @@ class FluidSolver:
 
     def set_geometry(self, new_coordinates: np.ndarray, dt: float) -> None:
         """Move the mesh nodes to `new_coordinates` (shape of mesh.geometry.x[:, :2]) over one
-        step Δt; the mesh velocity w = Δx/Δt then enters the transport terms (ALE)."""
+        step Δt; the mesh velocity w = Δx/Δt (BE) or the BDF2 rate of the last three positions,
+        c₀(x^{n+1} − x^n) − c₂(x^n − x^{n−1}), then enters the transport terms (ALE)."""
         self._cache.invalidate()
         geom = self.mesh.geometry.x
         disp = np.asarray(new_coordinates)[:, :2] - geom[:, :2]
-        self._set_mesh_velocity_from_displacement(disp, dt)
+        c0, _, c2 = rate_coefficients(self.scheme, dt, self._last_move_dt)
+        rate = disp / dt if c2 == 0.0 else c0 * disp - c2 * self._last_move
+        self._set_mesh_velocity(rate)
+        if self.scheme == "bdf2":
+            self._last_move, self._last_move_dt = disp.copy(), float(dt)
         geom[:, :2] = np.asarray(new_coordinates)[:, :2]
 
-    def _set_mesh_velocity_from_displacement(self, disp: np.ndarray, dt: float) -> None:
+    def _set_mesh_velocity(self, nodal_rate: np.ndarray) -> None:
         if self._velocity_to_node is None:
             # P1 vector dofs sit on the (P1) geometry nodes; the pairing is fixed by the topology,
             # so it is found once, by position, before the first move
             coords = self.mesh_velocity.function_space.tabulate_dof_coordinates()[:, :2]
             self._velocity_to_node = _match_points(coords, self.mesh.geometry.x[:, :2])
-        vals = disp[self._velocity_to_node] / dt
+        vals = nodal_rate[self._velocity_to_node]
         self.mesh_velocity.x.array[:] = vals.ravel()
         self.mesh_velocity.x.scatter_forward()
 
     # ----------------------------------------------------------------------- the step
 
+    def set_time_step(self, dt: float) -> None:
+        """Δt of the next step, and the time scheme's coefficients for it (from the last
+        accepted step's Δt with BDF2)."""
+        self.dt.value = dt
+        self._coefficients = rate_coefficients(self.scheme, float(dt), self.dt_prev)
+        self.rate0.value = self._coefficients[0]
+
     def solve(self, dt: float | None = None) -> StepReport:
         """Compute the step t → t + Δt from the accepted state; nothing is committed."""
-        if dt is not None:
-            self.dt.value = dt
+        self.set_time_step(float(self.dt.value) if dt is None else dt)
         self.x.x.array[:] = self.x_old.x.array
         self.x.x.scatter_forward()
         settings = self.newton
@@ -561,7 +598,7 @@ class FluidSolver:
         t0 = MPI.Wtime()
         for it in range(1, max_it + 1):
             ta = MPI.Wtime()
-            key = self._cache.key(self.step_count, float(self.dt.value))
+            key = self._cache.key(self.step_count, self._matrix_dt())
             reuse = settings.mode == "linearised" and key == self._cache.factorised_for
             with Timer("sw: fluid assemble"):
                 if reuse and self._cache.rhs_kept_for(key, self.inflow.x.array):
@@ -571,7 +608,7 @@ class FluidSolver:
                                    if settings.mode == "linearised" else None)
             if not reuse:  # a new matrix: its own factors, or an older step's
                 self._ksp.getPC().setReusePreconditioner(
-                    not self._factors.refactor_for(float(self.dt.value)))
+                    not self._factors.refactor_for(self._matrix_dt()))
                 if self._factors.reusing:  # the guess of a new matrix's first solve: zero
                     self._dx_vec.zeroEntries()
             self._cache.set_factorised(key if settings.mode == "linearised" else None)
@@ -629,7 +666,13 @@ class FluidSolver:
                                         x0=[self.x.x.petsc_vec], alpha=-1.0)
         self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         # the old-mesh part of the conservative ALE time derivative (owned entries are exact)
-        self._b.axpy(-1.0 / float(self.dt.value), self._b_old)
+        if self._b_old_prev is None:
+            self._b.axpy(-1.0 / float(self.dt.value), self._b_old)
+        else:
+            _, c1, c2 = self._coefficients
+            self._b.axpy(c1, self._b_old)
+            if c2 != 0.0:
+                self._b.axpy(c2, self._b_old_prev)
         self._cache.forget_rhs()
         if keep_rhs_for is not None and self._wall_lifting_form is not None:
             self._cache.keep_rhs(self._b, self.wall_velocity.x.array, self.maps[2],
@@ -650,7 +693,7 @@ class FluidSolver:
         if reason < 0 and not self._factors.factors_current:
             LOG.info("fluid: KSP reason %d with reused factors; refactorising", reason)
             self._ksp.getPC().setReusePreconditioner(False)
-            self._factors.refactored(float(self.dt.value))
+            self._factors.refactored(self._matrix_dt())
             reason = self._try_linear_solve()
         if reason < 0:
             raise SolverError(f"fluid: KSP diverged, reason {reason}")
@@ -664,12 +707,33 @@ class FluidSolver:
         self._factors.solved(self._ksp.getIterationNumber())
         return self._ksp.getConvergedReason()
 
+    def _matrix_dt(self) -> float:
+        """The step the matrix belongs to: Δt, or 1/c₀ with BDF2 (its c-block scales with c₀)."""
+        if self._b_old_prev is None:
+            return float(self.dt.value)
+        return 1.0 / float(self.rate0.value)
+
+    def outflow_increment(self) -> float:
+        """The ∫c that the step's open ends let through, as the time scheme balances it: Δt·F
+        (BE), or (F − c₂(m^n − m^{n−1}))/c₀ (BDF2, m^k = ∫c^k on its own mesh), so that
+        ∫c^{n+1} − ∫c^n + this vanishes to round-off (call between solve and advance)."""
+        flux = self.boundary_flux()
+        c0, _, c2 = self._coefficients
+        if c2 == 0.0:
+            return float(self.dt.value) * flux
+        masses = [self.comm.allreduce(float(np.sum(vec.array_r[self._owned_c])), op=MPI.SUM)
+                  for vec in (self._b_old, self._b_old_prev)]
+        return (flux - c2 * (masses[0] - masses[1])) / c0
+
     def advance(self) -> None:
         """Accept the solved step as the new state."""
         self.x_old.x.array[:] = self.x.x.array
         self.x_old.x.scatter_forward()
         self.t += float(self.dt.value)
         self.step_count += 1
+        if self._b_old_prev is not None:
+            self._b_old.copy(self._b_old_prev)
+            self.dt_prev = float(self.dt.value)
         self._assemble_old_mass()
 
     def _assemble_old_mass(self) -> None:
@@ -710,7 +774,12 @@ class FluidSolver:
                 "wall_velocity": self.wall_velocity.x.array.copy(),
                 "mesh_velocity": self.mesh_velocity.x.array.copy(),
                 # ∫ c^n ϑ on the mesh *before* the last move: not recomputable after it
-                "old_mass": self._b_old.array_r.copy()}
+                "old_mass": self._b_old.array_r.copy(),
+                # BDF2's history (None with backward Euler)
+                "dt_prev": self.dt_prev, "last_move_dt": self._last_move_dt,
+                "last_move": None if self._last_move is None else self._last_move.copy(),
+                "old_mass_prev": (None if self._b_old_prev is None
+                                  else self._b_old_prev.array_r.copy())}
 
     def restore_state(self, state: dict) -> None:
         self._cache.invalidate()
@@ -728,6 +797,16 @@ class FluidSolver:
             self._b_old.array[:] = state["old_mass"]
         else:
             self._assemble_old_mass()
+        if self._b_old_prev is not None:
+            self.dt_prev = state.get("dt_prev")
+            self._last_move_dt = state.get("last_move_dt")
+            self._last_move = state.get("last_move")
+            if state.get("old_mass_prev") is not None:
+                self._b_old_prev.array[:] = state["old_mass_prev"]
+            elif self.dt_prev is not None:
+                raise SolverError("fluid: a BDF2 state without its second level (saved by a "
+                                  "backward-Euler run?); restart with time.scheme="
+                                  "'backward_euler'")
 
     # ------------------------------------------------------------------- integrals
 
@@ -757,6 +836,8 @@ class FluidSolver:
         self._b.destroy()
         self._dx_vec.destroy()
         self._b_old.destroy()
+        if self._b_old_prev is not None:
+            self._b_old_prev.destroy()
 
 
 def _match_points(points: np.ndarray, reference: np.ndarray) -> np.ndarray:

@@ -31,9 +31,7 @@ from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
-
-SCHEMES = ("backward_euler", "bdf2")
-
+from soft_wetting.time_scheme import SCHEMES, rate_coefficients
 
 LOAD_DIRECTIONS = ("vector", "normal")
 
@@ -237,10 +235,7 @@ class KelvinVoigtLayer(InterfaceLoadReader):
 
     def rate_coefficients(self, dt: float) -> tuple[float, float, float]:
         """(c₀, c₁, c₂) of ḋ^{n+1} = c₀ d^{n+1} + c₁ d^n + c₂ d^{n−1} for a step Δt from here."""
-        if self.scheme == "bdf2" and self.dt_prev is not None:
-            w = dt / self.dt_prev
-            return (1 + 2 * w) / ((1 + w) * dt), -(1 + w) / dt, w * w / ((1 + w) * dt)
-        return 1.0 / dt, -1.0 / dt, 0.0
+        return rate_coefficients(self.scheme, dt, self.dt_prev)
 
     def _ensure_matrix(self, c0: float) -> None:
         effective = c0 * self.params.viscosity  # the matrix depends on c0 only through η c0

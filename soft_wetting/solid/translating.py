@@ -65,8 +65,8 @@ from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
+from soft_wetting.time_scheme import SCHEMES, rate_coefficients
 from soft_wetting.solid.kelvin_voigt import (
-    SCHEMES,
     InterfaceLoadReader,
     LoadSpec,
     SolidParameters,
@@ -223,10 +223,7 @@ class TranslatingLayer(InterfaceLoadReader):
 
     def rate_coefficients(self, dt: float) -> tuple[float, float, float]:
         """(c₀, c₁, c₂) of ∂_t d ≈ c₀ d^{n+1} + c₁ d^n + c₂ d^{n−1} for a step Δt from here."""
-        if self.scheme == "bdf2" and self.dt_prev is not None:
-            w = dt / self.dt_prev
-            return (1 + 2 * w) / ((1 + w) * dt), -(1 + w) / dt, w * w / ((1 + w) * dt)
-        return 1.0 / dt, -1.0 / dt, 0.0
+        return rate_coefficients(self.scheme, dt, self.dt_prev)
 
     def _ensure_matrix(self, c0: float, speed: float) -> None:
         key = (c0, speed)

@@ -42,3 +42,13 @@ def test_switches_inertia_gravity_surface_tension_elastic():
     assert plan.inertia and plan.gravity
     assert plan.solid == "elastic" and not plan.solid_surface_tension
     assert "Navier-Stokes + gravity" in "\n".join(plan.describe())
+
+
+def test_the_plan_names_the_time_scheme_and_what_it_reaches():
+    assert "time scheme   : backward Euler" in physics_plan(load_scene()).describe()
+    coupled = physics_plan(load_scene(overrides=["time.scheme=bdf2"])).describe()
+    assert "time scheme   : BDF2 (variable step, first step BE) for phase field and solid" \
+        in coupled
+    rigid = physics_plan(load_scene(overrides=["time.scheme=bdf2", "solid.model=rigid",
+                                               "forcing.speed_ratio=0.3"])).describe()
+    assert any(line.endswith("for phase field") for line in rigid)

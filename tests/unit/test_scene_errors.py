@@ -77,6 +77,8 @@ BAD = [
     (["coupling.scheme=newton"], ["coupling.scheme", "'newton'", "constant, aitken, iqn_ils"]),
     (["time.stop_rule=cycles"], ["time.stop_rule", "'cycles'", "end_time, steady, settled"]),
     (["time.scheme=bdf3"], ["time.scheme", "'bdf3'", "backward_euler, bdf2", "'bdf2'"]),
+    (["time.scheme=bdf2", "fluid.inertia=true"], ["time.scheme = 'bdf2'", "fluid.inertia",
+                                                   "time.scheme = 'backward_euler'"]),
     (["geometry.kind=spherical"], ["geometry.kind", "'spherical'", "axisymmetric, planar"]),
     (['mesh.conforming="true"'], ["mesh.conforming", "'true'", "true or false"]),
     (["fluid=3"], ["'fluid'", "3", "a table"]),
