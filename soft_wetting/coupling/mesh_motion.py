@@ -162,7 +162,11 @@ class HarmonicMeshMotion:
 
     def moved_coordinates(self) -> np.ndarray:
         """X_ref + m at every geometry node (the mesh the current m asks for)."""
-        disp = self.m.x.array.reshape(-1, 2)[self._node_to_dof]
+        return self.coordinates_for(self.m.x.array)
+
+    def coordinates_for(self, m_values: np.ndarray) -> np.ndarray:
+        """X_ref + m at every geometry node for the values of an m (local array of `self.V`)."""
+        disp = np.asarray(m_values).reshape(-1, 2)[self._node_to_dof]
         x = self.x_ref.copy()
         x[:, :2] += disp
         return x

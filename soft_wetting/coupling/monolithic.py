@@ -5,7 +5,8 @@ algebraic system in z = (x, w): x the fluid's mixed (c, μ, u, p) dofs, w the so
 both on their fixed meshes of this step. Built here from the two modules' own operators:
 
 * fluid rows, except at the wall velocity dofs: the linearised step the fluid solves,
-  F(xⁿ) + J(xⁿ)(x − xⁿ) = 0 (J assembled *without* the wall Dirichlet rows), and x = g on the
+  F(xⁿ) + J(xⁿ)(x − xⁿ) = 0 (xⁿ: the fluid's `linearisation_point`, BDF2's extrapolation;
+  J assembled *without* the wall Dirichlet rows), and x = g on the
   fluid's other Dirichlet dofs (inflow, axis, …);
 * fluid wall velocity rows: continuity u_wall = P(c₀ d + c₁ dⁿ + c₂ dⁿ⁻¹) on the interface: the
   solid's velocity by its own time scheme (BE/BDF2 coefficients), P the interface transfer
@@ -22,7 +23,8 @@ z with R's exact Jacobian (∂R/∂x assembled from the reaction form) converges
 iterations. The modules' PETSc matrices are copied to scipy, glued there and factorised by
 MUMPS on one rank, so this is serial. It reads the modules' read-only surfaces (the fluid's
 compiled `J`, `F`, `bcs`, `wall_bc`, `old_levels_rhs`, wall dofs, `step_data`; the solid's `A`,
-`b`, `rate_coefficients`) and changes neither module.
+`b`, `rate_coefficients`) and changes neither module's state (with BDF2 it moves the fluid mesh
+to the step's predicted geometry, a trial move as the partitioned step makes).
 """
 
 from __future__ import annotations
@@ -135,16 +137,17 @@ class MonolithicCoupledStep:
         fluid, solid = self.fluid, self.solid
         fluid.set_time_step(self.dt)
         solid.set_time_step(self.dt)
+        system.prepare_geometry(self.dt)  # the step's fluid mesh (BDF2: predicted; a trial move)
 
         # --- fluid: residual and Jacobian of the linearised step at the accepted state
-        self.x_old = fluid.x_old.x.array.copy()
-        self._set_fluid_state(self.x_old)
+        self.x_lin = fluid.linearisation_point().copy()  # xⁿ, or BDF2's extrapolation of it
+        self._set_fluid_state(self.x_lin)
         J = fem_petsc.assemble_matrix(fluid.J)
         J.assemble()
         self.J = _csr(J)
         J.destroy()
         self.F0 = _vector(fluid.F) + fluid.old_levels_rhs
-        self.n_f = self.x_old.size
+        self.n_f = self.x_lin.size
         self.wall = np.asarray(fluid.wall_dofs_mixed)
         # the wall BC's data is the coupler's input; it sits on exactly the wall dofs
         if not np.array_equal(np.sort(fluid.wall_bc.dof_indices()[0]), np.sort(self.wall)):
@@ -222,7 +225,7 @@ class MonolithicCoupledStep:
         """G(z) of the monolithic step (zero at its solution)."""
         x, w = z[: self.n_f], z[self.n_f:]
         g_f = np.zeros(self.n_f)
-        g_f[self.free] = (self.F0 + self.J @ (x - self.x_old))[self.free]
+        g_f[self.free] = (self.F0 + self.J @ (x - self.x_lin))[self.free]
         g_f[self.fixed] = (x - self.g)[self.fixed]
         g_f[self.wall] = x[self.wall] - self.velocity(w)
         force = -self.reaction(x)  # the fluid's force on the wall (Newton's third law)
@@ -261,7 +264,7 @@ class MonolithicCoupledStep:
     def initial_guess(self) -> np.ndarray:
         w0 = np.zeros(self.n_s)
         w0[np.asarray(self.solid.v0_to_w)] = self.solid.d_n.x.array
-        return np.concatenate([self.x_old, w0])
+        return np.concatenate([self.x_lin, w0])
 
     def solve(self, rtol: float = 1e-13, max_iterations: int = 20) -> MonolithicStep:
         z = self.initial_guess()

@@ -11,6 +11,12 @@ One time step t → t + Δt (geometry explicit, MODEL §12):
 3. on acceptance both modules advance and the fluid mesh moves to X_ref + m^{n+1}; the mesh
    velocity (X^{n+1} − X^n)/Δt enters the next step's transport terms.
 
+With ``time.scheme = "bdf2"`` the geometry is predicted instead of lagged: before step 1 the
+fluid mesh moves to X_ref + m*, m* = m^n + ω(m^n − m^{n−1}) (ω = Δt/Δt_prev; the extension is
+linear, so this is the extension of the extrapolated wall), the mesh at t^{n+1} to O(Δt²). The
+lagged mesh is one step behind the wall, an O(Δt) error that would leave the coupled step first
+order whatever the modules' rates (docs/coupled.md, "BDF2").
+
 The fluid and the solid live on the two submeshes of one conforming tube mesh, or on two meshes
 made separately (`mesh.conforming = false`); their interface dofs are paired by their reference
 wall coordinate z (`LineInterfaceTransfer`: a permutation when they coincide).
@@ -117,6 +123,10 @@ class CoupledSoftWetting:
                                            Timed(solid_side, "interface", self.timings), comm)
         self._candidate: np.ndarray | None = None
         self._dt: float | None = None
+        # the predicted geometry (BDF2): the converged extensions m^n, m^{n−1} and Δt of step n
+        self.predicts_geometry = scene.time.scheme == "bdf2"
+        self._extensions: list[np.ndarray] = []
+        self._extension_dt: float | None = None
         self.eps = self.parts.fluid_problem.coeffs.width
         self.writers = None
         self.frame: FrameMotion | None = None
@@ -162,6 +172,7 @@ class CoupledSoftWetting:
                 self.fluid.set_inflow_speed(self.fluid.inflow_speed, speed)
         if self.reservoir is not None:
             self.fluid.set_inlet_pressure(self.reservoir.pressure)
+        self.prepare_geometry(dt)
         report = self.coupler.step(dt, accept=False)
         # the mesh this step's wall displacement asks for, checked before anything is committed
         t1 = time.perf_counter()
@@ -208,13 +219,37 @@ class CoupledSoftWetting:
             metrics["contact_line_dt_limit"] = dt_limit
         return StepResult(metrics, difficulty=difficulty, dt_limit=dt_limit)
 
+    def prepare_geometry(self, dt: float) -> None:
+        """The fluid mesh of the step Δt about to be solved: with BDF2 the predicted X_ref + m*
+        (a trial move, undone by a retry or a restore; see the module docstring); with backward
+        Euler nothing (the accepted mesh, lagged)."""
+        if not self.predicts_geometry:
+            return
+        t1 = time.perf_counter()
+        if len(self._extensions) == 2:
+            omega = dt / self._extension_dt
+            m_star = (1.0 + omega) * self._extensions[0] - omega * self._extensions[1]
+        else:
+            m_star = self.motion.m_old.x.array
+        predicted = self.motion.coordinates_for(m_star)
+        quality = self.motion.quality_of(predicted)
+        if quality < self.motion.min_area_ratio:
+            raise SolverError(f"the predicted fluid mesh would crush a cell to {quality:.3g} of "
+                              "its reference area")
+        self.fluid.set_geometry(predicted, dt, trial=True)
+        self.timings["mesh motion"] += time.perf_counter() - t1
+
     def accept(self) -> None:
         if self.reservoir is not None:  # the lab inflow of the step, before the frame moves on
             self.reservoir.accepted(self._dt, self.fluid.inlet_mean_speed() + self.frame_velocity,
                                     contact_line_speed(self.observer.cl_history))
         self.observer.accepted()
-        self.coupler.accept()
-        self.fluid.set_geometry(self._candidate, self._dt)
+        self.coupler.accept()  # a predicted mesh is committed with the fluid's state
+        if self.predicts_geometry:
+            self._extensions = [self.motion.m.x.array.copy(), *self._extensions[:1]]
+            self._extension_dt = self._dt
+        else:
+            self.fluid.set_geometry(self._candidate, self._dt)
         self.motion.m_old.x.array[:] = self.motion.m.x.array
         self._candidate = None
         if self.frame is not None:
@@ -276,6 +311,9 @@ class CoupledSoftWetting:
         state = {"fluid": self.fluid.save_state(), "solid": self.solid.save_state(),
                  "coupler": self.coupler.save_state(), "mesh_motion": self.motion.state(),
                  "observer": self.observer.state()}
+        if self.predicts_geometry:
+            state["extensions"] = {"dt": self._extension_dt,
+                                   **{f"m{k}": m for k, m in enumerate(self._extensions)}}
         if self.frame is not None:
             state["frame"] = self.frame.state()
         if self.reservoir is not None:
@@ -288,6 +326,10 @@ class CoupledSoftWetting:
         self.coupler.restore_state(state["coupler"])
         self.motion.m.x.array[:] = state["mesh_motion"]["m"]
         self.motion.m_old.x.array[:] = state["mesh_motion"]["m_old"]
+        if self.predicts_geometry:
+            saved = state.get("extensions") or {}
+            self._extension_dt = saved.get("dt")
+            self._extensions = [np.asarray(saved[k]).copy() for k in ("m0", "m1") if k in saved]
         self.observer.restore(state["observer"])
         if self.frame is not None:
             self.frame.restore(state["frame"])

@@ -4,7 +4,8 @@ Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable onl
 (MODEL §12); solving the four fields together removes that bound. Two modes share one Jacobian:
 
 * ``"newton"``: full Newton iterations until the residual meets the tolerances;
-* ``"linearised"``: exactly one Newton step from the accepted state (one factorisation per step;
+* ``"linearised"``: exactly one Newton step from the accepted state (with BDF2: from its
+  extrapolation, or the scheme would be first order; one factorisation per step;
   further solves of the same step with new wall or inflow data reuse it: one back-substitution;
   with new wall data only, the step's right-hand side is kept too and only the lifting of the
   changed wall values is assembled, over the cells holding a wall dof: `step_cache`).
@@ -151,6 +152,7 @@ class FluidSolver:
         self.dt_prev: float | None = None
         self._last_move: np.ndarray | None = None
         self._last_move_dt: float | None = None
+        self._trial_move: tuple | None = None  # (displacement, Δt, the accepted coordinates)
         self.inflow_speed = float(inflow_speed)
         self.frame_velocity = 0.0
         self.prefix = options_prefix
@@ -177,6 +179,9 @@ class FluidSolver:
 
         self.x = fem.Function(self.W, name="state")  # the step's solution
         self.x_old = fem.Function(self.W, name="state_old")  # the accepted state
+        # BDF2: the state before it, and the step's linearisation point extrapolated from both
+        self.x_prev = fem.Function(self.W, name="state_prev") if scheme == "bdf2" else None
+        self.x_lin = fem.Function(self.W, name="state_lin") if scheme == "bdf2" else None
         self.dt = fem.Constant(mesh, PETSc.ScalarType(dt))
         self.rate0 = fem.Constant(mesh, PETSc.ScalarType(1.0 / dt))  # BDF2's c₀ (unused by BE)
         self._coefficients = rate_coefficients(self.scheme, dt, None)  # of the step being solved
@@ -253,7 +258,8 @@ class FluidSolver:
             self._reaction_vec = dolfinx.fem.petsc.create_vector(self.W)
         self._inlet_forms = None  # built on first use: `inlet_mean_speed`
         self._mass_form = fem.form(c * forms.weight(mesh, coeffs.axisymmetric) * self.dx)
-        self._flux_form = self._make_flux_form(c, u, c0, u0)
+        c_lin, _, u_lin, _ = ufl.split(self.x_lin) if self.x_lin is not None else (c0, 0, u0, 0)
+        self._flux_form = self._make_flux_form(c, u, c_lin, u_lin)
         self.set_inflow_speed(self.inflow_speed)
 
     # ------------------------------------------------------- read-only surfaces (for checks)
@@ -554,17 +560,27 @@ class FluidSolver:
         bs = self.V_u.dofmap.index_map_bs
         return coords[self._wall_dofs_collapsed[::bs] // bs]
 
-    def set_geometry(self, new_coordinates: np.ndarray, dt: float) -> None:
+    def set_geometry(self, new_coordinates: np.ndarray, dt: float, trial: bool = False) -> None:
         """Move the mesh nodes to `new_coordinates` (shape of mesh.geometry.x[:, :2]) over one
         step Δt; the mesh velocity w = Δx/Δt (BE) or the BDF2 rate of the last three positions,
-        c₀(x^{n+1} − x^n) − c₂(x^n − x^{n−1}), then enters the transport terms (ALE)."""
+        c₀(x^{n+1} − x^n) − c₂(x^n − x^{n−1}), then enters the transport terms (ALE).
+
+        `trial`: the mesh of the step about to be solved (the coupled run's predicted geometry),
+        moved from the accepted mesh: a later call starts again from the accepted mesh (a retry),
+        and `advance` commits it. Without it the move is committed at once (the lagged geometry:
+        the mesh of the next step)."""
         self._cache.invalidate()
         geom = self.mesh.geometry.x
+        if self._trial_move is not None:  # back to the accepted mesh
+            geom[:] = self._trial_move[2]
+            self._trial_move = None
         disp = np.asarray(new_coordinates)[:, :2] - geom[:, :2]
         c0, _, c2 = rate_coefficients(self.scheme, dt, self._last_move_dt)
         rate = disp / dt if c2 == 0.0 else c0 * disp - c2 * self._last_move
         self._set_mesh_velocity(rate)
-        if self.scheme == "bdf2":
+        if trial:
+            self._trial_move = (disp.copy(), float(dt), geom.copy())
+        elif self.scheme == "bdf2":
             self._last_move, self._last_move_dt = disp.copy(), float(dt)
         geom[:, :2] = np.asarray(new_coordinates)[:, :2]
 
@@ -590,7 +606,7 @@ class FluidSolver:
     def solve(self, dt: float | None = None) -> StepReport:
         """Compute the step t → t + Δt from the accepted state; nothing is committed."""
         self.set_time_step(float(self.dt.value) if dt is None else dt)
-        self.x.x.array[:] = self.x_old.x.array
+        self.x.x.array[:] = self.linearisation_point()
         self.x.x.scatter_forward()
         settings = self.newton
         report = StepReport()
@@ -707,6 +723,21 @@ class FluidSolver:
         self._factors.solved(self._ksp.getIterationNumber())
         return self._ksp.getConvergedReason()
 
+    def linearisation_point(self) -> np.ndarray:
+        """Where the step set by `set_time_step` starts (and, linearised, where it linearises):
+        the accepted state, or with BDF2 its extrapolation xⁿ + ω(xⁿ − xⁿ⁻¹), ω = Δt/Δt_prev.
+        One Newton step about xⁿ leaves a local error O(|xⁿ⁺¹ − xⁿ|²) = O(Δt²), a first-order
+        scheme whatever the rate; about the extrapolation it is O(Δt⁴). (Read-only: a view.)"""
+        if self.x_lin is None:
+            return self.x_old.x.array
+        if self.dt_prev is None:
+            self.x_lin.x.array[:] = self.x_old.x.array
+        else:
+            omega = float(self.dt.value) / self.dt_prev
+            self.x_lin.x.array[:] = ((1.0 + omega) * self.x_old.x.array
+                                     - omega * self.x_prev.x.array)
+        return self.x_lin.x.array
+
     def _matrix_dt(self) -> float:
         """The step the matrix belongs to: Δt, or 1/c₀ with BDF2 (its c-block scales with c₀)."""
         if self._b_old_prev is None:
@@ -727,6 +758,8 @@ class FluidSolver:
 
     def advance(self) -> None:
         """Accept the solved step as the new state."""
+        if self.x_prev is not None:
+            self.x_prev.x.array[:] = self.x_old.x.array
         self.x_old.x.array[:] = self.x.x.array
         self.x_old.x.scatter_forward()
         self.t += float(self.dt.value)
@@ -734,6 +767,10 @@ class FluidSolver:
         if self._b_old_prev is not None:
             self._b_old.copy(self._b_old_prev)
             self.dt_prev = float(self.dt.value)
+        if self._trial_move is not None:  # the step's mesh is now the accepted one
+            if self.scheme == "bdf2":
+                self._last_move, self._last_move_dt = self._trial_move[:2]
+            self._trial_move = None
         self._assemble_old_mass()
 
     def _assemble_old_mass(self) -> None:
@@ -779,10 +816,12 @@ class FluidSolver:
                 "dt_prev": self.dt_prev, "last_move_dt": self._last_move_dt,
                 "last_move": None if self._last_move is None else self._last_move.copy(),
                 "old_mass_prev": (None if self._b_old_prev is None
-                                  else self._b_old_prev.array_r.copy())}
+                                  else self._b_old_prev.array_r.copy()),
+                "x_prev": None if self.x_prev is None else self.x_prev.x.array.copy()}
 
     def restore_state(self, state: dict) -> None:
         self._cache.invalidate()
+        self._trial_move = None
         self._factors.invalidate()  # a restart: the factors belong to another trajectory
         self.x_old.x.array[:] = state["x_old"]
         self.x.x.array[:] = state["x_old"]
@@ -803,6 +842,7 @@ class FluidSolver:
             self._last_move = state.get("last_move")
             if state.get("old_mass_prev") is not None:
                 self._b_old_prev.array[:] = state["old_mass_prev"]
+                self.x_prev.x.array[:] = state["x_prev"]
             elif self.dt_prev is not None:
                 raise SolverError("fluid: a BDF2 state without its second level (saved by a "
                                   "backward-Euler run?); restart with time.scheme="

@@ -60,11 +60,13 @@ print("BUILT", ",".join(mods))
 # (the smoothed speed, the frame's position, the reservoir's lag and its stiff start are part of
 # the checkpoint),
 # its solid reusing older factors (a restart starts from fresh ones: the linear tolerance apart),
-# and that frame with the finite-strain wall (its Newton's start state is in the checkpoint)
+# and that frame with the finite-strain wall (its Newton's start state is in the checkpoint);
+# and the lab frame with BDF2 (Δt_prev, the second levels and the predicted geometry's history)
 FOLLOWING = ["frame.kind=translating", "frame.velocity=contact_line", "forcing.inlet=reservoir",
              "forcing.reservoir_radius_over_ell=40", "forcing.reservoir_start_radius_over_ell=20"]
 FRAMES = {"lab": [], "following": [*FOLLOWING, "solver.solid_factorisation=reuse"],
-          "following_finite": [*FOLLOWING, "solid.kinematics=finite"]}
+          "following_finite": [*FOLLOWING, "solid.kinematics=finite"],
+          "lab_bdf2": ["time.scheme=bdf2"]}
 
 
 @pytest.mark.parametrize("frame", sorted(FRAMES))
@@ -113,7 +115,7 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     for ra, rb in zip(a, b, strict=True):
         keys = ("z_cl", "v_cl", "phi_iso_deg", "ridge_height_over_ell", "phi_ridge_tip_deg",
                 *(("frame_velocity", "frame_position", "reservoir_lag_over_ell")
-                  if frame != "lab" else ()))
+                  if frame.startswith("following") else ()))
         for key in keys:
             # v_cl: fitted over the last few states, which the checkpoint carries
             assert rb[key] == pytest.approx(ra[key], rel=1e-6, abs=1e-9, nan_ok=True), key
@@ -140,7 +142,7 @@ def test_one_and_two_ranks_give_the_same_trajectory(tmp_path, frame):
         assert rb["coupling_iterations"] == ra["coupling_iterations"]
         # a different partition changes only round-off and the coupling residual (rel 1e-6)
         for key in ("z_cl", "phi_iso_deg", "ridge_height_over_ell",
-                    *(("reservoir_lag_over_ell",) if frame != "lab" else ())):
+                    *(("reservoir_lag_over_ell",) if frame.startswith("following") else ())):
             assert rb[key] == pytest.approx(ra[key], rel=1e-5, abs=1e-8), key
     summary = json.loads((tmp_path / "two" / name / "summary.json").read_text())
     assert summary["ranks"] == 2
