@@ -193,8 +193,10 @@ class Time:
     dt_min_over_tau: float = num(1e-6, 0.0, lo_open=True, doc="smallest step before giving up")
     dt_max_over_tau: float = num(0.05, 0.0, lo_open=True, doc="largest adaptive step")
     adaptive: bool = flag(True, doc="adapt the step to the iteration count / error estimate")
-    scheme: str = choice("backward_euler", ("backward_euler", "bdf2"), doc="time integrator of the solid's ∂_t d and the phase field's ∂_t c "
-                             "(bdf2: variable step, first step BE; not with fluid inertia)")
+    scheme: str = choice("backward_euler", ("backward_euler", "bdf2"),
+                         doc="time integrator of the solid's ∂_t d and the phase field's ∂_t c "
+                             "(bdf2: variable step, first step BE, the coupled step's fluid "
+                             "mesh predicted; not with fluid inertia)")
     contact_line_step: float = num(0.0, 0.0, 1.0,
                                    doc="adaptive: c1 of |v_cl| Δt ≤ c1·min(ε, "
                                        "mesh.contact_line_size_over_ell) (0: off)")

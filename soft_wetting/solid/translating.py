@@ -65,7 +65,6 @@ from soft_wetting.factor_reuse import FactorisationSettings
 from soft_wetting.mesh.tags import FacetTag
 from soft_wetting.reporting import LOG
 from soft_wetting.solid import forms
-from soft_wetting.time_scheme import SCHEMES, rate_coefficients
 from soft_wetting.solid.kelvin_voigt import (
     InterfaceLoadReader,
     LoadSpec,
@@ -75,6 +74,7 @@ from soft_wetting.solid.kelvin_voigt import (
 )
 from soft_wetting.solid.linear_solver import DirectSolver
 from soft_wetting.solid.observables import RidgeObservables, SurfaceProfile
+from soft_wetting.time_scheme import SCHEMES, rate_coefficients
 
 
 def translating_matrix_parts(kin: forms.Kinematics, trial, test, history_rate, load_vector, eta,
