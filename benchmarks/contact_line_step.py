@@ -18,7 +18,8 @@ run (trapezoid in t, so runs with different steps compare).
 `run` writes its run directories into ``results/contact_line_step/`` (untracked); `table` reads
 them, prints the table and writes ``benchmarks/results/contact_line_step.csv``. ``--study NAME``
 (both commands) keeps another study apart: ``results/NAME/`` and ``benchmarks/results/NAME.csv``
-(the BDF2 study of docs/coupled.md: ``--study contact_line_step_bdf2``).
+(the BDF2 study of docs/coupled.md: ``--study contact_line_step_bdf2``, its table with
+``--reference fixed_dt0.0015_bdf2p``); ``table --average-from T`` writes ``…_fromT.csv``.
 """
 
 from __future__ import annotations
@@ -95,7 +96,8 @@ def cmd_table(args) -> None:
     fixed = sorted(runs.glob("fixed_dt*"), key=lambda p: (float(p.name[8:].split("_")[0]), p.name))
     if not fixed:
         raise SystemExit(f"no fixed-step run in {runs}: run `run --fixed DT` first")
-    ref = read_run(fixed[0])  # the smallest fixed step is the reference
+    # the reference: the named run, or the smallest fixed step
+    ref = read_run(runs / args.reference if args.reference else fixed[0])
     t0 = args.average_from
     ref_avg = {k: time_average(ref["t"][ref["t"] >= t0], v[ref["t"] >= t0])
                for k, v in ref["series"].items()}
@@ -121,7 +123,8 @@ def cmd_table(args) -> None:
             row[f"{k}_avg"] = avg
             row[f"{k}_avg_err_pct"] = 100 * (avg - ref_avg[k]) / abs(ref_avg[k])
         out.append(row)
-    csv_out = ROOT / "benchmarks" / "results" / f"{args.study}.csv"
+    window = f"_from{t0:g}" if t0 > 0 else ""  # a later window is a table of its own
+    csv_out = ROOT / "benchmarks" / "results" / f"{args.study}{window}.csv"
     csv_out.parent.mkdir(parents=True, exist_ok=True)
     with open(csv_out, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(out[0]))
@@ -159,6 +162,8 @@ def main() -> None:
     table = sub.add_parser("table", help="the table of the runs in results/contact_line_step")
     table.add_argument("--average-from", type=float, default=0.0,
                        help="time averages over [this, end] τ")
+    table.add_argument("--reference", default=None,
+                       help="the reference run's directory name (default: the smallest fixed Δt)")
     table.add_argument("--h-min", type=float, default=0.12,
                        help="min(ε, h_cl) of the runs [ℓ] (the travel column's unit)")
     table.set_defaults(func=cmd_table)
