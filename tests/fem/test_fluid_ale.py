@@ -10,13 +10,10 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from soft_wetting.fluid import forms
 from soft_wetting.fluid import observables as obs
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.mesh.structured import band_grading, tube_rectangle
-from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing.fluid_cases import RESTING_MENISCUS, resting_meniscus
 
-R, L, Z_M, EPS = 1.0, 3.0, 1.5, 0.125
+L, Z_M = RESTING_MENISCUS["length"], RESTING_MENISCUS["z_m"]
 AMPLITUDE, PERIOD, STEPS = 0.15, 1.0, 20
 
 
@@ -24,16 +21,9 @@ def oscillate(with_mesh_velocity: bool):
     """Nodes move along z by A sin(πz/L) sin(2πt/T) (tangential on axis and wall, zero at the
     ends); returns the largest distance of the contact line and apex from Z_M over one period,
     the final max|u| and the largest mass-balance error."""
-    msh, ft = tube_rectangle(MPI.COMM_WORLD, R, L, 4, 48, diagonal="right",
-                             y_grading=band_grading(Z_M / L, 0.2, 0.7))
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=0.01,
-                                     viscosity_liquid=0.1, viscosity_ambient=0.1,
-                                     axisymmetric=True)
-    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
-                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
+    solver = resting_meniscus(MPI.COMM_WORLD)
     dt = PERIOD / STEPS
-    solver = FluidSolver(msh, coeffs, bnd, dt=dt, newton=NewtonSettings(mode="newton"))
-    solver.set_initial(lambda x: np.tanh((Z_M - x[1]) / (math.sqrt(2.0) * EPS)))
+    msh = solver.mesh
     reference = msh.geometry.x.copy()
     worst = 0.0
     mass0, outflow, balance = solver.mass(), 0.0, 0.0

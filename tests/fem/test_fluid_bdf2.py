@@ -10,27 +10,18 @@ import pytest
 from mpi4py import MPI
 
 from soft_wetting.fluid import forms
-from soft_wetting.fluid.solver import Boundaries, FluidSolver, NewtonSettings
-from soft_wetting.mesh.structured import band_grading, tube_rectangle
+from soft_wetting.fluid.solver import Boundaries, FluidSolver
+from soft_wetting.mesh.structured import tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
+from soft_wetting.testing.fluid_cases import RESTING_MENISCUS, resting_meniscus
 
-R, L, Z_M, EPS = 1.0, 3.0, 1.5, 0.125
+L = RESTING_MENISCUS["length"]
 AMPLITUDE, PERIOD = 0.15, 1.0
 
 
 def meniscus_on_moving_mesh(scheme: str) -> FluidSolver:
     """test_fluid_ale's resting meniscus: the nodes slide under it while it relaxes."""
-    msh, ft = tube_rectangle(MPI.COMM_WORLD, R, L, 4, 48, diagonal="right",
-                             y_grading=band_grading(Z_M / L, 0.2, 0.7))
-    coeffs = forms.FluidCoefficients(surface_tension=1.0, width=EPS, mobility=0.01,
-                                     viscosity_liquid=0.1, viscosity_ambient=0.1,
-                                     axisymmetric=True)
-    bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
-                     inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=R)
-    solver = FluidSolver(msh, coeffs, bnd, dt=0.1, newton=NewtonSettings(mode="newton"),
-                         scheme=scheme)
-    solver.set_initial(lambda x: np.tanh((Z_M - x[1]) / (math.sqrt(2.0) * EPS)))
-    return solver
+    return resting_meniscus(MPI.COMM_WORLD, scheme)
 
 
 def variable_steps(steps: int) -> list[float]:
