@@ -5,7 +5,7 @@ Solving Cahn-Hilliard with a lagged velocity and Stokes afterwards is stable onl
 
 * ``"newton"``: full Newton iterations until the residual meets the tolerances;
 * ``"linearised"``: exactly one Newton step from the accepted state (with BDF2: from its
-  extrapolation, or the scheme would be first order; one factorisation per step;
+  extrapolation, `linearisation_point`; one factorisation per step;
   further solves of the same step with new wall or inflow data reuse it: one back-substitution;
   with new wall data only, the step's right-hand side is kept too and only the lifting of the
   changed wall values is assembled, over the cells holding a wall dof: `step_cache`).
@@ -726,8 +726,10 @@ class FluidSolver:
     def linearisation_point(self) -> np.ndarray:
         """Where the step set by `set_time_step` starts (and, linearised, where it linearises):
         the accepted state, or with BDF2 its extrapolation xⁿ + ω(xⁿ − xⁿ⁻¹), ω = Δt/Δt_prev.
-        One Newton step about xⁿ leaves a local error O(|xⁿ⁺¹ − xⁿ|²) = O(Δt²), a first-order
-        scheme whatever the rate; about the extrapolation it is O(Δt⁴). (Read-only: a view.)"""
+        One Newton step leaves a residual quadratic in the distance from this point to the
+        solution: O(Δt²) about xⁿ, O(Δt⁴) about the extrapolation. Both keep BDF2 second order
+        (the residual's 1/Δt rows turn it into O(Δt³) and O(Δt⁵) of state per step); the
+        extrapolation measured 1.5–1.8× smaller errors (docs/fluid.md). (Read-only: a view.)"""
         if self.x_lin is None:
             return self.x_old.x.array
         if self.dt_prev is None:

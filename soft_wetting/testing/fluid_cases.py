@@ -8,8 +8,8 @@ units of the problem, surface tension 1).
   l_D = √(Mη) = ε, linearised steps (relax it with `relax_adaptively`);
 - `meniscus_in_tube`: the flat meniscus in an axisymmetric rigid tube with Poiseuille inflow on
   a mesh graded toward the meniscus;
-- `resting_meniscus`: a flat meniscus at rest in an open tube R = 1, L = 3, ε = 0.125, full
-  Newton, for the moving-mesh (ALE) checks that slide the nodes under it.
+- `resting_meniscus`: a flat meniscus at rest in an open tube R = 1, L = 3, ε = 0.125 (full
+  Newton by default), for the moving-mesh (ALE) checks that slide the nodes under it.
 """
 
 from __future__ import annotations
@@ -102,7 +102,8 @@ def meniscus_in_tube(comm: MPI.Comm, radius: float, length: float, z_m: float, n
 RESTING_MENISCUS = {"radius": 1.0, "length": 3.0, "z_m": 1.5, "eps": 0.125}
 
 
-def resting_meniscus(comm: MPI.Comm, scheme: str = "backward_euler") -> FluidSolver:
+def resting_meniscus(comm: MPI.Comm, scheme: str = "backward_euler",
+                     mode: str = "newton") -> FluidSolver:
     """The flat meniscus at z_m of `RESTING_MENISCUS` in an open axisymmetric tube (4 × 48 cells
     graded toward it), no inflow: nothing moves it but the mesh (module docstring)."""
     radius, length, z_m, eps = (RESTING_MENISCUS[k] for k in ("radius", "length", "z_m", "eps"))
@@ -113,7 +114,7 @@ def resting_meniscus(comm: MPI.Comm, scheme: str = "backward_euler") -> FluidSol
                                      axisymmetric=True)
     bnd = Boundaries(ft, wall=(FacetTag.INTERFACE,), axis=(FacetTag.AXIS,),
                      inlet=(FacetTag.INLET,), outlet=(FacetTag.OUTLET,), radius=radius)
-    solver = FluidSolver(msh, coeffs, bnd, dt=0.1, newton=NewtonSettings(mode="newton"),
+    solver = FluidSolver(msh, coeffs, bnd, dt=0.1, newton=NewtonSettings(mode=mode),
                          scheme=scheme)
     solver.set_initial(lambda x: np.tanh((z_m - x[1]) / (math.sqrt(2.0) * eps)))
     return solver
