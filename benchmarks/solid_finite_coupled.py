@@ -172,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--name", required=True, help="names the CSV and the figure")
     ap.add_argument("--cycles", action="store_true",
                     help="compare settled stick-slip cycles instead of paired records")
+    ap.add_argument("--title", default="linear against finite-strain wall",
+                    help="the figure's title after the name (any runs of one scene compare)")
     args = ap.parse_args(argv)
     records, runs = {}, {}
     for text in args.runs:
@@ -186,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = compare_cycles(runs)
         print_cycles(rows)
         write_csv(rows, csv_path)
-        draw(records, figure, f"{args.name}: linear against finite-strain wall")
+        draw(records, figure, f"{args.name}: {args.title}")
         print(f"wrote {csv_path}\nwrote {figure}")
         return 0
     rows = compare(records, args.window)
