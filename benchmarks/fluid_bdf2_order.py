@@ -25,10 +25,9 @@ import soft_wetting._petsc  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from soft_wetting.testing.fluid_cases import RESTING_MENISCUS, resting_meniscus
+from soft_wetting.testing.fluid_cases import resting_meniscus, slide_mesh, variable_steps
 
 ROOT = Path(__file__).resolve().parents[1]
-AMPLITUDE, PERIOD = 0.15, 1.0
 RUNS = (("backward_euler", "newton"), ("backward_euler", "linearised"), ("bdf2", "newton"),
         ("bdf2", "linearised"))
 
@@ -36,18 +35,7 @@ RUNS = (("backward_euler", "newton"), ("backward_euler", "linearised"), ("bdf2",
 def final_c(scheme: str, mode: str, steps: int) -> np.ndarray:
     """c at T after `steps` variable steps of the sliding mesh."""
     solver = resting_meniscus(MPI.COMM_SELF, scheme, mode)
-    length = RESTING_MENISCUS["length"]
-    reference = solver.mesh.geometry.x.copy()
-    mean, t = PERIOD / steps, 0.0
-    for k in range(steps):
-        dt = mean * (0.7 if k % 2 == 0 else 1.3)
-        t += dt
-        moved = reference.copy()
-        moved[:, 1] += AMPLITUDE * np.sin(math.pi * reference[:, 1] / length) * math.sin(
-            2.0 * math.pi * t / PERIOD)
-        solver.set_geometry(moved, dt)
-        solver.solve(dt)
-        solver.advance()
+    slide_mesh(solver, variable_steps(steps), solver.mesh.geometry.x.copy())
     c = solver.x_old.x.array[solver.maps[0]].copy()
     solver.destroy()
     return c

@@ -308,10 +308,9 @@ class FluidSolver:
     def old_levels_rhs(self) -> np.ndarray:
         """The old levels' part of the step's residual (owned entries), on their own meshes:
         −∫_{Ω^n} c^n ϑ/Δt (BE), c₁∫_{Ω^n} c^n ϑ + c₂∫_{Ω^{n−1}} c^{n−1} ϑ (BDF2)."""
-        if self._b_old_prev is None:
-            return -self._b_old.array_r / float(self.dt.value)
         _, c1, c2 = self._coefficients
-        return c1 * self._b_old.array_r + c2 * self._b_old_prev.array_r
+        out = c1 * self._b_old.array_r
+        return out if c2 == 0.0 else out + c2 * self._b_old_prev.array_r
 
     @property
     def step_data(self) -> forms.StepData:
@@ -682,13 +681,10 @@ class FluidSolver:
                                         x0=[self.x.x.petsc_vec], alpha=-1.0)
         self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         # the old-mesh part of the conservative ALE time derivative (owned entries are exact)
-        if self._b_old_prev is None:
-            self._b.axpy(-1.0 / float(self.dt.value), self._b_old)
-        else:
-            _, c1, c2 = self._coefficients
-            self._b.axpy(c1, self._b_old)
-            if c2 != 0.0:
-                self._b.axpy(c2, self._b_old_prev)
+        _, c1, c2 = self._coefficients  # of the step `set_time_step` set (BE: c₁ = −1/Δt)
+        self._b.axpy(c1, self._b_old)
+        if c2 != 0.0:
+            self._b.axpy(c2, self._b_old_prev)
         self._cache.forget_rhs()
         if keep_rhs_for is not None and self._wall_lifting_form is not None:
             self._cache.keep_rhs(self._b, self.wall_velocity.x.array, self.maps[2],
@@ -728,8 +724,9 @@ class FluidSolver:
         the accepted state, or with BDF2 its extrapolation xⁿ + ω(xⁿ − xⁿ⁻¹), ω = Δt/Δt_prev.
         One Newton step leaves a residual quadratic in the distance from this point to the
         solution: O(Δt²) about xⁿ, O(Δt⁴) about the extrapolation. Both keep BDF2 second order
-        (the residual's 1/Δt rows turn it into O(Δt³) and O(Δt⁵) of state per step); the
-        extrapolation measured 1.5–1.8× smaller errors (docs/fluid.md). (Read-only: a view.)"""
+        (the residual's 1/Δt rows turn it into O(Δt³) and O(Δt⁵) of state per step);
+        `benchmarks/fluid_bdf2_order.py` measures the result (docs/fluid.md). (Read-only: a
+        view.)"""
         if self.x_lin is None:
             return self.x_old.x.array
         if self.dt_prev is None:
@@ -842,13 +839,9 @@ class FluidSolver:
             self.dt_prev = state.get("dt_prev")
             self._last_move_dt = state.get("last_move_dt")
             self._last_move = state.get("last_move")
-            if state.get("old_mass_prev") is not None:
+            if self.dt_prev is not None:  # a backward-Euler state has none: BE first step
                 self._b_old_prev.array[:] = state["old_mass_prev"]
                 self.x_prev.x.array[:] = state["x_prev"]
-            elif self.dt_prev is not None:
-                raise SolverError("fluid: a BDF2 state without its second level (saved by a "
-                                  "backward-Euler run?); restart with time.scheme="
-                                  "'backward_euler'")
 
     # ------------------------------------------------------------------- integrals
 

@@ -9,7 +9,8 @@ units of the problem, surface tension 1).
 - `meniscus_in_tube`: the flat meniscus in an axisymmetric rigid tube with Poiseuille inflow on
   a mesh graded toward the meniscus;
 - `resting_meniscus`: a flat meniscus at rest in an open tube R = 1, L = 3, ε = 0.125 (full
-  Newton by default), for the moving-mesh (ALE) checks that slide the nodes under it.
+  Newton by default), for the moving-mesh (ALE) checks that slide the nodes under it
+  (`slide_mesh`, in `variable_steps`).
 """
 
 from __future__ import annotations
@@ -118,3 +119,32 @@ def resting_meniscus(comm: MPI.Comm, scheme: str = "backward_euler",
                          scheme=scheme)
     solver.set_initial(lambda x: np.tanh((z_m - x[1]) / (math.sqrt(2.0) * eps)))
     return solver
+
+
+SLIDE_AMPLITUDE, SLIDE_PERIOD = 0.15, 1.0  # 1.2ε at the meniscus, one period
+
+
+def variable_steps(steps: int) -> list[float]:
+    """`steps` steps over one slide period, alternately 0.7 and 1.3 times the mean (so the
+    variable-step coefficients and the BDF2 mesh velocity are exercised)."""
+    mean = SLIDE_PERIOD / steps
+    return [mean * (0.7 if k % 2 == 0 else 1.3) for k in range(steps)]
+
+
+def slide_mesh(solver: FluidSolver, steps: list[float], reference: np.ndarray) -> float:
+    """Step `resting_meniscus` through `steps` while its nodes slide along z by
+    A sin(πz/L) sin(2πt/T) from `reference`; returns the largest |∫c − ∫c⁰ + outflow| on the
+    way (the outflow booked as the time scheme balances it)."""
+    length = RESTING_MENISCUS["length"]
+    t, mass0, outflow, balance = solver.t, solver.mass(), 0.0, 0.0
+    for dt in steps:
+        t += dt
+        moved = reference.copy()
+        moved[:, 1] += SLIDE_AMPLITUDE * np.sin(math.pi * reference[:, 1] / length) * math.sin(
+            2.0 * math.pi * t / SLIDE_PERIOD)
+        solver.set_geometry(moved, dt)
+        solver.solve(dt)
+        outflow += solver.outflow_increment()
+        solver.advance()
+        balance = max(balance, abs(solver.mass() - mass0 + outflow))
+    return balance

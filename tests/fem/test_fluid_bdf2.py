@@ -13,38 +13,7 @@ from soft_wetting.fluid import forms
 from soft_wetting.fluid.solver import Boundaries, FluidSolver
 from soft_wetting.mesh.structured import tube_rectangle
 from soft_wetting.mesh.tags import FacetTag
-from soft_wetting.testing.fluid_cases import RESTING_MENISCUS, resting_meniscus
-
-L = RESTING_MENISCUS["length"]
-AMPLITUDE, PERIOD = 0.15, 1.0
-
-
-def meniscus_on_moving_mesh(scheme: str) -> FluidSolver:
-    """test_fluid_ale's resting meniscus: the nodes slide under it while it relaxes."""
-    return resting_meniscus(MPI.COMM_WORLD, scheme)
-
-
-def variable_steps(steps: int) -> list[float]:
-    """`steps` steps over one period, alternately 0.7 and 1.3 times the mean."""
-    mean = PERIOD / steps
-    return [mean * (0.7 if k % 2 == 0 else 1.3) for k in range(steps)]
-
-
-def march(solver: FluidSolver, steps: list[float], reference: np.ndarray) -> float:
-    """Move the nodes along z by A sin(πz/L) sin(2πt/T) and step; the largest |∫c − ∫c⁰ +
-    outflow| on the way (the outflow booked as the scheme balances it)."""
-    t, mass0, outflow, balance = solver.t, solver.mass(), 0.0, 0.0
-    for dt in steps:
-        t += dt
-        moved = reference.copy()
-        moved[:, 1] += AMPLITUDE * np.sin(math.pi * reference[:, 1] / L) * math.sin(
-            2.0 * math.pi * t / PERIOD)
-        solver.set_geometry(moved, dt)
-        solver.solve(dt)
-        outflow += solver.outflow_increment()
-        solver.advance()
-        balance = max(balance, abs(solver.mass() - mass0 + outflow))
-    return balance
+from soft_wetting.testing.fluid_cases import resting_meniscus, slide_mesh, variable_steps
 
 
 def owned_c(solver: FluidSolver) -> np.ndarray:
@@ -65,9 +34,9 @@ def test_the_phase_field_converges_at_the_schemes_order_on_a_moving_mesh(scheme,
     order), BDF2 in [1.6, 2.4]. ∫c balanced to round-off on the way (measured ≤ 5e-15)."""
     finals = []
     for steps in (10, 20, 40):
-        solver = meniscus_on_moving_mesh(scheme)
+        solver = resting_meniscus(MPI.COMM_WORLD, scheme)
         reference = solver.mesh.geometry.x.copy()
-        balance = march(solver, variable_steps(steps), reference)
+        balance = slide_mesh(solver, variable_steps(steps), reference)
         assert balance < 1e-12
         finals.append(owned_c(solver))
         solver.destroy()
@@ -78,7 +47,7 @@ def test_the_phase_field_converges_at_the_schemes_order_on_a_moving_mesh(scheme,
 def test_the_bdf2_mesh_velocity_is_exact_for_a_quadratic_motion():
     """Nodes at z₀ + a g(r) t² over variable steps: the first move is BE (w = a g t₁), every later
     one BDF2, which is exact for a quadratic: w_z = 2a g(r) tⁿ⁺¹ to round-off."""
-    solver = meniscus_on_moving_mesh("bdf2")
+    solver = resting_meniscus(MPI.COMM_WORLD, "bdf2")
     x0 = solver.mesh.geometry.x.copy()
     a, g = 0.2, lambda r: 1.0 + r
     t = 0.0
@@ -100,15 +69,15 @@ def test_the_bdf2_mesh_velocity_is_exact_for_a_quadratic_motion():
 def test_a_restored_bdf2_state_repeats_the_steps():
     """Save after 3 steps, take 2 more, restore, take them again: the same c to round-off (a
     restore that lost Δt_prev would take a BE step: measured 0.25 apart)."""
-    solver = meniscus_on_moving_mesh("bdf2")
+    solver = resting_meniscus(MPI.COMM_WORLD, "bdf2")
     reference = solver.mesh.geometry.x.copy()
     steps = variable_steps(10)
-    march(solver, steps[:3], reference)
+    slide_mesh(solver, steps[:3], reference)
     state = solver.save_state()
-    march(solver, steps[3:5], reference)
+    slide_mesh(solver, steps[3:5], reference)
     first = owned_c(solver)
     solver.restore_state(state)
-    march(solver, steps[3:5], reference)
+    slide_mesh(solver, steps[3:5], reference)
     assert max_difference(first, owned_c(solver)) < 1e-11
     solver.destroy()
 
