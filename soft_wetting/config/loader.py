@@ -64,11 +64,12 @@ def _apply_fidelity(data: dict, override: str | None) -> None:
         return
     presets.check_name(name)
     # ε/ℓ of the scene as given (the preset changes no physics, so no other key moves it)
+    given = build_scene(data)
     try:
-        eps_over_ell = derived_groups(build_scene(data)).eps_over_ell
+        eps_over_ell = derived_groups(given).eps_over_ell
     except (ZeroDivisionError, OverflowError, ValueError):
         eps_over_ell = 0.0  # no cap; check_consistency names the scales that overflow
-    presets.apply_preset(data, name, eps_over_ell)
+    presets.apply_preset(data, name, eps_over_ell, inertia=given.fluid.inertia)
 
 
 def _resolve_mesh_file(data: dict, base: Path) -> None:

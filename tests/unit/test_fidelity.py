@@ -23,6 +23,21 @@ def test_a_preset_sets_its_keys_on_a_scene_that_gives_none(name):
     assert scene.time.contact_line_step == preset.contact_line_step
     assert scene.time.dt_max_over_tau == preset.dt_max
     assert scene.coupling.rel_tolerance == preset.rel_tolerance
+    assert scene.time.scheme == preset.scheme
+
+
+def test_the_presets_time_scheme_yields_to_inertia_and_to_the_scene():
+    """Standard and paper integrate in time by BDF2, except with fluid inertia (BDF2 is refused
+    there: the preset would make a valid scene invalid); a scheme the scene gives wins."""
+    assert load_scene(overrides=["fidelity=standard"]).time.scheme == "bdf2"
+    inertial = load_scene(overrides=["fidelity=paper", "fluid.inertia=true"])
+    assert inertial.time.scheme == "backward_euler"
+    found = {k: (v, p) for k, v, p in fid.provenance(inertial)}
+    assert found["time.scheme"] == ("backward_euler", "backward_euler")
+    own = load_scene(overrides=["fidelity=paper", "time.scheme=backward_euler"])
+    assert own.time.scheme == "backward_euler"
+    text = "\n".join(fid.describe(own))
+    assert "time.scheme = backward_euler (the scene's own; the preset's: bdf2)" in text
 
 
 def test_presets_get_finer_from_draft_to_paper():
