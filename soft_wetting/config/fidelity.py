@@ -6,8 +6,9 @@ the keys the scene does not set itself: defaults < preset < scene file < sweep <
 physics (ε, the materials, the speed) is never touched; the fine cell sizes are capped at a
 fraction of the scene's ε, so a preset stays valid at any ε (the phase-field profile keeps the
 same number of cells across it). The time integrator is the preset's (`time.scheme`) except with
-fluid inertia, which BDF2 is not built for: there the preset keeps backward Euler. The |Δc| target of the fluid's step controller is one constant
-for every preset (`soft_wetting.fluid.timestep.PHASE_CHANGE`).
+fluid inertia, which BDF2 is not built for: there the preset keeps backward Euler. The |Δc|
+target of the fluid's step controller is one constant for every preset
+(`soft_wetting.fluid.timestep.PHASE_CHANGE`).
 
 What each preset costs and how far it is from a finer run is measured, not claimed here: the
 rows of `fidelity_measured.csv` beside this module, each with the command that produced it.

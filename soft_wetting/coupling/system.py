@@ -310,7 +310,9 @@ class CoupledSoftWetting:
     def save_state(self) -> dict:
         state = {"fluid": self.fluid.save_state(), "solid": self.solid.save_state(),
                  "coupler": self.coupler.save_state(), "mesh_motion": self.motion.state(),
-                 "observer": self.observer.state()}
+                 "observer": self.observer.state(),
+                 # the time loop's seconds run on over a restart, so the modules' must too
+                 "timings": dict(self.timings)}
         if self.predicts_geometry:
             state["extensions"] = {"dt": self._extension_dt,
                                    **{f"m{k}": m for k, m in enumerate(self._extensions)}}
@@ -331,6 +333,8 @@ class CoupledSoftWetting:
             self._extension_dt = saved.get("dt")
             self._extensions = [np.asarray(saved[k]).copy() for k in ("m0", "m1") if k in saved]
         self.observer.restore(state["observer"])
+        self.timings.clear()  # in place: the timed wrappers hold this dict
+        self.timings.update(state.get("timings", {}))
         if self.frame is not None:
             self.frame.restore(state["frame"])
             self.observer.frame_position = self.frame.position

@@ -107,6 +107,11 @@ def test_restart_continues_the_same_trajectory(mpi_tmp_path, comm, frame):
     assert walls == sorted(walls), "the rows' wall time restarts at 0 after the restart"
     assert sum(second["time_breakdown_s"].values()) == pytest.approx(second["loop_wall_time_s"],
                                                                       rel=0.05)
+    # ... and its modules' seconds too: the coupler's rest (the update, the norms) stays a few %
+    # of the solves (measured ≤ 0.03); a restart that forgot the first segment's module timers
+    # would book that segment's solves as the coupler's
+    again = second["time_breakdown_s"]
+    assert again["coupler"] <= 0.1 * (again["fluid solve"] + again["solid solve"]), again
     a = [numeric(r) for r in rows(mpi_tmp_path / "full" / part_dir.name)]
     b = [numeric(r) for r in rows(part_dir)]
     assert [r["step"] for r in a] == [r["step"] for r in b]
