@@ -105,6 +105,26 @@ def sym_grad(u, axisymmetric: bool):
     return 0.5 * (g + g.T)
 
 
+def cell_quadrature_degree(coeffs: FluidCoefficients) -> int:
+    """The cell quadrature degree of the step's forms: exact for each polynomial term.
+
+    UFL's estimate counts every component of the mixed (c, μ, u, p) state at the mixed
+    element's degree 2, so the double well's c³ϑ alone is estimated at 8 (planar; 9 with the
+    weight r), where P1 c makes it 4. The highest true degrees with P1 (c, μ, p), P2 u and
+    affine cells: c³ξ and its Jacobian 3c²δc ξ (4); with the Korteweg form the double well
+    W(c) against ∇ψ (5); with inertia ρ(c)(∇u·u)·ψ (6); the weight r adds one. The hoop
+    terms' 1/r and the clipped viscosity are not polynomials at any degree. The stated
+    degree changes the assembled matrix by about 1e-9 of its norm against degree 12
+    (docs/fluid.md, "The quadrature of the step's forms") and assembles it in fewer points.
+    """
+    degree = 4
+    if coeffs.capillary_form == "korteweg":
+        degree = 5
+    if coeffs.inertia:
+        degree = 6
+    return degree + (1 if coeffs.axisymmetric else 0)
+
+
 # ------------------------------------------------------------------------ phase field
 
 

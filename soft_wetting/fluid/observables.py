@@ -188,7 +188,9 @@ def force_angle(solver, contact: tuple[float, float], window: float) -> float:
 
 
 def _integral(solver, expr) -> float:
-    form = fem.form(expr * forms.weight(solver.mesh, solver.coeffs.axisymmetric) * solver.dx)
+    # UFL's estimated degree, not the step's (`solver.dx`): the integrands here are indicators
+    dx = ufl.Measure("dx", domain=solver.mesh)
+    form = fem.form(expr * forms.weight(solver.mesh, solver.coeffs.axisymmetric) * dx)
     return solver.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
 

@@ -194,7 +194,13 @@ class FluidSolver:
         self.inlet_pressure = fem.Constant(mesh, PETSc.ScalarType(0.0))
 
         ft = boundaries.facet_tags
-        self.dx = ufl.Measure("dx", domain=mesh)
+        # the step's forms at the degree that integrates their polynomial terms exactly on
+        # affine cells (UFL's estimate doubles it: forms.cell_quadrature_degree); None, and
+        # curved cells: UFL's estimate
+        degree = (forms.cell_quadrature_degree(coeffs) if mesh.geometry.cmaps[0].degree == 1
+                  else None)
+        self.quadrature = {} if degree is None else {"quadrature_degree": degree}
+        self.dx = ufl.Measure("dx", domain=mesh, metadata=self.quadrature)
         self.ds = ufl.Measure("ds", domain=mesh, subdomain_data=ft)
         energy_tags = tuple(boundaries.wall) + tuple(boundaries.free_slip)
         self.ds_energy = self.ds(energy_tags) if energy_tags else None
@@ -243,8 +249,8 @@ class FluidSolver:
         self._reaction_vec = None
         if boundaries.wall:
             self._wall_cells = self._wall_cell_tags()
-            self.dx_wall_cells = ufl.Measure("dx", domain=mesh,
-                                             subdomain_data=self._wall_cells)(1)
+            self.dx_wall_cells = ufl.Measure("dx", domain=mesh, subdomain_data=self._wall_cells,
+                                             metadata=self.quadrature)(1)
             state = (c, mu, u, p)
             self._wall_reaction_form = fem.form(forms.wall_reaction_form(
                 state, tests, self._step_data, coeffs, self.dx_wall_cells, self.ds_wall))
