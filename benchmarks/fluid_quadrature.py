@@ -19,7 +19,6 @@ times come from a shared 2-core machine: compare the two modes of one scene in o
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from pathlib import Path
 
@@ -33,25 +32,12 @@ SCENES = ("demos/scenes/demo.toml", "demos/scenes/paper_channel.toml")
 MODES = ("estimated", "stated")
 
 
-def fluid_timers() -> dict[str, float]:
-    """The fluid solver's assembly and linear-solve seconds so far (its dolfinx timers)."""
-    from dolfinx.common import timing
-
-    out = {}
-    for key, name in (("fluid_assemble_s", "sw: fluid assemble"),
-                      ("fluid_linear_s", "sw: fluid solve")):
-        try:
-            out[key] = timing(name)[1].total_seconds()
-        except RuntimeError:  # not started yet
-            out[key] = 0.0
-    return out
-
-
 def run(comm, path: str, mode: str, dt: float, steps: int, extra: list[str]):
     """(per-step rows, the owned entries of the final fluid state, fluid dofs, the degree)."""
     from soft_wetting.config import load_scene
     from soft_wetting.coupling.system import CoupledSoftWetting
     from soft_wetting.fluid import forms
+    from soft_wetting.fluid.solver import timer_seconds
     from soft_wetting.testing.cases import QUIET, fixed_step
 
     scene = load_scene(path, overrides=[*fixed_step(dt), *QUIET, *extra])
@@ -65,15 +51,15 @@ def run(comm, path: str, mode: str, dt: float, steps: int, extra: list[str]):
     degree = system.fluid.quadrature.get("quadrature_degree", "UFL")
     rows, t = [], 0.0
     for n in range(1, steps + 1):
-        before, fluid_before, wall = fluid_timers(), system.timings["fluid solve"], \
-            time.perf_counter()
+        before, fluid_before = timer_seconds(), system.timings["fluid solve"]
+        wall = time.perf_counter()
         system.try_step(t, dt)
         system.accept()
         t += dt
         rows.append({"scene": Path(path).stem, "mode": mode, "degree": degree, "step": n,
                      "step_s": time.perf_counter() - wall,
                      "fluid_solve_s": system.timings["fluid solve"] - fluid_before,
-                     **{k: v - before[k] for k, v in fluid_timers().items()}})
+                     **{k: v - before[k] for k, v in timer_seconds().items()}})
     imap = system.fluid.W.dofmap.index_map
     state = system.fluid.x.x.array[: imap.size_local * system.fluid.W.dofmap.index_map_bs].copy()
     dofs = system.dofs()["fluid_dofs"]
@@ -90,6 +76,8 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--tag", default="", help="suffix of the CSV file name")
     args = parser.parse_args()
+    from soft_wetting.sweep.report import write_csv
+
     comm = MPI.COMM_WORLD
     step_rows, table = [], []
     for path in args.scenes:
@@ -113,14 +101,8 @@ def main() -> None:
             stated[f"{key.removesuffix('_s')}_ratio"] = stated[key] / estimated[key]
     if comm.rank != 0:
         return
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    for name, data in ((f"fluid_quadrature_steps{args.tag}.csv", step_rows),
-                       (f"fluid_quadrature{args.tag}.csv", table)):
-        keys = list(dict.fromkeys(k for r in data for k in r))
-        with open(RESULTS / name, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, keys)
-            writer.writeheader()
-            writer.writerows(data)
+    write_csv(step_rows, RESULTS / f"fluid_quadrature_steps{args.tag}.csv")
+    write_csv(table, RESULTS / f"fluid_quadrature{args.tag}.csv")
     print("| scene | fluid dofs | quadrature | assembly [s] | fluid solve [s] | step [s] | "
           "stated / estimated: assembly, fluid, step | final state vs estimated |")
     print("|---|---|---|---|---|---|---|---|")

@@ -53,6 +53,7 @@ def run(comm, h_cl: float, speed: float, dt: float, mode: str, steps: int, extra
     """Step the coupled system; (per-step rows, the owned entries of the final fluid state, the
     fluid dofs)."""
     from soft_wetting.coupling.system import CoupledSoftWetting
+    from soft_wetting.fluid.solver import timer_seconds as fluid_parts
 
     system = CoupledSoftWetting(scene_for(h_cl, speed, dt, mode, extra), comm)
     rows, t = [], 0.0
@@ -74,22 +75,6 @@ def run(comm, h_cl: float, speed: float, dt: float, mode: str, steps: int, extra
     dofs = system.dofs()["fluid_dofs"]
     system.close()
     return rows, state, dofs
-
-
-def fluid_parts() -> dict[str, float]:
-    """The fluid solver's own timers so far (`soft_wetting.fluid.solver`): the assembly of the
-    matrix and right-hand sides, and the linear solves (with fresh factors: the factorisation and
-    the back-substitutions; with reused ones: FGMRES)."""
-    from dolfinx.common import timing
-
-    out = {}
-    for key, name in (("fluid_assemble_s", "sw: fluid assemble"),
-                      ("fluid_linear_s", "sw: fluid solve")):
-        try:
-            out[key] = timing(name)[1].total_seconds()
-        except RuntimeError:  # not started yet
-            out[key] = 0.0
-    return out
 
 
 def summary(rows: list[dict], startup: int) -> dict:

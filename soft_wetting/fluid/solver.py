@@ -54,6 +54,23 @@ from soft_wetting.time_scheme import check_scheme, rate_coefficients
 OPTIONS_PREFIX = "sw_fluid_"
 FIELDS = ("c", "mu", "u", "p")
 INFLOW_KINDS = ("flux", "pressure")
+# the dolfinx timers of a step's parts (summed over every FluidSolver of the process)
+ASSEMBLY_TIMER = "sw: fluid assemble"
+LINEAR_TIMER = "sw: fluid solve"
+
+
+def timer_seconds() -> dict[str, float]:
+    """Seconds so far in the fluid's assembly and linear solves of this process, as
+    ``fluid_assemble_s`` and ``fluid_linear_s``: what benchmarks split a fluid solve into."""
+    from dolfinx.common import timing
+
+    out = {}
+    for key, name in (("fluid_assemble_s", ASSEMBLY_TIMER), ("fluid_linear_s", LINEAR_TIMER)):
+        try:
+            out[key] = timing(name)[1].total_seconds()
+        except RuntimeError:  # no step yet
+            out[key] = 0.0
+    return out
 
 
 @dataclass(frozen=True)
@@ -621,7 +638,7 @@ class FluidSolver:
             ta = MPI.Wtime()
             key = self._cache.key(self.step_count, self._matrix_dt())
             reuse = settings.mode == "linearised" and key == self._cache.factorised_for
-            with Timer("sw: fluid assemble"):
+            with Timer(ASSEMBLY_TIMER):
                 if reuse and self._cache.rhs_kept_for(key, self.inflow.x.array):
                     self._assemble_wall_change()
                 else:
@@ -646,7 +663,7 @@ class FluidSolver:
                 report.residual_norm = norm
                 break
             ts = MPI.Wtime()
-            with Timer("sw: fluid solve"):
+            with Timer(LINEAR_TIMER):
                 self._linear_solve()
             report.solve_time += MPI.Wtime() - ts
             self.x.x.petsc_vec.axpy(-1.0, self._dx_vec)
