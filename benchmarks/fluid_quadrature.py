@@ -3,11 +3,12 @@
 UFL's estimate counts the mixed (c, μ, u, p) state's P1 components at the P2 velocity's
 degree, so it integrates the fluid's step at degree 8 (planar) or 9 (axisymmetric), where the
 forms' polynomial terms need 4 or 5 (`soft_wetting.fluid.forms.cell_quadrature_degree`). For
-each scene this runs the coupled system `--steps` steps at a fixed Δt, once with each
-quadrature ("estimated": `cell_quadrature_degree` patched to None, the solver's fallback to
-UFL's estimate; then "stated", the default), and records per step the wall time, the fluid
-solve and, by the fluid solver's own timers, its assembly and linear solves; the summary is
-over the steps after `--startup`, with the final fluid state's relative difference.
+each scene this runs the coupled system `--steps` steps at a fixed Δt with each quadrature
+("estimated": `cell_quadrature_degree` patched to None, the solver's fallback to UFL's
+estimate; "stated", the default), the two alternating `--repeats` times, and records per step
+the wall time, the fluid solve and, by the fluid solver's own timers, its assembly and linear
+solves; the summary is over the steps after `--startup` of every repeat, with the final fluid
+state's relative difference.
 
     .venv/bin/python benchmarks/fluid_quadrature.py          # the demo tube and the paper channel
     .venv/bin/python benchmarks/fluid_quadrature.py --scenes demos/scenes/demo.toml --steps 6
@@ -73,6 +74,7 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=0.02, help="fixed Δt/τ")
     parser.add_argument("--steps", type=int, default=12)
     parser.add_argument("--startup", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each mode, alternating")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--tag", default="", help="suffix of the CSV file name")
     args = parser.parse_args()
@@ -81,16 +83,20 @@ def main() -> None:
     comm = MPI.COMM_WORLD
     step_rows, table = [], []
     for path in args.scenes:
-        states = {}
+        states, kept, degrees = {}, {mode: [] for mode in MODES}, {}
+        # the modes alternate (estimated, stated, estimated, …): a machine that warms up or
+        # slows down during the invocation favours neither
+        for repeat in range(args.repeats):
+            for mode in MODES:
+                rows, states[mode], dofs, degrees[mode] = run(comm, path, mode, args.dt,
+                                                              args.steps, args.set)
+                step_rows += [r | {"repeat": repeat} for r in rows]
+                kept[mode] += [r for r in rows if r["step"] > args.startup]
         for mode in MODES:
-            rows, states[mode], dofs, degree = run(comm, path, mode, args.dt, args.steps,
-                                                   args.set)
-            step_rows += rows
-            kept = [r for r in rows if r["step"] > args.startup]
-            table.append({"scene": Path(path).stem, "mode": mode, "degree": degree,
+            table.append({"scene": Path(path).stem, "mode": mode, "degree": degrees[mode],
                           "fluid_dofs": dofs, "ranks": comm.size, "dt_over_tau": args.dt,
-                          "steps_measured": len(kept),
-                          **{k: float(np.mean([r[k] for r in kept])) for k in
+                          "steps_measured": len(kept[mode]),
+                          **{k: float(np.mean([r[k] for r in kept[mode]])) for k in
                              ("step_s", "fluid_solve_s", "fluid_assemble_s",
                               "fluid_linear_s")}})
         squares = comm.allreduce(np.array([np.sum((states["stated"] - states["estimated"]) ** 2),
