@@ -113,9 +113,9 @@ def cell_quadrature_degree(coeffs: FluidCoefficients) -> int:
     weight r), where P1 c makes it 4. The highest true degrees with P1 (c, μ, p), P2 u and
     affine cells: c³ξ and its Jacobian 3c²δc ξ (4); with the Korteweg form the double well
     W(c) against ∇ψ (5); with inertia ρ(c)(∇u·u)·ψ (6); the weight r adds one. The hoop
-    terms' 1/r and the clipped viscosity are not polynomials at any degree. The stated
-    degree changes the assembled matrix by about 1e-9 of its norm against degree 12
-    (docs/fluid.md, "The quadrature of the step's forms") and assembles it in fewer points.
+    terms' 1/r and the clipped viscosity are not polynomials at any degree, so with r the
+    stated degree is an approximation there (what it changes, and what it saves:
+    tests/fem/test_fluid_quadrature.py, docs/fluid.md "The quadrature of the step's forms").
     """
     degree = 4
     if coeffs.capillary_form == "korteweg":
