@@ -292,7 +292,14 @@ def _try_with_retries(stepper: Stepper, loop: LoopState, dt: float, tc, checkpoi
 
 
 class TerminationFlag:
-    """Set by SIGTERM while a run is in its loop; the previous handler is restored after."""
+    """Set by SIGTERM while a run is in its loop; the previous handler is restored after,
+    unless a SIGTERM came.
+
+    Under Slurm a cancelled run gets SIGTERM twice: from Slurm, and forwarded by the sweep task
+    that started it (`sweep.runner.stop_children_on_signals`), in either order and up to the
+    parent's own delay apart. Once the run is stopping, a later SIGTERM must not kill it in its
+    last checkpoint or before its summary.json: `restore` then leaves a handler that only logs.
+    """
 
     def __init__(self):
         self._set = False
@@ -304,12 +311,16 @@ class TerminationFlag:
         self._set = True
         LOG.warning("SIGTERM received: stopping after this step with a checkpoint")
 
+    @staticmethod
+    def _finishing(signum, frame) -> None:
+        LOG.warning("SIGTERM again: the run is already finishing with its checkpoint")
+
     def is_set(self) -> bool:
         return self._set
 
     def restore(self) -> None:
         if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
+            signal.signal(signal.SIGTERM, self._finishing if self._set else self._previous)
             self._previous = None
 
 

@@ -117,8 +117,43 @@ def test_sigterm_ends_the_run_cleanly_with_a_checkpoint(mpi_tmp_path, comm):
     summary = run_time_loop(Terminating(), sc, rd, comm)
     assert summary["status"] == "terminated" and summary["t_over_tau"] < 2
     assert (rd.checkpoint_dir / "latest.json").exists() or comm.rank != 0
-    assert signal.getsignal(signal.SIGTERM) == before
+    # where the SIGTERM came (rank 0), a later one (Slurm's, or the sweep task's forwarded
+    # one) no longer kills the process; elsewhere the handler is restored
+    handler = signal.getsignal(signal.SIGTERM)
+    if comm.rank == 0:
+        assert handler not in (before, signal.SIG_DFL)
+    else:
+        assert handler == before
+    signal.signal(signal.SIGTERM, before)
     rd.close()
+
+
+SECOND_SIGTERM = """
+import os, signal
+from soft_wetting.io.timeloop import TerminationFlag
+quiet = TerminationFlag()
+quiet.restore()
+assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # no SIGTERM: the handler is restored
+flag = TerminationFlag()
+os.kill(os.getpid(), signal.SIGTERM)  # Slurm's
+assert flag.is_set()
+flag.restore()
+os.kill(os.getpid(), signal.SIGTERM)  # the sweep task's, after the loop has ended
+print("survived")
+"""
+
+
+@pytest.mark.serial
+def test_a_second_sigterm_after_the_loop_does_not_kill_the_finishing_run():
+    """A cancelled Slurm task's run gets SIGTERM from Slurm and from its sweep task; before
+    the fix the second one, arriving after the loop, killed it (exit -15) before its
+    summary.json, and the sweep called the point "killed by signal 15"."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", SECOND_SIGTERM], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0 and "survived" in done.stdout, done.stderr
 
 
 def test_settled_rule_stops_a_stick_slip_toy_after_its_cycles(mpi_tmp_path, comm):
